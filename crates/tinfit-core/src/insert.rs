@@ -1,0 +1,247 @@
+//! Point location (TRIFIND), insertion (split into three, or four on an edge) and Lawson's
+//! swaps, shared by TRIBUILD and the terrain refinement.
+//!
+//! The mesh is closed by ghost triangles (see [`crate::mesh`]); for a ghost triangle (x, y, G)
+//! whose real edge is x→y, the "circumcircle" is the open half-plane to the left of x→y, the
+//! outside of the hull. With that reading, points outside the hull are located, split and
+//! swapped exactly like points inside it.
+
+use crate::error::{Error, Result};
+use crate::mesh::{next, prev, triangle, Mesh, GHOST};
+use crate::predicates::Kernel;
+
+/// Where a point falls in the triangulation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Location {
+    /// Strictly inside real triangle `t`.
+    Face(u32),
+    /// On the relative interior of half-edge `e`'s segment.
+    Edge(u32),
+    /// On vertex `v`: the point duplicates it.
+    Vertex(u32),
+    /// Outside the hull, strictly beyond the real edge of ghost triangle `t`.
+    Outside(u32),
+}
+
+/// Incremental Delaunay insertion over a kernel: the mesh plus the scratch state of the walk
+/// and of the swap stack, reused from one insertion to the next.
+pub struct Inserter<'k, K: Kernel> {
+    pub kernel: &'k K,
+    pub mesh: Mesh,
+    /// A real triangle near the last insertion: where TRIFIND starts.
+    pub last: u32,
+    /// Triangles created or changed by the last insertion (the refinement rescans them).
+    pub touched: Vec<u32>,
+    stack: Vec<u32>,
+}
+
+impl<'k, K: Kernel> Inserter<'k, K> {
+    pub fn new(kernel: &'k K, mesh: Mesh) -> Self {
+        let last = (0..mesh.len() as u32).find(|&t| !mesh.is_ghost(t)).unwrap_or(0);
+        Inserter { kernel, mesh, last, touched: Vec::new(), stack: Vec::with_capacity(64) }
+    }
+
+    /// TRIFIND: walks from the last triangle towards `p`, crossing any edge that has `p`
+    /// strictly on its far side. On a Delaunay triangulation this walk cannot cycle; it is
+    /// bounded anyway and reports an internal error rather than spinning.
+    pub fn locate(&self, p: u32) -> Result<Location> {
+        let (m, k) = (&self.mesh, self.kernel);
+        let mut t = self.last;
+        let mut entry = u32::MAX; // half-edge we came in through (p is strictly left of it)
+        let bound = m.len() + 8;
+        for _ in 0..bound {
+            let e0 = 3 * t;
+            // Start with the edge after the entry edge, so the walk does not look back.
+            let first = if entry == u32::MAX { e0 } else { next(entry) };
+            let mut signs = [1i32; 3];
+            let mut crossed = false;
+            let mut e = first;
+            for _ in 0..3 {
+                if e != entry {
+                    let s = k.orient(m.vert(e), m.vert(next(e)), p);
+                    if s < 0 {
+                        let f = m.twin(e);
+                        let u = triangle(f);
+                        if m.is_ghost(u) {
+                            return Ok(Location::Outside(u));
+                        }
+                        t = u;
+                        entry = f;
+                        crossed = true;
+                        break;
+                    }
+                    signs[(e - e0) as usize] = s;
+                }
+                e = next(e);
+            }
+            if crossed {
+                continue;
+            }
+            let zeros: Vec<u32> = (0..3).filter(|&i| signs[i as usize] == 0).collect();
+            return Ok(match zeros.as_slice() {
+                [] => Location::Face(t),
+                [i] => Location::Edge(e0 + i),
+                // Two edges through p: p is the vertex they share.
+                [i, j] => {
+                    let (ei, ej) = (e0 + i, e0 + j);
+                    Location::Vertex(if m.vert(next(ei)) == m.vert(ej) { m.vert(ej) } else { m.vert(ei) })
+                }
+                _ => {
+                    return Err(Error::Internal {
+                        function: "locate",
+                        detail: format!("triangle {t} is degenerate"),
+                    })
+                }
+            });
+        }
+        Err(Error::Internal { function: "locate", detail: format!("walk exceeded {bound} steps") })
+    }
+
+    /// Inserts point `p`, which must not coincide with a vertex, at `loc`; restores the
+    /// Delaunay property with Lawson's swaps. Returns a half-edge that starts at `p`.
+    pub fn insert_at(&mut self, p: u32, loc: Location) -> Result<u32> {
+        self.touched.clear();
+        let out = match loc {
+            Location::Face(t) | Location::Outside(t) => self.split_triangle(p, t),
+            Location::Edge(e) => self.split_edge(p, e),
+            Location::Vertex(v) => {
+                return Err(Error::Internal {
+                    function: "insert_at",
+                    detail: format!("point {p} coincides with vertex {v}"),
+                })
+            }
+        };
+        self.legalize()?;
+        // Leave `last` on a real triangle around p: rotate p's star until one is found.
+        let mut h = out;
+        for _ in 0..self.mesh.len() {
+            if !self.mesh.is_ghost(triangle(h)) {
+                self.last = triangle(h);
+                return Ok(out);
+            }
+            h = self.mesh.twin(prev(h));
+        }
+        Err(Error::Internal { function: "insert_at", detail: format!("point {p} has no real triangle") })
+    }
+
+    /// Locates and inserts `p`; returns false (and changes nothing) when it duplicates a vertex.
+    pub fn insert(&mut self, p: u32) -> Result<bool> {
+        match self.locate(p)? {
+            Location::Vertex(_) => Ok(false),
+            loc => self.insert_at(p, loc).map(|_| true),
+        }
+    }
+
+    /// Splits triangle t = (a, b, c) into (a, b, p), (b, c, p), (c, a, p).
+    fn split_triangle(&mut self, p: u32, t: u32) -> u32 {
+        let m = &mut self.mesh;
+        let e0 = 3 * t;
+        let [a, b, c] = m.corners(t);
+        let (t1, t2) = (m.twin(e0 + 1), m.twin(e0 + 2));
+        m.verts[e0 as usize + 2] = p;
+        let n1 = m.add_triangle(b, c, p);
+        let n2 = m.add_triangle(c, a, p);
+        m.link(n1, t1);
+        m.link(n2, t2);
+        m.link(n1 + 2, e0 + 1);
+        m.link(n2 + 1, e0 + 2);
+        m.link(n2 + 2, n1 + 1);
+        self.touched.extend_from_slice(&[t, triangle(n1), triangle(n2)]);
+        self.stack.extend_from_slice(&[e0, n1, n2]);
+        e0 + 2
+    }
+
+    /// Splits edge e = a→b, shared by t = (a, b, c) and u = (b, a, d), at p into
+    /// (a, p, c), (p, b, c), (b, p, d), (p, a, d).
+    fn split_edge(&mut self, p: u32, e: u32) -> u32 {
+        let m = &mut self.mesh;
+        let f = m.twin(e);
+        let (e1, e2) = (next(e), prev(e));
+        let (f1, f2) = (next(f), prev(f));
+        let (a, b, c, d) = (m.vert(e), m.vert(f), m.vert(e2), m.vert(f2));
+        let (te1, tf1) = (m.twin(e1), m.twin(f1));
+        m.verts[e1 as usize] = p;
+        m.verts[f1 as usize] = p;
+        let n1 = m.add_triangle(p, b, c);
+        let n2 = m.add_triangle(p, a, d);
+        m.link(n1 + 1, te1);
+        m.link(n2 + 1, tf1);
+        m.link(n1 + 2, e1);
+        m.link(n2 + 2, f1);
+        m.link(e, n2);
+        m.link(f, n1);
+        self.touched.extend_from_slice(&[triangle(e), triangle(f), triangle(n1), triangle(n2)]);
+        self.stack.extend_from_slice(&[e2, n1 + 1, f2, n2 + 1]);
+        e1
+    }
+
+    /// Whether half-edge `a` (opposite the new point p0 in its triangle) must be swapped: the
+    /// apex p1 across it lies strictly inside the circle of (pr, pl, p0). Ghost triangles use
+    /// their half-plane; an edge of the hull itself (p1 = ghost) is never swapped.
+    #[inline(always)]
+    fn must_swap(&self, a: u32) -> bool {
+        let m = &self.mesh;
+        let b = m.twin(a);
+        let (p0, pr, pl, p1) = (m.vert(prev(a)), m.vert(a), m.vert(next(a)), m.vert(prev(b)));
+        let k = self.kernel;
+        if p1 == GHOST {
+            false
+        } else if pr == GHOST {
+            k.orient(pl, p0, p1) > 0
+        } else if pl == GHOST {
+            k.orient(p0, pr, p1) > 0
+        } else {
+            k.incircle(pr, pl, p0, p1) > 0
+        }
+    }
+
+    /// Lawson's local optimisation, propagated with an explicit stack of half-edges, each
+    /// opposite the new point p0 in its triangle:
+    ///
+    /// ```text
+    ///            pl                        pl
+    ///           /|\                       /  \
+    ///          / | \                     / a  \
+    ///       al/  |  \                   / t0   \
+    ///        /   |   \                 /        \
+    ///      p0  t0a b t1 p1    ==>    p0 ar ---- bl p1
+    ///        \   |   /                 \        /
+    ///       ar\  |  /bl                 \  t1  /
+    ///          \ | /                     \ br /
+    ///           \|/                       \  /
+    ///            pr                        pr
+    /// ```
+    ///
+    /// Before: t0 = (pr, pl, p0) with edges a, al, ar; t1 = (pl, pr, p1) with edges b, br, bl.
+    /// After:  t0 = (p1, pl, p0), t1 = (p0, pr, p1); the new diagonal is ar–bl, and the edges
+    /// to test next are a and br, again opposite p0.
+    fn legalize(&mut self) -> Result<()> {
+        let bound = 3 * self.mesh.len() + 64;
+        let mut swaps = 0usize;
+        while let Some(a) = self.stack.pop() {
+            if !self.must_swap(a) {
+                continue;
+            }
+            swaps += 1;
+            if swaps > bound {
+                self.stack.clear();
+                return Err(Error::Internal { function: "legalize", detail: format!("more than {bound} swaps") });
+            }
+            let m = &mut self.mesh;
+            let b = m.twin(a);
+            let (ar, bl, br) = (prev(a), prev(b), next(b));
+            let (p0, p1) = (m.vert(ar), m.vert(bl));
+            let (hbl, har) = (m.twin(bl), m.twin(ar));
+            m.verts[a as usize] = p1;
+            m.verts[b as usize] = p0;
+            m.link(a, hbl);
+            m.link(b, har);
+            m.link(ar, bl);
+            self.touched.push(triangle(a));
+            self.touched.push(triangle(b));
+            self.stack.push(a);
+            self.stack.push(br);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,23 @@
+//! tinfit-core: exact Delaunay triangulation (Lee & Schachter 1980) and terrain TIN fitting.
+//!
+//! Modules, arrows pointing one way (each uses only those to its left):
+//!
+//! ```text
+//! predicates → mesh → insert (locate, split, legalize) → tribuild
+//!                  ↘                                   ↘ divide_conquer
+//!                    check (invariants)                  api (kernel choice, compact output)
+//! ```
+//!
+//! No pyo3 here: the crate builds and tests without Python (`cargo test -p tinfit-core`).
+
+pub mod api;
+pub mod check;
+pub mod divide_conquer;
+pub mod error;
+pub mod insert;
+pub mod mesh;
+pub mod predicates;
+pub mod tribuild;
+
+pub use api::{delaunay, Method, Output};
+pub use error::{Error, Result};

@@ -1,0 +1,188 @@
+//! The triangulation: half-edges in flat arrays, closed by a ghost vertex.
+//!
+//! Triangle `t` owns the half-edges `3t`, `3t+1`, `3t+2`, counter-clockwise. For a half-edge `e`:
+//!
+//! * `verts[e]` — the vertex `e` starts at; `e` runs from `verts[e]` to `verts[next(e)]`;
+//! * `twins[e]` — the opposite half-edge of the neighbouring triangle;
+//! * `next(e)`, `prev(e)` — the following / preceding half-edge of the same triangle;
+//! * `triangle(e)` — `e / 3`.
+//!
+//! This is Appendix B's structure (three vertices and three neighbours per triangle, CCW) in
+//! half-edge form: the neighbour across `e` is `triangle(twins[e])`.
+//!
+//! Every hull edge is closed off by a *ghost triangle* whose third vertex is [`GHOST`], a vertex
+//! "at infinity". The surface is then closed: every half-edge has a twin, and points outside the
+//! hull are inserted by the same split-and-swap code as points inside it. Only [`Mesh::link`]
+//! writes twins.
+
+pub const GHOST: u32 = u32::MAX;
+
+#[inline(always)]
+pub fn next(e: u32) -> u32 {
+    if e % 3 == 2 {
+        e - 2
+    } else {
+        e + 1
+    }
+}
+
+#[inline(always)]
+pub fn prev(e: u32) -> u32 {
+    if e % 3 == 0 {
+        e + 2
+    } else {
+        e - 1
+    }
+}
+
+#[inline(always)]
+pub fn triangle(e: u32) -> u32 {
+    e / 3
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Mesh {
+    /// Start vertex of each half-edge.
+    pub verts: Vec<u32>,
+    /// Twin of each half-edge.
+    pub twins: Vec<u32>,
+}
+
+impl Mesh {
+    pub fn with_capacity(triangles: usize) -> Self {
+        Mesh { verts: Vec::with_capacity(3 * triangles), twins: Vec::with_capacity(3 * triangles) }
+    }
+
+    /// Number of triangles, ghosts included.
+    #[inline(always)]
+    pub fn len(&self) -> usize {
+        self.verts.len() / 3
+    }
+
+    #[inline(always)]
+    pub fn is_empty(&self) -> bool {
+        self.verts.is_empty()
+    }
+
+    /// Appends triangle (a, b, c) with unlinked twins; returns its first half-edge.
+    #[inline(always)]
+    pub fn add_triangle(&mut self, a: u32, b: u32, c: u32) -> u32 {
+        let e = self.verts.len() as u32;
+        self.verts.extend_from_slice(&[a, b, c]);
+        self.twins.extend_from_slice(&[u32::MAX, u32::MAX, u32::MAX]);
+        e
+    }
+
+    /// Makes `a` and `b` twins. The only writer of `twins`.
+    #[inline(always)]
+    pub fn link(&mut self, a: u32, b: u32) {
+        self.twins[a as usize] = b;
+        self.twins[b as usize] = a;
+    }
+
+    #[inline(always)]
+    pub fn vert(&self, e: u32) -> u32 {
+        self.verts[e as usize]
+    }
+
+    #[inline(always)]
+    pub fn twin(&self, e: u32) -> u32 {
+        self.twins[e as usize]
+    }
+
+    /// Whether triangle `t` has the ghost vertex as a corner.
+    #[inline(always)]
+    pub fn is_ghost(&self, t: u32) -> bool {
+        let i = 3 * t as usize;
+        self.verts[i] == GHOST || self.verts[i + 1] == GHOST || self.verts[i + 2] == GHOST
+    }
+
+    /// The three vertices of triangle `t`.
+    #[inline(always)]
+    pub fn corners(&self, t: u32) -> [u32; 3] {
+        let i = 3 * t as usize;
+        [self.verts[i], self.verts[i + 1], self.verts[i + 2]]
+    }
+
+    /// A closed mesh of one real CCW triangle (a, b, c) and its three ghosts.
+    pub fn from_triangle(a: u32, b: u32, c: u32) -> Self {
+        let mut m = Mesh::with_capacity(4);
+        let t = m.add_triangle(a, b, c);
+        let g = [m.add_triangle(b, a, GHOST), m.add_triangle(c, b, GHOST), m.add_triangle(a, c, GHOST)];
+        m.link(t, g[0]);
+        m.link(t + 1, g[1]);
+        m.link(t + 2, g[2]);
+        // ghost (b,a,G) edge a→G meets ghost (a,c,G) edge G→a; and so on around the hull.
+        m.link(g[0] + 1, g[2] + 2);
+        m.link(g[1] + 1, g[0] + 2);
+        m.link(g[2] + 1, g[1] + 2);
+        m
+    }
+
+    /// A closed mesh of the CCW convex quadrilateral (a, b, c, d) split by the diagonal a–c.
+    pub fn from_quad(a: u32, b: u32, c: u32, d: u32) -> Self {
+        let mut m = Mesh::with_capacity(6);
+        let t0 = m.add_triangle(a, b, c);
+        let t1 = m.add_triangle(a, c, d);
+        m.link(t0 + 2, t1);
+        let hull = [(t0, a, b), (t0 + 1, b, c), (t1 + 1, c, d), (t1 + 2, d, a)];
+        let ghosts: Vec<u32> = hull.iter().map(|&(_, u, v)| m.add_triangle(v, u, GHOST)).collect();
+        for (k, &(e, _, _)) in hull.iter().enumerate() {
+            m.link(e, ghosts[k]);
+            // ghost k is (v, u, G): its edge u→G meets the previous ghost's edge G→u.
+            m.link(ghosts[k] + 1, ghosts[(k + 3) % 4] + 2);
+        }
+        m
+    }
+
+    /// Builds the closed mesh of a triangulation given as CCW vertex triples over `n_vertices`
+    /// vertices, whose union is a topological disk; hull edges get ghost triangles.
+    pub fn from_triangles(tris: &[[u32; 3]], n_vertices: usize) -> Self {
+        let mut m = Mesh::with_capacity(tris.len() + tris.len() / 2 + 4);
+        for t in tris {
+            m.add_triangle(t[0], t[1], t[2]);
+        }
+        let n_real = m.verts.len();
+        // Outgoing half-edges of each vertex, in compressed rows.
+        let mut start = vec![0u32; n_vertices + 1];
+        for &v in &m.verts {
+            start[v as usize + 1] += 1;
+        }
+        for i in 0..n_vertices {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut out = vec![0u32; n_real];
+        for e in 0..n_real as u32 {
+            let v = m.verts[e as usize] as usize;
+            out[fill[v] as usize] = e;
+            fill[v] += 1;
+        }
+        // Pair a→b with b→a; unpaired half-edges are hull edges and get a ghost each.
+        let mut ghost_of_start = vec![u32::MAX; n_vertices];
+        for e in 0..n_real as u32 {
+            if m.twins[e as usize] != u32::MAX {
+                continue;
+            }
+            let (a, b) = (m.verts[e as usize], m.verts[next(e) as usize]);
+            let row = &out[start[b as usize] as usize..start[b as usize + 1] as usize];
+            match row.iter().copied().find(|&f| m.verts[next(f) as usize] == a) {
+                Some(f) => m.link(e, f),
+                None => {
+                    let g = m.add_triangle(b, a, GHOST);
+                    m.twins[g as usize] = e;
+                    m.twins[e as usize] = g;
+                    ghost_of_start[b as usize] = g;
+                }
+            }
+        }
+        // Ghost (b, a, G): its edge a→G meets the ghost that starts at a, (a, z, G), edge G→a.
+        let n_all = m.verts.len() as u32;
+        for g in (n_real as u32..n_all).step_by(3) {
+            let a = m.verts[g as usize + 1];
+            let h = ghost_of_start[a as usize];
+            m.link(g + 1, h + 2);
+        }
+        m
+    }
+}
