@@ -17,7 +17,7 @@ pub enum Location {
     Face(u32),
     /// On the relative interior of half-edge `e`'s segment.
     Edge(u32),
-    /// On vertex `v`: the point duplicates it.
+    /// On the vertex half-edge `e` starts at: the point duplicates it.
     Vertex(u32),
     /// Outside the hull, strictly beyond the real edge of ghost triangle `t`.
     Outside(u32),
@@ -32,13 +32,16 @@ pub struct Inserter<'k, K: Kernel> {
     pub last: u32,
     /// Triangles created or changed by the last insertion (the refinement rescans them).
     pub touched: Vec<u32>,
+    /// Work counters: triangles visited by TRIFIND, swaps made by legalize.
+    pub steps: std::cell::Cell<u64>,
+    pub swaps: u64,
     stack: Vec<u32>,
 }
 
 impl<'k, K: Kernel> Inserter<'k, K> {
     pub fn new(kernel: &'k K, mesh: Mesh) -> Self {
         let last = (0..mesh.len() as u32).find(|&t| !mesh.is_ghost(t)).unwrap_or(0);
-        Inserter { kernel, mesh, last, touched: Vec::new(), stack: Vec::with_capacity(64) }
+        Inserter { kernel, mesh, last, touched: Vec::new(), steps: Default::default(), swaps: 0, stack: Vec::with_capacity(64) }
     }
 
     /// TRIFIND: walks from the last triangle towards `p`, crossing any edge that has `p`
@@ -50,6 +53,7 @@ impl<'k, K: Kernel> Inserter<'k, K> {
         let mut entry = u32::MAX; // half-edge we came in through (p is strictly left of it)
         let bound = m.len() + 8;
         for _ in 0..bound {
+            self.steps.set(self.steps.get() + 1);
             let e0 = 3 * t;
             // Start with the edge after the entry edge, so the walk does not look back.
             let first = if entry == u32::MAX { e0 } else { next(entry) };
@@ -84,7 +88,7 @@ impl<'k, K: Kernel> Inserter<'k, K> {
                 // Two edges through p: p is the vertex they share.
                 [i, j] => {
                     let (ei, ej) = (e0 + i, e0 + j);
-                    Location::Vertex(if m.vert(next(ei)) == m.vert(ej) { m.vert(ej) } else { m.vert(ei) })
+                    Location::Vertex(if m.vert(next(ei)) == m.vert(ej) { ej } else { ei })
                 }
                 _ => {
                     return Err(Error::Internal {
@@ -104,10 +108,10 @@ impl<'k, K: Kernel> Inserter<'k, K> {
         let out = match loc {
             Location::Face(t) | Location::Outside(t) => self.split_triangle(p, t),
             Location::Edge(e) => self.split_edge(p, e),
-            Location::Vertex(v) => {
+            Location::Vertex(e) => {
                 return Err(Error::Internal {
                     function: "insert_at",
-                    detail: format!("point {p} coincides with vertex {v}"),
+                    detail: format!("point {p} coincides with vertex {}", self.mesh.vert(e)),
                 })
             }
         };
@@ -124,12 +128,34 @@ impl<'k, K: Kernel> Inserter<'k, K> {
         Err(Error::Internal { function: "insert_at", detail: format!("point {p} has no real triangle") })
     }
 
-    /// Locates and inserts `p`; returns false (and changes nothing) when it duplicates a vertex.
-    pub fn insert(&mut self, p: u32) -> Result<bool> {
+    /// Locates and inserts `p`. When `p` coincides with a vertex `v`, nothing is inserted and
+    /// the larger of the two indices is returned as the duplicate: of coincident points the
+    /// lowest index is kept, whatever the insertion order.
+    pub fn insert(&mut self, p: u32) -> Result<Option<u32>> {
         match self.locate(p)? {
-            Location::Vertex(_) => Ok(false),
-            loc => self.insert_at(p, loc).map(|_| true),
+            Location::Vertex(e) => {
+                let v = self.mesh.vert(e);
+                if p < v {
+                    self.relabel(e, p)?;
+                    return Ok(Some(v));
+                }
+                Ok(Some(p))
+            }
+            loc => self.insert_at(p, loc).map(|_| None),
         }
+    }
+
+    /// Renames the vertex half-edge `e` starts at to `p` (a coincident point), around its star.
+    fn relabel(&mut self, e: u32, p: u32) -> Result<()> {
+        let mut h = e;
+        for _ in 0..self.mesh.len() {
+            self.mesh.verts[h as usize] = p;
+            h = self.mesh.twin(prev(h));
+            if h == e {
+                return Ok(());
+            }
+        }
+        Err(Error::Internal { function: "relabel", detail: format!("star of vertex {p} does not close") })
     }
 
     /// Splits triangle t = (a, b, c) into (a, b, p), (b, c, p), (c, a, p).
@@ -223,6 +249,7 @@ impl<'k, K: Kernel> Inserter<'k, K> {
                 continue;
             }
             swaps += 1;
+            self.swaps += 1;
             if swaps > bound {
                 self.stack.clear();
                 return Err(Error::Internal { function: "legalize", detail: format!("more than {bound} swaps") });

@@ -68,6 +68,47 @@ pub fn bin_order<K: Kernel>(k: &K, points: &[u32], bbox: [f64; 4], per_bin: f64)
     out
 }
 
+/// SplitMix64 of an index: a fixed, platform-independent pseudo-random draw per point.
+fn mix(i: u32) -> u64 {
+    let mut z = (i as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The insertion order: rounds of growing size (1/8 of the points are in the rounds before the
+/// last, 1/64 in those before that, ...), each round in serpentine bin order. Points are drawn
+/// into rounds by a fixed hash of their index, so the order is deterministic.
+///
+/// Why rounds: with one serpentine pass, the points already inserted end in a straight front
+/// whose far-reaching fan triangles have huge circumcircles, and every new point swaps dozens
+/// of them (measured: 20–29 swaps per point on a 1000² grid, ~5 on uniform points); in convex-
+/// hull mode a new point above a straight hull chain sees the whole chain. A coarse
+/// triangulation from the earlier rounds keeps every circumcircle local (Amenta, Choi and
+/// Rote's biased randomised insertion order), while the bins keep each walk short.
+pub fn insertion_order<K: Kernel>(k: &K, points: &[u32], bbox: [f64; 4], per_bin: f64) -> Vec<u32> {
+    const FIRST_ROUND: usize = 256;
+    let n = points.len();
+    let mut rounds = 0usize;
+    while n >> (3 * (rounds + 1)) >= FIRST_ROUND {
+        rounds += 1;
+    }
+    if rounds == 0 {
+        return bin_order(k, points, bbox, per_bin);
+    }
+    // Round of a point: P(round ≥ r) = 8^−r, capped; inserted from the highest round down.
+    let round_of = |i: u32| ((mix(i).leading_zeros() / 3) as usize).min(rounds);
+    let mut groups: Vec<Vec<u32>> = vec![Vec::new(); rounds + 1];
+    for &i in points {
+        groups[rounds - round_of(i)].push(i);
+    }
+    let mut out = Vec::with_capacity(n);
+    for g in &groups {
+        out.extend(bin_order(k, g, bbox, per_bin));
+    }
+    out
+}
+
 fn bounding_box<K: Kernel>(k: &K, points: &[u32]) -> [f64; 4] {
     let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
     for &i in points {
@@ -83,8 +124,8 @@ fn insert_all<K: Kernel>(ins: &mut Inserter<K>, order: &[u32], skip: &[u32]) -> 
         if skip.contains(&p) {
             continue;
         }
-        if !ins.insert(p)? {
-            duplicates.push(p);
+        if let Some(d) = ins.insert(p)? {
+            duplicates.push(d);
         }
     }
     duplicates.sort_unstable();
@@ -111,7 +152,7 @@ pub fn tribuild_in_rectangle<K: Kernel>(
             return Err(Error::OutsideRectangle { index: i as usize, x, y });
         }
     }
-    let order = bin_order(k, points, [x0, y0, x1, y1], per_bin);
+    let order = insertion_order(k, points, [x0, y0, x1, y1], per_bin);
     let [a, b, c, d] = corners;
     let mut ins = Inserter::new(k, Mesh::from_quad(a, b, c, d));
     let duplicates = insert_all(&mut ins, &order, &[])?;
@@ -120,7 +161,7 @@ pub fn tribuild_in_rectangle<K: Kernel>(
 
 /// Delaunay triangulation of `points` (indices into the kernel), bounded by their convex hull.
 pub fn tribuild<K: Kernel>(k: &K, points: &[u32], per_bin: f64) -> Result<Triangulation> {
-    let order = bin_order(k, points, bounding_box(k, points), per_bin);
+    let order = insertion_order(k, points, bounding_box(k, points), per_bin);
     let seed = seed_triangle(k, &order)?;
     let mut ins = Inserter::new(k, Mesh::from_triangle(seed[0], seed[1], seed[2]));
     let duplicates = insert_all(&mut ins, &order, &seed)?;

@@ -1,0 +1,16 @@
+"""tinfit: terrain TINs with a guaranteed vertical error, on an exact Delaunay core."""
+
+from tinfit._core import __version__, build_profile
+from tinfit.delaunay import Triangulation, Voronoi, delaunay, voronoi
+from tinfit.errors import InternalError, TinfitError
+
+__all__ = [
+    "__version__",
+    "build_profile",
+    "delaunay",
+    "voronoi",
+    "Triangulation",
+    "Voronoi",
+    "TinfitError",
+    "InternalError",
+]
