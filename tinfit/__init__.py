@@ -3,6 +3,8 @@
 from tinfit._core import __version__, build_profile
 from tinfit.delaunay import Triangulation, Voronoi, delaunay, voronoi
 from tinfit.errors import InternalError, TinfitError
+from tinfit.fit import Report, Tin, fit
+from tinfit.raster import Raster, Transform, read
 
 __all__ = [
     "__version__",
@@ -13,4 +15,10 @@ __all__ = [
     "Voronoi",
     "TinfitError",
     "InternalError",
+    "fit",
+    "Tin",
+    "Report",
+    "read",
+    "Raster",
+    "Transform",
 ]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 
@@ -50,6 +51,117 @@ def _cmd_delaunay(args) -> int:
     return 0
 
 
+FIT_KEYS = ("tol", "max_vertices", "max_triangles", "nodata", "channel", "z_scale", "pixel_size", "origin", "strict")
+
+
+def _load_config(path: str) -> dict:
+    """A TOML preset: keys = fit() keyword arguments = CLI flags (with - or _)."""
+    import tomllib
+
+    from tinfit.errors import TinfitError
+
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except FileNotFoundError:
+        raise TinfitError(f"{path}: no such config file") from None
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise TinfitError(f"{path}: cannot read config ({' '.join(str(exc).split())})") from None
+    out = {}
+    for key, value in data.items():
+        k = key.replace("-", "_")
+        if k not in FIT_KEYS:
+            raise TinfitError(f"{path}: unknown config key {key!r} (known: {', '.join(FIT_KEYS)})")
+        out[k] = value
+    return out
+
+
+def _cmd_fit(args) -> int:
+    import json
+
+    import tinfit
+    from tinfit.atomic import atomic_write
+    from tinfit.errors import TinfitError
+    from tinfit.exchange import export, writer_for
+    from tinfit.raster import Transform
+
+    opts = _load_config(args.config) if args.config else {}
+    for k in FIT_KEYS:
+        v = getattr(args, k, None)
+        if v is not None and v is not False:
+            opts[k] = v
+    if "tol" not in opts:
+        raise TinfitError("--tol: a vertical tolerance is required (e.g. --tol 2.0)")
+    writer_for(args.output)  # an unknown suffix fails before any work
+    for target in filter(None, (args.output, args.report)):
+        folder = os.path.dirname(os.path.abspath(target))
+        if not os.path.isdir(folder):
+            raise TinfitError(f"{target}: output directory {folder} does not exist")
+    raster = tinfit.read(args.input, channel=opts.get("channel"), nodata=opts.get("nodata"))
+    tf = raster.transform or Transform.default(raster.shape[0])
+    if "pixel_size" in opts:
+        ps = opts["pixel_size"]
+        ps = [ps] if isinstance(ps, (int, float)) else list(ps)
+        if len(ps) not in (1, 2):
+            raise TinfitError(f"--pixel-size: expected DX or DX DY, got {ps}")
+        dx, dy = float(ps[0]), float(ps[-1])
+        if not (dx > 0 and dy > 0):
+            raise TinfitError(f"--pixel-size: expected positive sizes, got {ps}")
+        tf = Transform(tf.x0, tf.y0, dx, dy)
+    if "origin" in opts:
+        ox, oy = (float(v) for v in opts["origin"])
+        tf = Transform(ox, oy, tf.dx, tf.dy)
+    tin = tinfit.fit(
+        raster,
+        tol=opts["tol"],
+        max_vertices=opts.get("max_vertices"),
+        max_triangles=opts.get("max_triangles"),
+        z_scale=opts.get("z_scale", 1.0),
+        transform=tf,
+        strict=bool(opts.get("strict", False)),
+        progress=not args.quiet and sys.stderr.isatty(),
+    )
+    export(tin, args.output)
+    r = tin.report
+    if args.report:
+        doc = {"input": args.input, "output": args.output, "options": opts, **r.as_dict()}
+        with atomic_write(args.report, "wb") as f:
+            f.write(json.dumps(doc, indent=2).encode())
+    if not args.quiet:
+        print(
+            f"{args.output}: {r.vertices} vertices, {r.triangles} triangles; max error {r.max_error:.6g} "
+            f"(tol {r.tol:g}), rms {r.rms_error:.4g}; stopped by {r.stop_reason}; {r.seconds:.2f} s",
+            file=sys.stderr,
+        )
+    return 0
+
+
+def build_fit_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="tinfit",
+        description="Fit a TIN to a heightfield with a guaranteed vertical error. "
+        "Other commands: tinfit delaunay --help.",
+    )
+    p.add_argument("--version", action="version", version=_version())
+    p.add_argument("input", help="heightfield: .exr .tif .png .hgt .asc .npy")
+    p.add_argument("-o", "--output", required=True, help="mesh: .obj .ply .stl .glb")
+    p.add_argument("--tol", type=float, help="maximum vertical error, in height units")
+    p.add_argument("--max-vertices", dest="max_vertices", type=int)
+    p.add_argument("--max-triangles", dest="max_triangles", type=int)
+    p.add_argument("--nodata", type=float, help="nodata sentinel (NaN is always nodata)")
+    p.add_argument("--channel", help="image channel holding the heights (default Z, Y, R or the first)")
+    p.add_argument("--z-scale", dest="z_scale", type=float)
+    p.add_argument("--pixel-size", dest="pixel_size", type=float, nargs="+", metavar="D")
+    p.add_argument("--origin", type=float, nargs=2, metavar=("X", "Y"), help="world position of the top-left sample")
+    p.add_argument("--config", help="TOML preset (keys as these flags)")
+    p.add_argument("--report", help="write the fit report as JSON")
+    p.add_argument("--strict", action="store_true", default=None, help="run the invariant checker")
+    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--debug", action="store_true", help="show Python tracebacks")
+    p.set_defaults(run=_cmd_fit)
+    return p
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="tinfit", description="Terrain TINs with a guaranteed vertical error.")
     p.add_argument("--version", action="version", version=_version())
@@ -63,12 +175,26 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--strict", action="store_true", help="run the invariant checker on the result")
     d.add_argument("-o", "--output", help="write the (M, 3) triangles as .npy")
     d.add_argument("--quiet", action="store_true")
+    d.add_argument("--debug", action="store_true", help="show Python tracebacks")
     d.set_defaults(run=_cmd_delaunay)
     return p
 
 
+SUBCOMMANDS = ("delaunay",)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but usage errors are one line (and exit status 2)."""
+
+
 def main(argv=None) -> int:
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    sub = bool(argv) and (argv[0] in SUBCOMMANDS or argv[0] in ("-h", "--help") and len(argv) == 1)
+    parser = build_parser() if sub or not argv else build_fit_parser()
+    if not argv:
+        parser.print_usage(sys.stderr)
+        return USAGE_ERROR
+    _one_line_errors(parser)
     args = parser.parse_args(argv)
     if not getattr(args, "run", None):
         parser.print_usage(sys.stderr)
@@ -90,6 +216,20 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("tinfit: interrupted", file=sys.stderr)
         return 130
+    except MemoryError:
+        print("tinfit: out of memory", file=sys.stderr)
+        return INTERNAL_ERROR
+
+
+def _one_line_errors(parser: argparse.ArgumentParser) -> None:
+    def error(message):
+        parser.exit(USAGE_ERROR, f"tinfit: {message} (see tinfit --help)\n")
+
+    parser.error = error
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for p in action.choices.values():
+                _one_line_errors(p)
 
 
 if __name__ == "__main__":

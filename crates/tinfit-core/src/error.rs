@@ -16,6 +16,10 @@ pub enum Error {
     OutsideRectangle { index: usize, x: f64, y: f64 },
     /// More points than 32-bit indices can address.
     TooManyPoints { n: usize },
+    /// A raster that cannot be fitted (too small, inconsistent sizes, non-finite heights).
+    Raster(String),
+    /// An option out of its range (a tolerance ≤ 0, say).
+    Parameter(String),
     /// A bounded loop ran out of its bound, or an invariant broke: a bug, reported, never a hang.
     Internal { function: &'static str, detail: String },
 }
@@ -38,6 +42,7 @@ impl fmt::Display for Error {
                 write!(f, "point {index} at ({x}, {y}) lies outside the rectangle")
             }
             Error::TooManyPoints { n } => write!(f, "expected fewer than 2^31 points, got {n}"),
+            Error::Raster(m) | Error::Parameter(m) => f.write_str(m),
             Error::Internal { function, detail } => {
                 write!(f, "internal error in {function}: {detail} (please report this)")
             }

@@ -25,8 +25,9 @@ pub enum Location {
 
 /// Incremental Delaunay insertion over a kernel: the mesh plus the scratch state of the walk
 /// and of the swap stack, reused from one insertion to the next.
-pub struct Inserter<'k, K: Kernel> {
-    pub kernel: &'k K,
+pub struct Inserter<K: Kernel> {
+    /// The points (owned, or borrowed through `&K`, which is a kernel too).
+    pub kernel: K,
     pub mesh: Mesh,
     /// A real triangle near the last insertion: where TRIFIND starts.
     pub last: u32,
@@ -38,8 +39,8 @@ pub struct Inserter<'k, K: Kernel> {
     stack: Vec<u32>,
 }
 
-impl<'k, K: Kernel> Inserter<'k, K> {
-    pub fn new(kernel: &'k K, mesh: Mesh) -> Self {
+impl<K: Kernel> Inserter<K> {
+    pub fn new(kernel: K, mesh: Mesh) -> Self {
         let last = (0..mesh.len() as u32).find(|&t| !mesh.is_ghost(t)).unwrap_or(0);
         Inserter { kernel, mesh, last, touched: Vec::new(), steps: Default::default(), swaps: 0, stack: Vec::with_capacity(64) }
     }
@@ -48,7 +49,7 @@ impl<'k, K: Kernel> Inserter<'k, K> {
     /// strictly on its far side. On a Delaunay triangulation this walk cannot cycle; it is
     /// bounded anyway and reports an internal error rather than spinning.
     pub fn locate(&self, p: u32) -> Result<Location> {
-        let (m, k) = (&self.mesh, self.kernel);
+        let (m, k) = (&self.mesh, &self.kernel);
         let mut t = self.last;
         let mut entry = u32::MAX; // half-edge we came in through (p is strictly left of it)
         let bound = m.len() + 8;
@@ -209,7 +210,7 @@ impl<'k, K: Kernel> Inserter<'k, K> {
         let m = &self.mesh;
         let b = m.twin(a);
         let (p0, pr, pl, p1) = (m.vert(prev(a)), m.vert(a), m.vert(next(a)), m.vert(prev(b)));
-        let k = self.kernel;
+        let k = &self.kernel;
         if p1 == GHOST {
             false
         } else if pr == GHOST {

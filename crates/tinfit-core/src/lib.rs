@@ -3,9 +3,9 @@
 //! Modules, arrows pointing one way (each uses only those to its left):
 //!
 //! ```text
-//! predicates → mesh → insert (locate, split, legalize) → tribuild
-//!                  ↘                                   ↘ divide_conquer
-//!                    check (invariants)                  api (kernel choice, compact output)
+//! predicates → mesh → insert (locate, split, legalize) → tribuild, divide_conquer → api
+//!                  ↘ check (invariants)
+//! raster (heightfield, triangle scan) → queue → refine (greedy insertion on `insert`)
 //! ```
 //!
 //! No pyo3 here: the crate builds and tests without Python (`cargo test -p tinfit-core`).
@@ -17,6 +17,10 @@ pub mod error;
 pub mod insert;
 pub mod mesh;
 pub mod predicates;
+pub mod queue;
+pub mod raster;
+pub mod refine;
+pub mod sample;
 pub mod tribuild;
 
 pub use api::{delaunay, Method, Output};

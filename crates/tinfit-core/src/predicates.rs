@@ -43,6 +43,31 @@ pub trait Kernel: Sync {
     }
 }
 
+/// A borrowed kernel is a kernel: engines can own theirs or share one.
+impl<K: Kernel + ?Sized> Kernel for &K {
+    fn len(&self) -> usize {
+        (**self).len()
+    }
+    #[inline(always)]
+    fn xy(&self, i: u32) -> [f64; 2] {
+        (**self).xy(i)
+    }
+    #[inline(always)]
+    fn orient(&self, a: u32, b: u32, c: u32) -> i32 {
+        (**self).orient(a, b, c)
+    }
+    #[inline(always)]
+    fn incircle(&self, a: u32, b: u32, c: u32, d: u32) -> i32 {
+        (**self).incircle(a, b, c, d)
+    }
+    fn lex_cmp(&self, a: u32, b: u32) -> Ordering {
+        (**self).lex_cmp(a, b)
+    }
+    fn same(&self, a: u32, b: u32) -> bool {
+        (**self).same(a, b)
+    }
+}
+
 #[inline(always)]
 fn sign_i64(v: i64) -> i32 {
     (v > 0) as i32 - (v < 0) as i32
@@ -72,6 +97,15 @@ impl IntKernel {
             return None;
         }
         Some(IntKernel { pts: coords.iter().map(|p| [p[0] as i64, p[1] as i64]).collect() })
+    }
+
+    pub fn with_capacity(n: usize) -> Self {
+        IntKernel { pts: Vec::with_capacity(n) }
+    }
+
+    /// Removes the last point (one that turned out to duplicate a vertex).
+    pub fn pop(&mut self) {
+        self.pts.pop();
     }
 
     /// Appends a point (refinement inserts grid samples); the caller keeps it within range.

@@ -118,7 +118,7 @@ fn bounding_box<K: Kernel>(k: &K, points: &[u32]) -> [f64; 4] {
     b
 }
 
-fn insert_all<K: Kernel>(ins: &mut Inserter<K>, order: &[u32], skip: &[u32]) -> Result<Vec<u32>> {
+fn insert_all<K: Kernel>(ins: &mut Inserter<&K>, order: &[u32], skip: &[u32]) -> Result<Vec<u32>> {
     let mut duplicates = Vec::new();
     for &p in order {
         if skip.contains(&p) {

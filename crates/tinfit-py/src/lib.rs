@@ -2,7 +2,11 @@
 //! Argument checking and normalisation (dtype, shape, contiguity) happen in Python first.
 
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
+use std::sync::atomic::Ordering::Relaxed;
+use std::sync::Arc;
+use tinfit_core::raster::{Height, Raster};
+use tinfit_core::refine::{refine, Params, Progress};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -64,6 +68,119 @@ fn delaunay<'py>(
     Ok(d)
 }
 
+/// Live progress of a running fit, readable from another Python thread.
+#[pyclass(module = "tinfit._core", frozen)]
+struct FitProgress {
+    inner: Arc<Progress>,
+}
+
+#[pymethods]
+impl FitProgress {
+    #[new]
+    fn new() -> Self {
+        FitProgress { inner: Arc::new(Progress::default()) }
+    }
+    /// (vertices so far, current worst error; NaN before the first report).
+    fn read(&self) -> (u64, f64) {
+        let v = self.inner.vertices.load(Relaxed);
+        (v, if v == 0 { f64::NAN } else { self.inner.worst_error() })
+    }
+}
+
+fn run_refine<Z: Height + numpy::Element>(
+    py: Python<'_>,
+    z: PyReadonlyArray2<'_, Z>,
+    valid: Option<PyReadonlyArray2<'_, u8>>,
+    params: Params,
+) -> PyResult<tinfit_core::refine::Fit> {
+    let (h, w) = z.as_array().dim();
+    let zs = z.as_slice().map_err(|_| TinfitError::new_err("heights: expected a C-contiguous array"))?;
+    let vs = match &valid {
+        Some(v) => Some(v.as_slice().map_err(|_| TinfitError::new_err("valid: expected a C-contiguous array"))?),
+        None => None,
+    };
+    py.detach(|| {
+        let raster = Raster::new(zs, vs, w, h)?;
+        refine(&raster, &params)
+    })
+    .map_err(to_py)
+}
+
+/// Greedy TIN refinement of a C-contiguous (H, W) float32 or float64 heightfield whose nodata
+/// samples are 0 in `valid` and already filled with finite stand-in heights.
+#[pyfunction]
+#[pyo3(signature = (heights, *, tol, valid=None, max_vertices=None, max_triangles=None, lock_border=false, seeds=None, strict=false, progress=None))]
+#[allow(clippy::too_many_arguments)]
+fn refine_grid<'py>(
+    py: Python<'py>,
+    heights: &Bound<'py, PyAny>,
+    tol: f64,
+    valid: Option<PyReadonlyArray2<'py, u8>>,
+    max_vertices: Option<usize>,
+    max_triangles: Option<usize>,
+    lock_border: bool,
+    seeds: Option<PyReadonlyArray2<'py, u32>>,
+    strict: bool,
+    progress: Option<&FitProgress>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let seeds: Vec<[u32; 2]> = match seeds {
+        Some(s) => s.as_array().rows().into_iter().map(|r| [r[0], r[1]]).collect(),
+        None => Vec::new(),
+    };
+    let params = Params {
+        tol,
+        max_vertices,
+        max_triangles,
+        lock_border,
+        seeds,
+        strict,
+        progress: progress.map(|p| p.inner.clone()),
+    };
+    let fit = if let Ok(z) = heights.extract::<PyReadonlyArray2<'py, f32>>() {
+        run_refine(py, z, valid, params)?
+    } else if let Ok(z) = heights.extract::<PyReadonlyArray2<'py, f64>>() {
+        run_refine(py, z, valid, params)?
+    } else {
+        return Err(TinfitError::new_err("heights: expected a 2-D float32 or float64 array"));
+    };
+    let d = PyDict::new(py);
+    d.set_item("points", rows(py, fit.points)?)?;
+    d.set_item("triangles", rows(py, fit.triangles)?)?;
+    let r = fit.report;
+    let report = PyDict::new(py);
+    report.set_item("vertices", r.vertices)?;
+    report.set_item("triangles", r.triangles)?;
+    report.set_item("max_error", r.max_error)?;
+    report.set_item("rms_error", r.rms_error)?;
+    report.set_item("valid_samples", r.valid_samples)?;
+    report.set_item("stop_reason", r.stop.as_str())?;
+    report.set_item("swaps", r.swaps)?;
+    d.set_item("report", report)?;
+    Ok(d)
+}
+
+/// Heights of a TIN at query points: xy (N, 2) and z (N,) of the vertices, CCW triangles (M, 3)
+/// uint32, queries (Q, 2); NaN outside.
+#[pyfunction]
+fn sample_tin<'py>(
+    py: Python<'py>,
+    xy: PyReadonlyArray2<'py, f64>,
+    z: PyReadonlyArray1<'py, f64>,
+    triangles: PyReadonlyArray2<'py, u32>,
+    queries: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+    let two = |a: &PyReadonlyArray2<'py, f64>| -> Vec<[f64; 2]> { a.as_array().rows().into_iter().map(|r| [r[0], r[1]]).collect() };
+    let (xy, q) = (two(&xy), two(&queries));
+    let z = z.as_array().to_vec();
+    let n = xy.len() as u32;
+    let tris: Vec<[u32; 3]> = triangles.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+    if z.len() != xy.len() || tris.iter().any(|t| t.iter().any(|&v| v >= n)) {
+        return Err(TinfitError::new_err("sample: triangles name vertices that do not exist"));
+    }
+    let out = py.detach(move || tinfit_core::sample::sample(&xy, &z, &tris, &q));
+    Ok(out.into_pyarray(py))
+}
+
 /// "release" or "debug": a debug extension is many times slower.
 #[pyfunction]
 fn build_profile() -> &'static str {
@@ -80,6 +197,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("InternalError", m.py().get_type::<InternalError>())?;
     m.add_function(wrap_pyfunction!(delaunay, m)?)?;
     m.add_function(wrap_pyfunction!(build_profile, m)?)?;
+    m.add_function(wrap_pyfunction!(refine_grid, m)?)?;
+    m.add_function(wrap_pyfunction!(sample_tin, m)?)?;
+    m.add_class::<FitProgress>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,0 +1,156 @@
+//! A max-priority queue of triangles keyed by their worst error.
+//!
+//! An indexed binary heap (as in delatin): `heap` holds triangle ids, `pos[t]` where triangle
+//! t sits in it (or `ABSENT`), `key[t]` its key. Changing a key sifts the triangle in place, so
+//! the heap never holds stale entries. Ties go to the lower triangle index, so the order of
+//! insertions — and the resulting TIN — is deterministic.
+
+const ABSENT: u32 = u32::MAX;
+
+#[derive(Default)]
+pub struct Queue {
+    heap: Vec<u32>,
+    pos: Vec<u32>,
+    key: Vec<f64>,
+}
+
+impl Queue {
+    /// Whether heap slot `i` must sit above slot `j`.
+    #[inline(always)]
+    fn above(&self, i: usize, j: usize) -> bool {
+        let (a, b) = (self.heap[i], self.heap[j]);
+        let (ka, kb) = (self.key[a as usize], self.key[b as usize]);
+        ka > kb || (ka == kb && a < b)
+    }
+
+    #[inline(always)]
+    fn swap(&mut self, i: usize, j: usize) {
+        self.heap.swap(i, j);
+        self.pos[self.heap[i] as usize] = i as u32;
+        self.pos[self.heap[j] as usize] = j as u32;
+    }
+
+    fn sift_up(&mut self, mut i: usize) {
+        while i > 0 {
+            let parent = (i - 1) / 2;
+            if !self.above(i, parent) {
+                break;
+            }
+            self.swap(i, parent);
+            i = parent;
+        }
+    }
+
+    fn sift_down(&mut self, mut i: usize) {
+        let n = self.heap.len();
+        loop {
+            let (l, r) = (2 * i + 1, 2 * i + 2);
+            let mut best = i;
+            if l < n && self.above(l, best) {
+                best = l;
+            }
+            if r < n && self.above(r, best) {
+                best = r;
+            }
+            if best == i {
+                break;
+            }
+            self.swap(i, best);
+            i = best;
+        }
+    }
+
+    fn remove(&mut self, t: u32) {
+        let i = self.pos[t as usize] as usize;
+        let last = self.heap.len() - 1;
+        if i != last {
+            self.swap(i, last);
+        }
+        self.heap.pop();
+        self.pos[t as usize] = ABSENT;
+        if i < self.heap.len() {
+            self.sift_down(i);
+            self.sift_up(i);
+        }
+    }
+
+    /// Sets triangle `t`'s key; a key not above `floor` takes `t` out of the queue (it can
+    /// never be picked).
+    pub fn set(&mut self, t: u32, key: f64, floor: f64) {
+        let ti = t as usize;
+        if ti >= self.pos.len() {
+            self.pos.resize(ti + 1, ABSENT);
+            self.key.resize(ti + 1, f64::NEG_INFINITY);
+        }
+        let present = self.pos[ti] != ABSENT;
+        if !(key > floor) {
+            if present {
+                self.remove(t);
+            }
+            return;
+        }
+        let old = self.key[ti];
+        self.key[ti] = key;
+        if present {
+            let i = self.pos[ti] as usize;
+            if key > old {
+                self.sift_up(i);
+            } else {
+                self.sift_down(i);
+            }
+        } else {
+            self.heap.push(t);
+            let i = self.heap.len() - 1;
+            self.pos[ti] = i as u32;
+            self.sift_up(i);
+        }
+    }
+
+    /// The triangle with the largest key, and that key.
+    pub fn peek(&self) -> Option<(u32, f64)> {
+        self.heap.first().map(|&t| (t, self.key[t as usize]))
+    }
+
+    pub fn len(&self) -> usize {
+        self.heap.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.heap.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_update_in_place_and_ties_go_to_the_lower_index() {
+        let mut q = Queue::default();
+        q.set(3, 5.0, 0.0);
+        q.set(1, 5.0, 0.0);
+        q.set(2, 9.0, 0.0);
+        assert_eq!(q.peek(), Some((2, 9.0)));
+        q.set(2, 1.0, 0.0);
+        assert_eq!(q.peek(), Some((1, 5.0)));
+        q.set(1, 0.0, 0.5);
+        assert_eq!(q.peek(), Some((3, 5.0)));
+        assert_eq!(q.len(), 2);
+    }
+
+    #[test]
+    fn matches_a_sorted_reference() {
+        let mut q = Queue::default();
+        let mut keys = vec![f64::NEG_INFINITY; 200];
+        let mut s = 7u64;
+        for step in 0..5000 {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let t = (s >> 40) as usize % 200;
+            let k = ((s >> 20) % 1000) as f64 - 100.0;
+            q.set(t as u32, k, 0.0);
+            keys[t] = if k > 0.0 { k } else { f64::NEG_INFINITY };
+            let best = (0..200).filter(|&i| keys[i] > 0.0).max_by(|&a, &b| keys[a].total_cmp(&keys[b]).then(b.cmp(&a)));
+            assert_eq!(q.peek().map(|(t, _)| t as usize), best, "step {step}");
+        }
+    }
+}

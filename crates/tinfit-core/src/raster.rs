@@ -1,0 +1,215 @@
+//! The heightfield seen by the refinement, and the raster scan of one triangle.
+//!
+//! Sample `z[r * width + c]` is the grid point (x = c, y = r). Vertices sit on samples, so every
+//! triangle has integer corners and the scan decides exactly, with integer edge functions,
+//! which samples it covers; only the interpolated height is floating point.
+
+use crate::error::{Error, Result};
+
+/// A height sample type: the values are compared in `f64`, where both convert exactly.
+pub trait Height: Copy + Send + Sync {
+    fn to_f64(self) -> f64;
+}
+
+impl Height for f32 {
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+}
+
+impl Height for f64 {
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self
+    }
+}
+
+/// A heightfield: `width × height` samples, row-major, with an optional validity mask (nodata
+/// samples are 0). Nodata samples must hold a finite stand-in height (the caller fills them
+/// from the nearest valid sample): vertices placed there take it, errors never count them.
+pub struct Raster<'a, Z: Height> {
+    pub z: &'a [Z],
+    pub valid: Option<&'a [u8]>,
+    pub width: usize,
+    pub height: usize,
+}
+
+impl<'a, Z: Height> Raster<'a, Z> {
+    pub fn new(z: &'a [Z], valid: Option<&'a [u8]>, width: usize, height: usize) -> Result<Self> {
+        if width < 2 || height < 2 {
+            return Err(Error::Raster(format!("expected a raster of at least 2×2 samples, got {height}×{width}")));
+        }
+        if width > (1 << 27) || height > (1 << 27) {
+            return Err(Error::Raster(format!("expected at most 2^27 samples a side, got {height}×{width}")));
+        }
+        if z.len() != width * height || valid.is_some_and(|v| v.len() != z.len()) {
+            return Err(Error::Raster(format!("{} heights for a {height}×{width} raster", z.len())));
+        }
+        if let Some(i) = z.iter().position(|v| !v.to_f64().is_finite()) {
+            return Err(Error::Raster(format!(
+                "sample (row {}, column {}) is not finite: nodata must be masked and filled",
+                i / width,
+                i % width
+            )));
+        }
+        Ok(Raster { z, valid, width, height })
+    }
+
+    #[inline(always)]
+    pub fn at(&self, x: i64, y: i64) -> f64 {
+        self.z[y as usize * self.width + x as usize].to_f64()
+    }
+
+    #[inline(always)]
+    pub fn is_valid(&self, i: usize) -> bool {
+        self.valid.is_none_or(|v| v[i] != 0)
+    }
+}
+
+/// The worst sample of a triangle, as found by [`scan`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Worst {
+    /// Largest |z − TIN| over the covered valid samples that are not corners (−1 if none).
+    pub error: f64,
+    /// Its sample index (r · width + c).
+    pub sample: usize,
+}
+
+impl Worst {
+    pub const NONE: Worst = Worst { error: -1.0, sample: usize::MAX };
+}
+
+/// Visits every sample (closed: edges included) of the CCW triangle `p` whose corners are grid
+/// points, calling `visit(sample index, x, y, interpolated height)`. Rows are cut exactly by
+/// the three integer edge functions; heights are barycentric in `f64`.
+#[inline]
+pub fn for_each_sample<Z: Height>(
+    r: &Raster<Z>,
+    p: [[i64; 2]; 3],
+    mut visit: impl FnMut(usize, i64, i64, f64),
+) {
+    let zc = [r.at(p[0][0], p[0][1]), r.at(p[1][0], p[1][1]), r.at(p[2][0], p[2][1])];
+    // Edge function of the edge opposite corner i: w_i(x, y) = a_i·x + b_i·y + c_i, which is
+    // twice the area of the sub-triangle facing corner i; w_0 + w_1 + w_2 = d.
+    let mut a = [0i64; 3];
+    let mut b = [0i64; 3];
+    let mut c = [0i64; 3];
+    for i in 0..3 {
+        let (s, t) = (p[(i + 1) % 3], p[(i + 2) % 3]);
+        a[i] = s[1] - t[1];
+        b[i] = t[0] - s[0];
+        c[i] = s[0] * t[1] - s[1] * t[0];
+    }
+    let d = a[0] * p[0][0] + b[0] * p[0][1] + c[0];
+    if d <= 0 {
+        return; // degenerate or clockwise: covers nothing
+    }
+    let inv_d = 1.0 / d as f64;
+    let ymin = p.iter().map(|q| q[1]).min().unwrap_or(0);
+    let ymax = p.iter().map(|q| q[1]).max().unwrap_or(-1);
+    let xmin = p.iter().map(|q| q[0]).min().unwrap_or(0);
+    let xmax = p.iter().map(|q| q[0]).max().unwrap_or(-1);
+    for y in ymin..=ymax {
+        // On this row each w_i(x) = a_i·x + k_i must be ≥ 0: an exact interval of x.
+        let (mut lo, mut hi) = (xmin, xmax);
+        for i in 0..3 {
+            let k = b[i] * y + c[i];
+            match a[i].signum() {
+                1 => lo = lo.max(div_ceil(-k, a[i])),
+                -1 => hi = hi.min(div_floor(k, -a[i])),
+                _ => {
+                    if k < 0 {
+                        hi = lo - 1;
+                    }
+                }
+            }
+        }
+        if lo > hi {
+            continue;
+        }
+        let mut w = [a[0] * lo + b[0] * y + c[0], a[1] * lo + b[1] * y + c[1], a[2] * lo + b[2] * y + c[2]];
+        let row = y as usize * r.width;
+        for x in lo..=hi {
+            let v = (w[0] as f64 * zc[0] + w[1] as f64 * zc[1] + w[2] as f64 * zc[2]) * inv_d;
+            visit(row + x as usize, x, y, v);
+            w[0] += a[0];
+            w[1] += a[1];
+            w[2] += a[2];
+        }
+    }
+}
+
+#[inline(always)]
+fn div_floor(n: i64, d: i64) -> i64 {
+    let q = n / d;
+    if (n % d != 0) && ((n < 0) != (d < 0)) {
+        q - 1
+    } else {
+        q
+    }
+}
+
+#[inline(always)]
+fn div_ceil(n: i64, d: i64) -> i64 {
+    -div_floor(-n, d)
+}
+
+/// The worst valid, non-corner sample of triangle `p`. With `skip_border`, samples on the
+/// raster's outer rows and columns are not candidates (tile borders are fixed in advance).
+pub fn scan<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], skip_border: bool) -> Worst {
+    let mut worst = Worst::NONE;
+    let (w1, h1) = (r.width as i64 - 1, r.height as i64 - 1);
+    // Corners and (with skip_border) border samples are never candidates; testing that only
+    // when a sample would become the worst keeps the common path to one compare.
+    let eligible = |x: i64, y: i64| {
+        !p.contains(&[x, y]) && !(skip_border && (x == 0 || y == 0 || x == w1 || y == h1))
+    };
+    match r.valid {
+        None => for_each_sample(r, p, |i, x, y, v| {
+            let e = (r.z[i].to_f64() - v).abs();
+            if e > worst.error && eligible(x, y) {
+                worst = Worst { error: e, sample: i };
+            }
+        }),
+        Some(mask) => for_each_sample(r, p, |i, x, y, v| {
+            let e = (r.z[i].to_f64() - v).abs();
+            if e > worst.error && mask[i] != 0 && eligible(x, y) {
+                worst = Worst { error: e, sample: i };
+            }
+        }),
+    }
+    worst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closed_triangle_covers_its_edges_exactly() {
+        let z = vec![0f32; 25];
+        let r = Raster::new(&z, None, 5, 5).unwrap();
+        let mut seen = Vec::new();
+        for_each_sample(&r, [[0, 0], [4, 0], [0, 4]], |_, x, y, _| seen.push((x, y)));
+        // x + y ≤ 4: 15 samples.
+        assert_eq!(seen.len(), 15);
+        assert!(seen.iter().all(|&(x, y)| x + y <= 4));
+    }
+
+    #[test]
+    fn interpolation_is_exact_on_a_plane() {
+        let z: Vec<f64> = (0..36).map(|i| (i % 6) as f64 * 2.0 + (i / 6) as f64 * 3.0).collect();
+        let r = Raster::new(&z, None, 6, 6).unwrap();
+        let w = scan(&r, [[0, 0], [5, 1], [2, 5]], false);
+        assert!(w.error < 1e-12);
+    }
+
+    #[test]
+    fn rejects_small_and_non_finite_rasters() {
+        let z = vec![0f32; 5];
+        assert!(Raster::new(&z, None, 5, 1).is_err());
+        let z = vec![0f32, f32::NAN, 0.0, 0.0];
+        assert!(Raster::new(&z, None, 2, 2).is_err());
+    }
+}

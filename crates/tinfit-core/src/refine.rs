@@ -1,0 +1,328 @@
+//! Greedy refinement: the TIN of a heightfield whose vertical error is within a tolerance.
+//!
+//! Start from the raster rectangle's four corners (and any given seed vertices); each triangle
+//! keeps its worst sample (a raster scan); a max-priority queue of triangles yields the worst
+//! of all; insert it with TRIBUILD's insertion and Lawson's swaps; rescan only the triangles
+//! the insertion touched; repeat until the worst error is within the tolerance, or a vertex or
+//! triangle budget is spent.
+//!
+//! The guarantee is conservative by construction: a triangle's key is its largest computed
+//! error *plus* a bound on the rounding of that computation, so that the exact error — and
+//! any careful float64 re-evaluation of it — of every valid sample is within `tol` at the end.
+
+use crate::check;
+use crate::error::{Error, Result};
+use crate::insert::{Inserter, Location};
+use crate::mesh::Mesh;
+use crate::predicates::{IntKernel, Kernel};
+use crate::queue::Queue;
+use crate::raster::{for_each_sample, scan, Height, Raster, Worst};
+
+/// Stop rules and options, one struct (keys = the Python keywords = the CLI flags).
+#[derive(Clone, Debug)]
+pub struct Params {
+    pub tol: f64,
+    pub max_vertices: Option<usize>,
+    pub max_triangles: Option<usize>,
+    /// Never insert a sample of the outer rows and columns (tile borders are decided apart).
+    pub lock_border: bool,
+    /// Grid vertices inserted before refinement (e.g. a tile's border vertices).
+    pub seeds: Vec<[u32; 2]>,
+    /// Run the invariant checker at the end.
+    pub strict: bool,
+    /// Live counters for a progress display (read from another thread).
+    pub progress: Option<std::sync::Arc<Progress>>,
+}
+
+/// Live progress of a refinement: vertices so far and the current worst error (as f64 bits).
+#[derive(Debug, Default)]
+pub struct Progress {
+    pub vertices: std::sync::atomic::AtomicU64,
+    pub worst_error_bits: std::sync::atomic::AtomicU64,
+}
+
+impl Progress {
+    pub fn worst_error(&self) -> f64 {
+        f64::from_bits(self.worst_error_bits.load(std::sync::atomic::Ordering::Relaxed))
+    }
+}
+
+impl Params {
+    pub fn new(tol: f64) -> Self {
+        Params {
+            tol,
+            max_vertices: None,
+            max_triangles: None,
+            lock_border: false,
+            seeds: Vec::new(),
+            strict: false,
+            progress: None,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stop {
+    /// Every valid sample is within the tolerance.
+    Tolerance,
+    MaxVertices,
+    MaxTriangles,
+}
+
+impl Stop {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Stop::Tolerance => "tolerance",
+            Stop::MaxVertices => "max_vertices",
+            Stop::MaxTriangles => "max_triangles",
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Report {
+    pub vertices: usize,
+    pub triangles: usize,
+    /// Largest |z − TIN| over the valid samples, in float64.
+    pub max_error: f64,
+    pub rms_error: f64,
+    pub valid_samples: usize,
+    pub stop: Stop,
+    pub swaps: u64,
+}
+
+/// A fitted TIN in grid coordinates: vertex (x = column, y = row) pairs and triangles that are
+/// counter-clockwise in (x, y) — clockwise on a map, where y grows northwards.
+#[derive(Clone, Debug)]
+pub struct Fit {
+    pub points: Vec<[u32; 2]>,
+    pub triangles: Vec<[u32; 3]>,
+    pub report: Report,
+}
+
+/// Upper bound on the rounding of the interpolated height inside a triangle with corner heights
+/// `zc`, compared with samples of magnitude at most `zmax`: a few ulps of the magnitudes that
+/// enter the barycentric sum, doubled so that a second careful evaluation is covered too.
+#[inline]
+fn rounding_margin(zc: [f64; 3], zmax: f64) -> f64 {
+    16.0 * f64::EPSILON * (zc[0].abs() + zc[1].abs() + zc[2].abs() + zmax)
+}
+
+struct Refiner<'r, Z: Height> {
+    raster: &'r Raster<'r, Z>,
+    ins: Inserter<IntKernel>,
+    queue: Queue,
+    worst: Vec<Worst>,
+    stamp: Vec<u32>,
+    zmax: f64,
+    /// Keys at or below the tolerance never leave the queue's floor.
+    tol: f64,
+    lock_border: bool,
+}
+
+impl<'r, Z: Height> Refiner<'r, Z> {
+    fn corners(&self, t: u32) -> [[i64; 2]; 3] {
+        self.ins.mesh.corners(t).map(|v| self.ins.kernel.get(v))
+    }
+
+    /// Rescans triangle `t` (a ghost gets no key) and updates its queue entry.
+    fn rescan(&mut self, t: u32) {
+        let i = t as usize;
+        if i >= self.worst.len() {
+            self.worst.resize(i + 1, Worst::NONE);
+        }
+        if self.ins.mesh.is_ghost(t) {
+            self.worst[i] = Worst::NONE;
+            self.queue.set(t, f64::NEG_INFINITY, self.tol);
+            return;
+        }
+        let p = self.corners(t);
+        let w = scan(self.raster, p, self.lock_border);
+        self.worst[i] = w;
+        let key = if w.sample == usize::MAX {
+            f64::NEG_INFINITY
+        } else {
+            let zc = p.map(|q| self.raster.at(q[0], q[1]));
+            w.error + rounding_margin(zc, self.zmax)
+        };
+        self.queue.set(t, key, self.tol);
+    }
+
+    /// Inserts grid point (x, y), starting TRIFIND at `near`; returns whether it was new.
+    fn insert(&mut self, x: i64, y: i64, near: u32) -> Result<bool> {
+        let p = self.ins.kernel.push(x, y);
+        self.ins.last = near;
+        match self.ins.locate(p)? {
+            Location::Vertex(_) => {
+                self.ins.kernel.pop();
+                Ok(false)
+            }
+            loc => {
+                self.ins.insert_at(p, loc)?;
+                Ok(true)
+            }
+        }
+    }
+
+    /// Rescans every triangle the last insertion created or changed, once each.
+    fn rescan_touched(&mut self, round: u32) {
+        let touched = std::mem::take(&mut self.ins.touched);
+        for &t in &touched {
+            let i = t as usize;
+            if i >= self.stamp.len() {
+                self.stamp.resize(i + 1, u32::MAX);
+            }
+            if self.stamp[i] != round {
+                self.stamp[i] = round;
+                self.rescan(t);
+            }
+        }
+        self.ins.touched = touched;
+    }
+}
+
+/// Fits a TIN to `raster` within `params.tol`.
+pub fn refine<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
+    if !(params.tol.is_finite() && params.tol > 0.0) {
+        return Err(Error::Parameter(format!("tol: expected a positive finite tolerance, got {}", params.tol)));
+    }
+    if params.max_vertices.is_some_and(|v| v < 4) {
+        return Err(Error::Parameter("max_vertices: expected at least 4 (the rectangle's corners)".into()));
+    }
+    if params.max_triangles.is_some_and(|t| t < 2) {
+        return Err(Error::Parameter("max_triangles: expected at least 2".into()));
+    }
+    let (w, h) = (raster.width as i64, raster.height as i64);
+    let valid_samples = (0..raster.z.len()).filter(|&i| raster.is_valid(i)).count();
+    if valid_samples == 0 {
+        return Err(Error::Raster("every sample is nodata".into()));
+    }
+    let zmax = raster.z.iter().map(|v| v.to_f64().abs()).fold(0.0, f64::max);
+
+    let mut kernel = IntKernel::with_capacity(1024);
+    for [x, y] in [[0, 0], [w - 1, 0], [w - 1, h - 1], [0, h - 1]] {
+        kernel.push(x, y);
+    }
+    let mut r = Refiner {
+        raster,
+        ins: Inserter::new(kernel, Mesh::from_quad(0, 1, 2, 3)),
+        queue: Queue::default(),
+        worst: Vec::new(),
+        stamp: Vec::new(),
+        zmax,
+        tol: params.tol,
+        lock_border: params.lock_border,
+    };
+    for &[x, y] in &params.seeds {
+        if x as i64 >= w || y as i64 >= h {
+            return Err(Error::Parameter(format!("seed vertex ({x}, {y}) lies outside the {h}×{w} raster")));
+        }
+        let near = r.ins.last;
+        r.insert(x as i64, y as i64, near)?;
+    }
+    for t in 0..r.ins.mesh.len() as u32 {
+        r.rescan(t);
+    }
+
+    let mut hull = 4 + count_border_seeds(&params.seeds, w, h);
+    let mut round = 0u32;
+    let stop = loop {
+        let Some((t, key)) = r.queue.peek() else { break Stop::Tolerance };
+        if key <= params.tol {
+            break Stop::Tolerance;
+        }
+        let vertices = r.ins.kernel.len();
+        if params.max_vertices.is_some_and(|m| vertices >= m) {
+            break Stop::MaxVertices;
+        }
+        let triangles = 2 * vertices - 2 - hull;
+        if params.max_triangles.is_some_and(|m| triangles + 2 > m) {
+            break Stop::MaxTriangles;
+        }
+        let s = r.worst[t as usize].sample;
+        let (x, y) = ((s % raster.width) as i64, (s / raster.width) as i64);
+        let on_border = x == 0 || y == 0 || x == w - 1 || y == h - 1;
+        if !r.insert(x, y, t)? {
+            return Err(Error::Internal { function: "refine", detail: format!("sample ({x}, {y}) is already a vertex") });
+        }
+        hull += on_border as usize;
+        round = round.wrapping_add(1);
+        r.rescan_touched(round);
+        if let Some(p) = params.progress.as_deref().filter(|_| round % 1024 == 0) {
+            use std::sync::atomic::Ordering::Relaxed;
+            p.vertices.store(r.ins.kernel.len() as u64, Relaxed);
+            p.worst_error_bits.store(key.to_bits(), Relaxed);
+        }
+    };
+
+    if params.strict {
+        check::check(&r.ins.mesh, &r.ins.kernel)?;
+    }
+    Ok(finish(&r, stop, valid_samples))
+}
+
+fn count_border_seeds(seeds: &[[u32; 2]], w: i64, h: i64) -> usize {
+    let mut s: Vec<[u32; 2]> = seeds.to_vec();
+    s.sort_unstable();
+    s.dedup();
+    s.iter()
+        .filter(|&&[x, y]| {
+            let (x, y) = (x as i64, y as i64);
+            let corner = (x == 0 || x == w - 1) && (y == 0 || y == h - 1);
+            !corner && (x == 0 || y == 0 || x == w - 1 || y == h - 1)
+        })
+        .count()
+}
+
+/// Measures the final errors over every valid sample exactly once, drops the triangles that
+/// cover no valid sample (wholly over nodata), and renumbers the vertices that remain.
+fn finish<Z: Height>(r: &Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
+    let raster = r.raster;
+    let m = &r.ins.mesh;
+    let mut seen = vec![false; raster.z.len()];
+    let (mut max_error, mut sum_sq) = (0.0f64, 0.0f64);
+    let mut kept = Vec::new();
+    for t in 0..m.len() as u32 {
+        if m.is_ghost(t) {
+            continue;
+        }
+        let mut any_valid = false;
+        for_each_sample(raster, r.corners(t), |i, _, _, v| {
+            if raster.is_valid(i) {
+                any_valid = true;
+                if !seen[i] {
+                    seen[i] = true;
+                    let e = (raster.z[i].to_f64() - v).abs();
+                    max_error = max_error.max(e);
+                    sum_sq += e * e;
+                }
+            }
+        });
+        if any_valid {
+            kept.push(m.corners(t));
+        }
+    }
+    let mut index = vec![u32::MAX; r.ins.kernel.len()];
+    let mut points = Vec::new();
+    let mut triangles = Vec::with_capacity(kept.len());
+    for t in kept {
+        triangles.push(t.map(|v| {
+            if index[v as usize] == u32::MAX {
+                index[v as usize] = points.len() as u32;
+                let [x, y] = r.ins.kernel.get(v);
+                points.push([x as u32, y as u32]);
+            }
+            index[v as usize]
+        }));
+    }
+    let report = Report {
+        vertices: points.len(),
+        triangles: triangles.len(),
+        max_error,
+        rms_error: (sum_sq / valid_samples as f64).sqrt(),
+        valid_samples,
+        stop,
+        swaps: r.ins.swaps,
+    };
+    Fit { points, triangles, report }
+}

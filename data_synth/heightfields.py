@@ -1,0 +1,144 @@
+"""Seeded synthetic heightfields, the degenerate beside the pretty, and a writer for them.
+
+Every generator returns an (H, W) float32 array, row 0 at the top, deterministic for its
+arguments. ``python -m data_synth NAME SIZE -o dem.exr`` writes one as .exr/.tif/.png/.npy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def fbm(size: int, seed: int = 0, beta: float = 3.0, relief: float = 1000.0, width: int | None = None) -> np.ndarray:
+    """Fractional Brownian surface by spectral synthesis: power ∝ f^−beta, heights 0…relief."""
+    h, w = size, width or size
+    rng = np.random.default_rng(seed)
+    fy = np.fft.fftfreq(h)[:, None]
+    fx = np.fft.rfftfreq(w)[None, :]
+    f = np.hypot(fx, fy)
+    f[0, 0] = 1.0
+    amp = f ** (-beta / 2.0)
+    amp[0, 0] = 0.0
+    phase = rng.uniform(0, 2 * np.pi, amp.shape)
+    spectrum = amp * (rng.standard_normal(amp.shape) + 0j) * np.exp(1j * phase)
+    z = np.fft.irfft2(spectrum, s=(h, w))
+    z = (z - z.min()) / (np.ptp(z) or 1.0) * relief
+    return z.astype(np.float32)
+
+
+def ridged(size: int, seed: int = 0, relief: float = 1000.0) -> np.ndarray:
+    """Ridged surface: sharp crests where an fBm field crosses its median."""
+    base = fbm(size, seed, beta=2.6, relief=2.0).astype(np.float64) - 1.0
+    z = 1.0 - np.abs(base - np.median(base))
+    z = (z - z.min()) / (np.ptp(z) or 1.0)
+    return (z**2 * relief).astype(np.float32)
+
+
+def plane(size: int, seed: int = 0, gx: float = 0.75, gy: float = -0.5, z0: float = 100.0) -> np.ndarray:
+    r, c = np.mgrid[0:size, 0:size]
+    return (z0 + gx * c + gy * r).astype(np.float32)
+
+
+def flat(size: int, seed: int = 0, z0: float = 42.0) -> np.ndarray:
+    return np.full((size, size), z0, dtype=np.float32)
+
+
+def spike(size: int, seed: int = 0, height: float = 500.0) -> np.ndarray:
+    z = np.zeros((size, size), dtype=np.float32)
+    z[size // 3, (2 * size) // 3] = height
+    return z
+
+
+def stairs(size: int, seed: int = 0, steps: int = 7, rise: float = 10.0) -> np.ndarray:
+    """Terraces: vertical cliffs between flat treads, diagonal to the grid."""
+    r, c = np.mgrid[0:size, 0:size]
+    return (np.floor((r + c) * steps / (2 * size)) * rise).astype(np.float32)
+
+
+def strip(size: int, seed: int = 0, vertical: bool = False) -> np.ndarray:
+    """A 2×N strip (N×2 with ``vertical``): the thinnest raster there is."""
+    z = fbm(max(size, 8), seed)[:2, :size]
+    return np.ascontiguousarray(z.T if vertical else z)
+
+
+def nan_holes(size: int, seed: int = 0, holes: int = 6) -> np.ndarray:
+    """fBm with round NaN holes (nodata)."""
+    z = fbm(size, seed)
+    rng = np.random.default_rng(seed + 1)
+    r, c = np.mgrid[0:size, 0:size]
+    for _ in range(holes):
+        cy, cx = rng.uniform(0, size, 2)
+        rad = rng.uniform(size / 30, size / 8)
+        z[(r - cy) ** 2 + (c - cx) ** 2 < rad**2] = np.nan
+    return z
+
+
+def nodata_corners(size: int, seed: int = 0, sentinel: float = -9999.0) -> np.ndarray:
+    """fBm whose four corner regions are nodata, marked with a sentinel (not NaN)."""
+    z = fbm(size, seed)
+    k = max(size // 5, 1)
+    for rs in (slice(0, k), slice(size - k, size)):
+        for cs in (slice(0, k), slice(size - k, size)):
+            z[rs, cs] = sentinel
+    return z
+
+
+def white_noise(size: int, seed: int = 0, relief: float = 10.0) -> np.ndarray:
+    return (np.random.default_rng(seed).random((size, size)) * relief).astype(np.float32)
+
+
+def pyramid(size: int, seed: int = 0, height: float = 300.0) -> np.ndarray:
+    r, c = np.mgrid[0:size, 0:size]
+    m = (size - 1) / 2
+    return (height * (1 - np.maximum(np.abs(r - m), np.abs(c - m)) / m)).astype(np.float32)
+
+
+def cone(size: int, seed: int = 0, height: float = 300.0) -> np.ndarray:
+    r, c = np.mgrid[0:size, 0:size]
+    m = (size - 1) / 2
+    return (height * np.clip(1 - np.hypot(r - m, c - m) / m, 0, None)).astype(np.float32)
+
+
+HEIGHTFIELDS = {
+    "fbm": fbm,
+    "ridged": ridged,
+    "plane": plane,
+    "flat": flat,
+    "spike": spike,
+    "stairs": stairs,
+    "strip": strip,
+    "strip-vertical": lambda size, seed=0: strip(size, seed, vertical=True),
+    "nan-holes": nan_holes,
+    "nodata-corners": nodata_corners,
+    "white-noise": white_noise,
+    "pyramid": pyramid,
+    "cone": cone,
+}
+
+
+def write(z: np.ndarray, path: str, *, tile: int | None = None) -> None:
+    """Writes heights as .npy, .exr (float, channel Z; tiled with ``tile``), .tif (float32) or
+    .png (16-bit: heights must be integers in 0…65535)."""
+    import os
+
+    suffix = os.path.splitext(path)[1].lower()
+    if suffix == ".npy":
+        np.save(path, z)
+        return
+    import OpenImageIO as oiio
+
+    if suffix == ".png":
+        if np.isnan(z).any() or z.min() < 0 or z.max() > 65535 or (np.round(z) != z).any():
+            raise ValueError("16-bit PNG holds integers 0…65535: round or rescale the heights first")
+        data, fmt = z.astype(np.uint16), "uint16"
+    elif suffix in (".exr", ".tif", ".tiff"):
+        data, fmt = z.astype(np.float32), "float"
+    else:
+        raise ValueError(f"{path}: write .npy, .exr, .tif or .png")
+    spec = oiio.ImageSpec(z.shape[1], z.shape[0], 1, fmt)
+    spec.channelnames = ("Z",)
+    if tile:
+        spec.tile_width = spec.tile_height = tile
+    out = oiio.ImageOutput.create(path)
+    if out is None or not out.open(path, spec) or not out.write_image(data[..., None]) or not out.close():
+        raise OSError(f"{path}: {oiio.geterror()}")

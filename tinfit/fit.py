@@ -1,0 +1,236 @@
+"""Terrain fitting: a TIN whose vertical error is guaranteed within a tolerance.
+
+``fit(heights, tol=...)`` normalises the heightfield (dtype, nodata mask, stand-in heights for
+nodata), runs the greedy refinement of the Rust core with the GIL released, and returns a
+``Tin`` in world coordinates (``../DESIGN.md`` section 2):
+
+    X = x0 + c·dx,   Y = y0 − r·dy,   Z = z·z_scale
+
+with, without georeferencing, dx = dy = 1, x0 = 0, y0 = H − 1 (Y grows northwards).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tinfit import _core
+from tinfit.errors import TinfitError
+from tinfit.raster import Raster, Transform
+
+
+@dataclass(frozen=True)
+class Report:
+    """What a fit achieved: counts, errors over all valid samples (float64), why it stopped."""
+
+    vertices: int
+    triangles: int
+    max_error: float
+    rms_error: float
+    stop_reason: str
+    seconds: float
+    tol: float
+    valid_samples: int
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class Tin:
+    """A triangulated irregular network.
+
+    ``vertices`` (N, 3) float64 world coordinates; ``triangles`` (M, 3) uint32,
+    counter-clockwise seen from +Z; ``grid`` (N, 2) the (column, row) sample of each vertex.
+    """
+
+    vertices: np.ndarray
+    triangles: np.ndarray
+    report: Report
+    grid: np.ndarray
+    transform: Transform
+    z_scale: float = 1.0
+    extras: dict = field(default_factory=dict)
+
+    def sample(self, x, y) -> np.ndarray:
+        """Heights of the TIN at world coordinates (x, y) by linear interpolation inside the
+        triangle that contains each point (Section 4.2); NaN outside the TIN."""
+        x = np.asarray(x, dtype=np.float64)
+        y = np.asarray(y, dtype=np.float64)
+        shape = np.broadcast_shapes(x.shape, y.shape)
+        q = np.column_stack([np.broadcast_to(x, shape).ravel(), np.broadcast_to(y, shape).ravel()])
+        xy = np.ascontiguousarray(self.vertices[:, :2])
+        z = np.ascontiguousarray(self.vertices[:, 2])
+        tris = np.ascontiguousarray(self.triangles, dtype=np.uint32)
+        return _core.sample_tin(xy, z, tris, np.ascontiguousarray(q)).reshape(shape)
+
+
+def _as_heights(heights) -> np.ndarray:
+    try:
+        z = np.asarray(heights)
+    except Exception as exc:
+        raise TinfitError(f"heights: expected a 2-D array of numbers ({exc})") from None
+    if z.dtype == object or z.dtype.kind not in "iufb":
+        raise TinfitError(f"heights: expected a 2-D array of numbers, got dtype {z.dtype}")
+    if z.ndim != 2:
+        raise TinfitError(f"heights: expected a 2-D array, got shape {z.shape}")
+    if z.shape[0] < 2 or z.shape[1] < 2:
+        raise TinfitError(f"heights: expected a raster of at least 2×2 samples, got {z.shape[0]}×{z.shape[1]}")
+    # Integers of up to 16 bits are exact in float32 (half the memory); wider ones in float64.
+    if z.dtype.kind in "iub":
+        wide = z.dtype.itemsize > 2
+        z = z.astype(np.float64 if wide else np.float32)
+    elif z.dtype == np.float16:
+        z = z.astype(np.float32)
+    return np.ascontiguousarray(z)
+
+
+def valid_mask(z: np.ndarray, nodata=None) -> np.ndarray:
+    """Valid samples: finite, and not equal to the nodata sentinel."""
+    valid = np.isfinite(z)
+    if nodata is not None and not (isinstance(nodata, float) and math.isnan(nodata)):
+        valid &= z != z.dtype.type(nodata)
+    return valid
+
+
+def fill_nodata(z: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Each nodata sample takes the height of its nearest valid sample (ties broken the same
+    way every run), so vertices over nodata stay within the valid data's range."""
+    from scipy import ndimage
+
+    idx = ndimage.distance_transform_edt(~valid, return_distances=False, return_indices=True)
+    return np.ascontiguousarray(z[tuple(idx)])
+
+
+def _progress_bar(progress, tol: float, stop_event, stream) -> None:
+    """Draws a progress bar on `stream` once the fit has run for a second."""
+    start = time.monotonic()
+    first = None
+    while not stop_event.wait(0.2):
+        if time.monotonic() - start < 1.0:
+            continue
+        vertices, worst = progress.read()
+        if not np.isfinite(worst) or worst <= 0:
+            continue
+        first = first or worst
+        # Progress in log(error): from the first reported worst error down to tol.
+        span = math.log(first / tol) if first > tol else 1.0
+        frac = min(max(math.log(first / worst) / span, 0.0), 1.0) if span > 0 else 1.0
+        bar = "#" * int(30 * frac)
+        stream.write(f"\rfitting [{bar:<30}] {vertices} vertices, max error {worst:.4g} ")
+        stream.flush()
+    if first is not None:
+        stream.write("\r" + " " * 79 + "\r")
+        stream.flush()
+
+
+def fit(
+    heights,
+    *,
+    tol: float,
+    max_vertices: int | None = None,
+    max_triangles: int | None = None,
+    nodata=None,
+    z_scale: float = 1.0,
+    transform=None,
+    strict: bool = False,
+    progress: bool = False,
+) -> Tin:
+    """Fits a TIN to a heightfield so that every valid sample is within ``tol`` of it.
+
+    ``heights``: a 2-D array (row 0 at the top) or a ``tinfit.Raster``. Errors are measured in
+    the units of the heights (before ``z_scale``). NaN samples and samples equal to ``nodata``
+    are nodata: never counted in the error, never the only support of an output triangle.
+    ``transform``: a ``tinfit.Transform`` (x0, y0, dx, dy) or a GDAL-style 6-tuple; a Raster's
+    own georeference is used when not given.
+    """
+    raster_transform = None
+    if isinstance(heights, Raster):
+        raster_transform = heights.transform
+        if nodata is None:
+            nodata = heights.nodata
+        heights = heights.z
+    z = _as_heights(heights)
+    tol = _positive("tol", tol)
+    z_scale = _finite("z_scale", z_scale)
+    for name, v in (("max_vertices", max_vertices), ("max_triangles", max_triangles)):
+        if v is not None and (not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1):
+            raise TinfitError(f"{name}: expected a positive integer, got {v!r}")
+    if max_vertices is not None and max_vertices < 4:
+        raise TinfitError(f"max_vertices: expected at least 4 (the raster's corners), got {max_vertices}")
+    if max_triangles is not None and max_triangles < 2:
+        raise TinfitError(f"max_triangles: expected at least 2, got {max_triangles}")
+    tf = Transform.parse(transform) if transform is not None else raster_transform
+    if tf is None:
+        tf = Transform.default(z.shape[0])
+
+    valid = valid_mask(z, nodata)
+    n_valid = int(valid.sum())
+    if n_valid == 0:
+        raise TinfitError("heights: every sample is nodata")
+    mask = None
+    if n_valid < valid.size:
+        z = fill_nodata(z, valid)
+        mask = np.ascontiguousarray(valid, dtype=np.uint8)
+
+    t0 = time.perf_counter()
+    out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress)
+    seconds = time.perf_counter() - t0
+
+    grid = out["points"].astype(np.int64)
+    zv = z[grid[:, 1], grid[:, 0]].astype(np.float64)
+    vertices = np.column_stack(
+        [tf.x0 + grid[:, 0] * tf.dx, tf.y0 - grid[:, 1] * tf.dy, zv * z_scale]
+    )
+    # The core's triangles are CCW in (column, row); rows grow southwards, so swap two corners.
+    triangles = np.ascontiguousarray(out["triangles"][:, [0, 2, 1]], dtype=np.uint32)
+    r = out["report"]
+    report = Report(
+        vertices=r["vertices"],
+        triangles=r["triangles"],
+        max_error=r["max_error"],
+        rms_error=r["rms_error"],
+        stop_reason=r["stop_reason"],
+        seconds=seconds,
+        tol=tol,
+        valid_samples=r["valid_samples"],
+    )
+    return Tin(vertices=vertices, triangles=triangles, report=report, grid=grid, transform=tf, z_scale=z_scale)
+
+
+def _run(z, mask, tol, max_vertices, max_triangles, strict, progress):
+    kw = dict(tol=tol, valid=mask, max_vertices=max_vertices, max_triangles=max_triangles, strict=strict)
+    if not progress:
+        return _core.refine_grid(z, **kw)
+    import sys
+    import threading
+
+    handle = _core.FitProgress()
+    done = threading.Event()
+    bar = threading.Thread(target=_progress_bar, args=(handle, tol, done, sys.stderr), daemon=True)
+    bar.start()
+    try:
+        return _core.refine_grid(z, progress=handle, **kw)
+    finally:
+        done.set()
+        bar.join()
+
+
+def _finite(name: str, v) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise TinfitError(f"{name}: expected a number, got {v!r}") from None
+    if not math.isfinite(f):
+        raise TinfitError(f"{name}: expected a finite number, got {v!r}")
+    return f
+
+
+def _positive(name: str, v) -> float:
+    f = _finite(name, v) if not (isinstance(v, float) and math.isnan(v)) else math.nan
+    if not (f > 0):
+        raise TinfitError(f"{name}: expected a positive number, got {v!r}")
+    return f
