@@ -285,7 +285,13 @@ def geotiff_tags(path):
         import tifffile
     except ImportError:
         raise TinfitError("reading GeoTIFF tags needs tifffile: pip install tifffile") from None
+    import logging
+
+    # tifffile logs damage to stderr as well as raising: one line from us is enough.
+    logging.getLogger("tifffile").setLevel(logging.CRITICAL)
     with tifffile.TiffFile(path) as tif:
+        if len(tif.pages) == 0:
+            raise TinfitError(f"{path}: cannot read (a TIFF without any readable image)")
         tags = tif.pages[0].tags
         get = lambda name: tags[name].value if name in tags else None  # noqa: E731
         scale, tie, matrix = get("ModelPixelScaleTag"), get("ModelTiepointTag"), get("ModelTransformationTag")

@@ -1,0 +1,166 @@
+"""Terrain fitting: the error guarantee by the independent oracle, on synthetic and real DEMs."""
+
+import os
+
+import numpy as np
+import pytest
+
+import tinfit
+from data_synth import heightfields as hf
+from error_oracle import errors, max_error, triangles_are_ccw
+
+
+def sample_dem(name):
+    import matplotlib
+
+    path = os.path.join(os.path.dirname(matplotlib.__file__), "mpl-data", "sample_data", name)
+    with np.load(path) as d:
+        return d["elevation"] if "elevation" in d else d["topo"]
+
+
+FIXTURES = {
+    "fbm": lambda: hf.fbm(129, seed=1),
+    "ridged": lambda: hf.ridged(129, seed=2),
+    "plane": lambda: hf.plane(65),
+    "flat": lambda: hf.flat(65),
+    "spike": lambda: hf.spike(65),
+    "stairs": lambda: hf.stairs(97),
+    "strip": lambda: hf.strip(200),
+    "strip-vertical": lambda: hf.strip(200, vertical=True),
+    "nan-holes": lambda: hf.nan_holes(129, seed=3),
+    "white-noise": lambda: hf.white_noise(64, seed=4),
+}
+
+
+@pytest.mark.parametrize("name", sorted(FIXTURES))
+@pytest.mark.parametrize("frac", [0.001, 0.01, 0.05])
+def test_error_within_tolerance(name, frac):
+    z = FIXTURES[name]()
+    valid = np.isfinite(z)
+    tol = max(frac * float(np.nanmax(z) - np.nanmin(z)), 1e-3)
+    tin = tinfit.fit(z, tol=tol, strict=True)
+    worst = max_error(tin, z, valid)
+    assert worst <= tol
+    assert tin.report.stop_reason == "tolerance"
+    assert abs(tin.report.max_error - worst) <= 1e-9 * max(1.0, worst)
+    assert triangles_are_ccw(tin)
+    assert tin.report.triangles == len(tin.triangles)
+
+
+@pytest.mark.parametrize("name,tols", [("jacksboro_fault_dem.npz", [0.5, 2.0, 10.0]), ("topobathy.npz", [1.0, 5.0, 50.0])])
+def test_real_dems(name, tols):
+    z = sample_dem(name)
+    for tol in tols:
+        tin = tinfit.fit(z, tol=tol)
+        assert max_error(tin, z) <= tol
+        assert len(tin.vertices) < z.size
+
+
+def test_flat_stops_at_two_triangles_and_plane_at_its_corners():
+    tin = tinfit.fit(hf.flat(100), tol=0.01)
+    assert len(tin.triangles) == 2 and len(tin.vertices) == 4
+    tin = tinfit.fit(hf.plane(100), tol=1e-9)
+    assert len(tin.vertices) == 4
+
+
+def test_tiny_tolerance_reproduces_every_sample():
+    z = hf.white_noise(20, seed=9)
+    tin = tinfit.fit(z, tol=1e-12)
+    assert len(tin.vertices) == z.size
+    assert max_error(tin, z) == 0.0
+
+
+def test_nodata_sentinel_and_nan():
+    z = hf.nodata_corners(101, seed=5)
+    valid = z != -9999.0
+    tin = tinfit.fit(z, tol=2.0, nodata=-9999.0)
+    assert max_error(tin, z, valid) <= 2.0
+    lo, hi = z[valid].min(), z[valid].max()
+    assert tin.vertices[:, 2].min() >= lo and tin.vertices[:, 2].max() <= hi
+    # No triangle lies wholly over nodata: each covers at least one valid sample.
+    has_valid = np.zeros(len(tin.triangles), bool)
+    errors(tin, z, valid, per_triangle=has_valid)
+    assert has_valid.all()
+    holes = hf.nan_holes(101, seed=6)
+    tin = tinfit.fit(holes, tol=1.0)
+    assert max_error(tin, holes, np.isfinite(holes)) <= 1.0
+    assert np.isfinite(tin.vertices).all()
+
+
+def test_all_nodata_is_an_error():
+    with pytest.raises(tinfit.TinfitError, match="every sample is nodata"):
+        tinfit.fit(np.full((10, 10), np.nan), tol=1.0)
+    with pytest.raises(tinfit.TinfitError, match="every sample is nodata"):
+        tinfit.fit(np.full((10, 10), -5.0), tol=1.0, nodata=-5)
+
+
+def test_budgets_stop_the_refinement():
+    z = hf.fbm(129, seed=7)
+    tin = tinfit.fit(z, tol=0.01, max_vertices=500)
+    assert tin.report.stop_reason == "max_vertices" and len(tin.vertices) == 500
+    tin = tinfit.fit(z, tol=0.01, max_triangles=801)
+    assert tin.report.stop_reason == "max_triangles" and len(tin.triangles) <= 801
+
+
+def test_world_coordinates_and_z_scale():
+    z = hf.fbm(33, seed=8)
+    tin = tinfit.fit(z, tol=5.0, transform=(1000.0, 2000.0, 30.0, 20.0), z_scale=2.0)
+    assert tin.vertices[:, 0].min() == 1000.0 and tin.vertices[:, 0].max() == 1000.0 + 32 * 30
+    assert tin.vertices[:, 1].max() == 2000.0 and tin.vertices[:, 1].min() == 2000.0 - 32 * 20
+    assert max_error(tin, z) <= 5.0
+    assert triangles_are_ccw(tin)
+    d = tinfit.fit(z, tol=5.0)
+    assert d.vertices[:, 1].max() == 32.0  # without georeference, y0 = H − 1
+
+
+def test_sample_interpolates_the_tin():
+    z = hf.fbm(65, seed=10)
+    tin = tinfit.fit(z, tol=3.0)
+    r, c = np.mgrid[0:65, 0:65]
+    s = tin.sample(c.ravel().astype(float), (64 - r).ravel().astype(float)).reshape(65, 65)
+    assert np.nanmax(np.abs(s - z)) <= 3.0
+    assert np.isnan(tin.sample(-1.0, 5.0))
+
+
+def test_deterministic():
+    z = hf.fbm(129, seed=11)
+    a, b = tinfit.fit(z, tol=1.0), tinfit.fit(z, tol=1.0)
+    np.testing.assert_array_equal(a.vertices, b.vertices)
+    np.testing.assert_array_equal(a.triangles, b.triangles)
+
+
+@pytest.mark.parametrize(
+    "kw,message",
+    [
+        ({"tol": 0}, "tol: expected a positive number"),
+        ({"tol": -1}, "tol: expected a positive number"),
+        ({"tol": float("nan")}, "tol: expected a positive number"),
+        ({"tol": "x"}, "tol: expected a number"),
+        ({"tol": 1, "max_vertices": 3}, "max_vertices: expected at least 4"),
+        ({"tol": 1, "max_triangles": 1}, "max_triangles: expected at least 2"),
+        ({"tol": 1, "transform": (0, 0, -1, 1)}, "transform"),
+    ],
+)
+def test_bad_options(kw, message):
+    with pytest.raises(tinfit.TinfitError, match=message):
+        tinfit.fit(hf.fbm(16), **kw)
+
+
+@pytest.mark.parametrize(
+    "z,message",
+    [
+        (np.zeros((1, 10)), "at least 2×2 samples, got 1×10"),
+        (np.zeros(10), "2-D array"),
+        (np.array([["a", "b"], ["c", "d"]]), "dtype"),
+    ],
+)
+def test_bad_heights(z, message):
+    with pytest.raises(tinfit.TinfitError, match=message):
+        tinfit.fit(z, tol=1.0)
+
+
+def test_integer_inputs_keep_their_values():
+    z = sample_dem("jacksboro_fault_dem.npz")
+    assert z.dtype == np.int16
+    tin = tinfit.fit(z, tol=2.0)
+    assert max_error(tin, z) <= 2.0
