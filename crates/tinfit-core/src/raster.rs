@@ -106,12 +106,32 @@ pub fn for_each_sample<Z: Height>(
         return; // degenerate or clockwise: covers nothing
     }
     let inv_d = 1.0 / d as f64;
-    let ymin = p.iter().map(|q| q[1]).min().unwrap_or(0);
-    let ymax = p.iter().map(|q| q[1]).max().unwrap_or(-1);
-    let xmin = p.iter().map(|q| q[0]).min().unwrap_or(0);
-    let xmax = p.iter().map(|q| q[0]).max().unwrap_or(-1);
+    let (xmin, xmax) = (p[0][0].min(p[1][0]).min(p[2][0]), p[0][0].max(p[1][0]).max(p[2][0]));
+    let (ymin, ymax) = (p[0][1].min(p[1][1]).min(p[2][1]), p[0][1].max(p[1][1]).max(p[2][1]));
+    // The weights are integers below 2^53, so stepping them in f64 is exact.
+    let step = [a[0] as f64, a[1] as f64, a[2] as f64];
+    let narrow = xmax - xmin < NARROW;
     for y in ymin..=ymax {
-        // On this row each w_i(x) = a_i·x + k_i must be ≥ 0: an exact interval of x.
+        let row = y as usize * r.width;
+        if narrow {
+            // A small triangle: test each sample of the bounding-box row (no divisions).
+            let mut w = [
+                (a[0] * xmin + b[0] * y + c[0]) as f64,
+                (a[1] * xmin + b[1] * y + c[1]) as f64,
+                (a[2] * xmin + b[2] * y + c[2]) as f64,
+            ];
+            for x in xmin..=xmax {
+                if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
+                    let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
+                    visit(row + x as usize, x, y, v);
+                }
+                w[0] += step[0];
+                w[1] += step[1];
+                w[2] += step[2];
+            }
+            continue;
+        }
+        // A wide one: on this row each w_i(x) = a_i·x + k_i ≥ 0 is an exact interval of x.
         let (mut lo, mut hi) = (xmin, xmax);
         for i in 0..3 {
             let k = b[i] * y + c[i];
@@ -128,17 +148,23 @@ pub fn for_each_sample<Z: Height>(
         if lo > hi {
             continue;
         }
-        let mut w = [a[0] * lo + b[0] * y + c[0], a[1] * lo + b[1] * y + c[1], a[2] * lo + b[2] * y + c[2]];
-        let row = y as usize * r.width;
+        let mut w = [
+            (a[0] * lo + b[0] * y + c[0]) as f64,
+            (a[1] * lo + b[1] * y + c[1]) as f64,
+            (a[2] * lo + b[2] * y + c[2]) as f64,
+        ];
         for x in lo..=hi {
-            let v = (w[0] as f64 * zc[0] + w[1] as f64 * zc[1] + w[2] as f64 * zc[2]) * inv_d;
+            let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
             visit(row + x as usize, x, y, v);
-            w[0] += a[0];
-            w[1] += a[1];
-            w[2] += a[2];
+            w[0] += step[0];
+            w[1] += step[1];
+            w[2] += step[2];
         }
     }
 }
+
+/// Bounding boxes narrower than this are scanned sample by sample; wider ones by exact spans.
+const NARROW: i64 = 24;
 
 #[inline(always)]
 fn div_floor(n: i64, d: i64) -> i64 {

@@ -122,7 +122,9 @@ struct Refiner<'r, Z: Height> {
 
 impl<'r, Z: Height> Refiner<'r, Z> {
     fn corners(&self, t: u32) -> [[i64; 2]; 3] {
-        self.ins.mesh.corners(t).map(|v| self.ins.kernel.get(v))
+        let [a, b, c] = self.ins.mesh.corners(t);
+        let k = &self.ins.kernel;
+        [k.get(a), k.get(b), k.get(c)]
     }
 
     /// Rescans triangle `t` (a ghost gets no key) and updates its queue entry.
@@ -142,7 +144,7 @@ impl<'r, Z: Height> Refiner<'r, Z> {
         let key = if w.sample == usize::MAX {
             f64::NEG_INFINITY
         } else {
-            let zc = p.map(|q| self.raster.at(q[0], q[1]));
+            let zc = [self.raster.at(p[0][0], p[0][1]), self.raster.at(p[1][0], p[1][1]), self.raster.at(p[2][0], p[2][1])];
             w.error + rounding_margin(zc, self.zmax)
         };
         self.queue.set(t, key, self.tol);
