@@ -75,6 +75,14 @@ class Raster:
     def shape(self) -> tuple[int, int]:
         return self.z.shape
 
+    @property
+    def valid(self) -> np.ndarray:
+        """The mask of valid samples: finite and not the nodata sentinel."""
+        v = np.isfinite(self.z) if self.z.dtype.kind == "f" else np.ones(self.z.shape, bool)
+        if self.nodata is not None and not math.isnan(self.nodata):
+            v &= self.z != self.z.dtype.type(self.nodata)
+        return v
+
 
 def _magic(path: str) -> str | None:
     with open(path, "rb") as f:
