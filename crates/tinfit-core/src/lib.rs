@@ -14,6 +14,7 @@ pub mod api;
 pub mod check;
 pub mod divide_conquer;
 pub mod error;
+pub mod exact;
 pub mod insert;
 pub mod mesh;
 pub mod predicates;

@@ -40,15 +40,17 @@ impl<'a, Z: Height> Raster<'a, Z> {
         if width < 2 || height < 2 {
             return Err(Error::Raster(format!("expected a raster of at least 2×2 samples, got {height}×{width}")));
         }
-        if width > (1 << 27) || height > (1 << 27) {
-            return Err(Error::Raster(format!("expected at most 2^27 samples a side, got {height}×{width}")));
+        // Twice a triangle's area must stay below 2^53 (exact weights in f64).
+        if width > (1 << 26) || height > (1 << 26) {
+            return Err(Error::Raster(format!("expected at most 2^26 samples a side, got {height}×{width}")));
         }
         if z.len() != width * height || valid.is_some_and(|v| v.len() != z.len()) {
             return Err(Error::Raster(format!("{} heights for a {height}×{width} raster", z.len())));
         }
-        if let Some(i) = z.iter().position(|v| !v.to_f64().is_finite()) {
+        // Beyond 2^500 the exact products of the tolerance test could overflow.
+        if let Some(i) = z.iter().position(|v| !(v.to_f64().abs() < 3.2e150)) {
             return Err(Error::Raster(format!(
-                "sample (row {}, column {}) is not finite: nodata must be masked and filled",
+                "sample (row {}, column {}) is not a finite height of plausible size: nodata must be masked and filled",
                 i / width,
                 i % width
             )));
@@ -205,6 +207,38 @@ pub fn scan<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], skip_border: bool) -> Wo
             }
         }),
     }
+    worst
+}
+
+/// Exact barycentric weights (twice the sub-triangle areas) of grid point (x, y) in the CCW
+/// triangle `p`, and their sum d.
+fn weights(p: [[i64; 2]; 3], x: i64, y: i64) -> ([f64; 3], f64) {
+    let orient = |s: [i64; 2], t: [i64; 2]| (t[0] - s[0]) * (y - s[1]) - (t[1] - s[1]) * (x - s[0]);
+    let w = [orient(p[1], p[2]), orient(p[2], p[0]), orient(p[0], p[1])];
+    ([w[0] as f64, w[1] as f64, w[2] as f64], (w[0] + w[1] + w[2]) as f64)
+}
+
+/// The worst sample of triangle `p` that fails the tolerance *exactly*: its computed error
+/// exceeds `tol`, or its exact error does. Only samples whose computed error exceeds
+/// `threshold` (below which no rounding can matter) are examined; `Worst::NONE` if all pass.
+pub fn exact_worst<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], skip_border: bool, tol: f64, threshold: f64) -> Worst {
+    let mut worst = Worst::NONE;
+    let (w1, h1) = (r.width as i64 - 1, r.height as i64 - 1);
+    let zc = [r.at(p[0][0], p[0][1]), r.at(p[1][0], p[1][1]), r.at(p[2][0], p[2][1])];
+    for_each_sample(r, p, |i, x, y, v| {
+        if !r.is_valid(i) || p.contains(&[x, y]) || (skip_border && (x == 0 || y == 0 || x == w1 || y == h1)) {
+            return;
+        }
+        let z = r.z[i].to_f64();
+        let e = (z - v).abs();
+        if e <= threshold || e <= worst.error {
+            return;
+        }
+        let (w, d) = weights(p, x, y);
+        if e > tol || !crate::exact::within(z, w, zc, d, tol) {
+            worst = Worst { error: e, sample: i };
+        }
+    });
     worst
 }
 

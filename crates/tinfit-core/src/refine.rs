@@ -6,9 +6,10 @@
 //! the insertion touched; repeat until the worst error is within the tolerance, or a vertex or
 //! triangle budget is spent.
 //!
-//! The guarantee is conservative by construction: a triangle's key is its largest computed
-//! error *plus* a bound on the rounding of that computation, so that the exact error — and
-//! any careful float64 re-evaluation of it — of every valid sample is within `tol` at the end.
+//! The guarantee is decided without rounding doubts: a sample passes when its computed float64
+//! error is within `tol` *and* its exact error is. The exact test (see [`crate::exact`]) runs
+//! only for samples whose computed error lies within a rounding bound of `tol`; the others are
+//! decided by the float64 value alone.
 
 use crate::check;
 use crate::error::{Error, Result};
@@ -16,7 +17,7 @@ use crate::insert::{Inserter, Location};
 use crate::mesh::Mesh;
 use crate::predicates::{IntKernel, Kernel};
 use crate::queue::Queue;
-use crate::raster::{for_each_sample, scan, Height, Raster, Worst};
+use crate::raster::{exact_worst, for_each_sample, scan, Height, Raster, Worst};
 
 /// Stop rules and options, one struct (keys = the Python keywords = the CLI flags).
 #[derive(Clone, Debug)]
@@ -100,9 +101,9 @@ pub struct Fit {
     pub report: Report,
 }
 
-/// Upper bound on the rounding of the interpolated height inside a triangle with corner heights
-/// `zc`, compared with samples of magnitude at most `zmax`: a few ulps of the magnitudes that
-/// enter the barycentric sum, doubled so that a second careful evaluation is covered too.
+/// Upper bound (generous) on the rounding of the computed error of a sample inside a triangle
+/// with corner heights `zc`, for samples of magnitude at most `zmax`: a few ulps of the
+/// magnitudes that enter the barycentric sum.
 #[inline]
 fn rounding_margin(zc: [f64; 3], zmax: f64) -> f64 {
     16.0 * f64::EPSILON * (zc[0].abs() + zc[1].abs() + zc[2].abs() + zmax)
@@ -139,13 +140,20 @@ impl<'r, Z: Height> Refiner<'r, Z> {
             return;
         }
         let p = self.corners(t);
-        let w = scan(self.raster, p, self.lock_border);
+        let mut w = scan(self.raster, p, self.lock_border);
+        let zc = [self.raster.at(p[0][0], p[0][1]), self.raster.at(p[1][0], p[1][1]), self.raster.at(p[2][0], p[2][1])];
+        let margin = rounding_margin(zc, self.zmax);
+        // Within `margin` of the tolerance, rounding could decide: settle those samples exactly,
+        // so that neither an exact tie (common with integer heights) is refined needlessly nor
+        // a rounding-hidden overshoot is left in.
+        if w.sample != usize::MAX && w.error <= self.tol && w.error > self.tol - margin {
+            w = exact_worst(self.raster, p, self.lock_border, self.tol, self.tol - margin);
+        }
         self.worst[i] = w;
-        let key = if w.sample == usize::MAX {
+        let key = if w.sample == usize::MAX || w.error + margin <= self.tol && w.error <= self.tol {
             f64::NEG_INFINITY
         } else {
-            let zc = [self.raster.at(p[0][0], p[0][1]), self.raster.at(p[1][0], p[1][1]), self.raster.at(p[2][0], p[2][1])];
-            w.error + rounding_margin(zc, self.zmax)
+            w.error.max(self.tol.next_up())
         };
         self.queue.set(t, key, self.tol);
     }

@@ -1,0 +1,79 @@
+//! Exact sign of a short sum of products of `f64`s, by Shewchuk's error-free transformations.
+//!
+//! The refinement needs it for one question only, in the rare cases where rounding could
+//! decide it: is |z − (w₀z₀ + w₁z₁ + w₂z₂)/d| ≤ tol, exactly? Multiplied out by d > 0 that is
+//! the sign of two sums of products, each product split exactly into two doubles (FMA).
+
+/// a + b = s + e exactly.
+#[inline(always)]
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bv = s - a;
+    let av = s - bv;
+    (s, (a - av) + (b - bv))
+}
+
+/// a · b = p + e exactly (barring overflow and underflow).
+#[inline(always)]
+fn two_product(a: f64, b: f64) -> (f64, f64) {
+    let p = a * b;
+    (p, a.mul_add(b, -p))
+}
+
+/// Adds `b` to the expansion `e` (nonoverlapping components, increasing magnitude), in place.
+fn grow(e: &mut Vec<f64>, b: f64) {
+    let mut q = b;
+    let mut out = Vec::with_capacity(e.len() + 1);
+    for &c in e.iter() {
+        let (s, err) = two_sum(q, c);
+        if err != 0.0 {
+            out.push(err);
+        }
+        q = s;
+    }
+    if q != 0.0 {
+        out.push(q);
+    }
+    *e = out;
+}
+
+/// The exact sign of Σ aᵢ·bᵢ.
+pub fn sign_of_dot(terms: &[(f64, f64)]) -> i32 {
+    let mut e: Vec<f64> = Vec::with_capacity(2 * terms.len());
+    for &(a, b) in terms {
+        let (p, err) = two_product(a, b);
+        grow(&mut e, err);
+        grow(&mut e, p);
+    }
+    match e.last() {
+        Some(&v) if v > 0.0 => 1,
+        Some(&v) if v < 0.0 => -1,
+        _ => 0,
+    }
+}
+
+/// Whether |z − (w₀z₀ + w₁z₁ + w₂z₂)/d| ≤ tol exactly, for integer weights (as exact doubles,
+/// below 2^53) with d = w₀ + w₁ + w₂ > 0.
+pub fn within(z: f64, w: [f64; 3], zc: [f64; 3], d: f64, tol: f64) -> bool {
+    // z·d − Σ wᵢzᵢ − tol·d ≤ 0   and   Σ wᵢzᵢ − z·d − tol·d ≤ 0
+    let over = [(z, d), (-w[0], zc[0]), (-w[1], zc[1]), (-w[2], zc[2]), (-tol, d)];
+    let under = [(-z, d), (w[0], zc[0]), (w[1], zc[1]), (w[2], zc[2]), (-tol, d)];
+    sign_of_dot(&over) <= 0 && sign_of_dot(&under) <= 0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decides_what_rounding_cannot() {
+        // 0.1 + 0.2 vs 0.3: rounding says 0.30000000000000004 > 0.3; exactly, the doubles
+        // nearest to 0.1 and 0.2 sum to more than the double nearest to 0.3.
+        assert_eq!(sign_of_dot(&[(0.1, 1.0), (0.2, 1.0), (-0.3, 1.0)]), 1);
+        assert_eq!(sign_of_dot(&[(3.0, 7.0), (-21.0, 1.0)]), 0);
+        // A tie: the sample is exactly tol away.
+        assert!(within(12.0, [1.0, 1.0, 2.0], [10.0, 10.0, 10.0], 4.0, 2.0));
+        assert!(!within(12.0, [1.0, 1.0, 2.0], [10.0, 10.0, 10.0], 4.0, 1.9999999999999998));
+        assert!(within(8.0, [1.0, 1.0, 2.0], [10.0, 10.0, 10.0], 4.0, 2.0));
+    }
+}
