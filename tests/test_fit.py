@@ -164,3 +164,18 @@ def test_integer_inputs_keep_their_values():
     assert z.dtype == np.int16
     tin = tinfit.fit(z, tol=2.0)
     assert max_error(tin, z) <= 2.0
+
+
+def test_exact_ties_are_within_tolerance_and_not_refined():
+    """Regression: a blanket rounding margin refined every sample exactly tol away, which
+    integer DEMs are full of (jacksboro at 2 m: 8 % more vertices than pydelatin)."""
+    z = np.zeros((5, 5), dtype=np.int16)
+    z[2, 2] = 2
+    assert len(tinfit.fit(z, tol=2.0).vertices) == 4
+    assert len(tinfit.fit(z, tol=np.nextafter(2.0, 0)).vertices) == 5
+    x = np.arange(7.0)
+    tilted = np.add.outer(x * 0.1, x * 0.7)  # 0.1 and 0.7 are inexact: rounding everywhere
+    tilted[3, 3] += 0.3
+    for tol in (0.3, np.nextafter(0.3, 0), np.nextafter(0.3, 1)):
+        tin = tinfit.fit(tilted, tol=tol)
+        assert max_error(tin, tilted) <= tol
