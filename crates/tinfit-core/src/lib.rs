@@ -11,6 +11,7 @@
 //! No pyo3 here: the crate builds and tests without Python (`cargo test -p tinfit-core`).
 
 pub mod api;
+pub mod border;
 pub mod check;
 pub mod divide_conquer;
 pub mod error;

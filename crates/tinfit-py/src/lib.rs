@@ -181,6 +181,27 @@ fn sample_tin<'py>(
     Ok(out.into_pyarray(py))
 }
 
+/// Indices of the samples of a 1-D border profile to keep as vertices (both ends always), so
+/// that every valid sample is within `tol` of the polyline through them.
+#[pyfunction]
+fn simplify_profile<'py>(
+    py: Python<'py>,
+    z: PyReadonlyArray1<'py, f64>,
+    valid: PyReadonlyArray1<'py, u8>,
+    tol: f64,
+) -> PyResult<Bound<'py, numpy::PyArray1<i64>>> {
+    let z = z.as_array().to_vec();
+    let valid: Vec<bool> = valid.as_array().iter().map(|&v| v != 0).collect();
+    if valid.len() != z.len() {
+        return Err(TinfitError::new_err("simplify_profile: z and valid differ in length"));
+    }
+    if !(tol.is_finite() && tol > 0.0) {
+        return Err(TinfitError::new_err(format!("tol: expected a positive finite tolerance, got {tol}")));
+    }
+    let keep = py.detach(move || tinfit_core::border::simplify(&z, &valid, tol));
+    Ok(keep.into_iter().map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py))
+}
+
 /// "release" or "debug": a debug extension is many times slower.
 #[pyfunction]
 fn build_profile() -> &'static str {
@@ -199,6 +220,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(build_profile, m)?)?;
     m.add_function(wrap_pyfunction!(refine_grid, m)?)?;
     m.add_function(wrap_pyfunction!(sample_tin, m)?)?;
+    m.add_function(wrap_pyfunction!(simplify_profile, m)?)?;
     m.add_class::<FitProgress>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
