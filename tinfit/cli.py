@@ -177,10 +177,120 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--quiet", action="store_true")
     d.add_argument("--debug", action="store_true", help="show Python tracebacks")
     d.set_defaults(run=_cmd_delaunay)
+    t = sub.add_parser("tiles", help="cut a raster into watertight, independently fitted tiles")
+    t.add_argument("input", help="heightfield file")
+    t.add_argument("--tile-size", dest="tile_size", type=int, required=True, help="samples per tile side (tiles share a row/column)")
+    _add_batch_options(t)
+    t.set_defaults(run=_cmd_tiles)
+    b = sub.add_parser("batch", help="fit many DEMs (or a TOML job file) with matching shared borders")
+    b.add_argument("inputs", nargs="+", help="heightfield files, or one job.toml")
+    _add_batch_options(b)
+    b.set_defaults(run=_cmd_batch)
     return p
 
 
-SUBCOMMANDS = ("delaunay",)
+SUBCOMMANDS = ("delaunay", "tiles", "batch")
+
+
+def _tile_progress(quiet: bool):
+    if quiet or not sys.stderr.isatty():
+        return None
+
+    def show(done: int, total: int) -> None:
+        bar = "#" * int(30 * done / max(total, 1))
+        sys.stderr.write(f"\rtiles [{bar:<30}] {done}/{total}")
+        if done == total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return show
+
+
+def _run_batch(args, tasks, options) -> int:
+    from tinfit.executors import make_executor
+    from tinfit.tiling import prepare_outdir, run_tasks
+
+    prepare_outdir(args.output)
+    executor = make_executor(args.workers, args.scheduler)
+    entries = run_tasks(tasks, options, args.output, executor, _tile_progress(args.quiet))
+    failed = [e for e in entries if e.get("status") != "ok"]
+    for e in failed:
+        print(f"tinfit: {e['file']}: {e.get('error')}", file=sys.stderr)
+    if not args.quiet:
+        ok = [e for e in entries if e.get("status") == "ok"]
+        worst = max((e["max_error"] for e in ok), default=float("nan"))
+        print(
+            f"{args.output}: {len(ok)} of {len(entries)} done, {sum(e['vertices'] for e in ok)} vertices, "
+            f"max error {worst:.6g}; manifest.json lists them",
+            file=sys.stderr,
+        )
+    return USAGE_ERROR if failed else 0
+
+
+def _cmd_tiles(args) -> int:
+    from tinfit.tiling import tile_tasks
+
+    tol = _check_tol(args.tol)
+    tasks, options = tile_tasks(args.input, args.output, tol, args.tile_size, args.format, channel=args.channel, nodata=args.nodata, z_scale=args.z_scale)
+    return _run_batch(args, tasks, options)
+
+
+def _cmd_batch(args) -> int:
+    from tinfit.tiling import batch_tasks
+
+    inputs, tol = list(args.inputs), args.tol
+    if len(inputs) == 1 and inputs[0].endswith(".toml"):
+        job = _load_job(inputs[0])
+        inputs, tol = job["inputs"], job.get("tol", tol)
+    tol = _check_tol(tol)
+    tasks, options = batch_tasks(inputs, args.output, tol, args.format, channel=args.channel, nodata=args.nodata, z_scale=args.z_scale)
+    return _run_batch(args, tasks, options)
+
+
+def _load_job(path: str) -> dict:
+    """A batch job file: inputs = [...] (relative to the file), tol = T."""
+    import tomllib
+
+    from tinfit.errors import TinfitError
+
+    try:
+        with open(path, "rb") as f:
+            job = tomllib.load(f)
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise TinfitError(f"{path}: cannot read job file ({' '.join(str(exc).split())})") from None
+    unknown = set(job) - {"inputs", "tol"}
+    if unknown:
+        raise TinfitError(f"{path}: unknown job key {sorted(unknown)[0]!r} (known: inputs, tol)")
+    if not isinstance(job.get("inputs"), list) or not job["inputs"]:
+        raise TinfitError(f"{path}: expected inputs = [list of files]")
+    base = os.path.dirname(os.path.abspath(path))
+    job["inputs"] = [os.path.join(base, p) for p in job["inputs"]]
+    return job
+
+
+def _check_tol(tol):
+    import math
+
+    from tinfit.errors import TinfitError
+
+    if tol is None:
+        raise TinfitError("--tol: a vertical tolerance is required (e.g. --tol 2.0)")
+    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
+        raise TinfitError(f"tol: expected a positive number, got {tol!r}")
+    return float(tol)
+
+
+def _add_batch_options(p) -> None:
+    p.add_argument("-o", "--output", required=True, help="output directory")
+    p.add_argument("--tol", type=float, help="maximum vertical error")
+    p.add_argument("--format", default="obj", help="obj, ply, stl or glb (default obj)")
+    p.add_argument("--workers", type=int, help="local worker processes (default: the number of cores)")
+    p.add_argument("--scheduler", help="run on a Dask cluster: tcp://HOST:PORT")
+    p.add_argument("--nodata", type=float)
+    p.add_argument("--channel")
+    p.add_argument("--z-scale", dest="z_scale", type=float)
+    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--debug", action="store_true", help="show Python tracebacks")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -138,6 +138,7 @@ def fit(
     transform=None,
     strict: bool = False,
     progress: bool = False,
+    fixed_border: bool = False,
 ) -> Tin:
     """Fits a TIN to a heightfield so that every valid sample is within ``tol`` of it.
 
@@ -146,6 +147,10 @@ def fit(
     are nodata: never counted in the error, never the only support of an output triangle.
     ``transform``: a ``tinfit.Transform`` (x0, y0, dx, dy) or a GDAL-style 6-tuple; a Raster's
     own georeference is used when not given.
+    ``fixed_border=True`` makes the TIN seam-compatible: the vertices on each of the four
+    borders are chosen from that border's samples and ``tol`` alone (a 1-D simplification of the
+    profile, west→east and north→south), and refinement never inserts a border sample. Two
+    rasters that share a row or column of samples then meet with identical vertices and edges.
     """
     raster_transform = None
     if isinstance(heights, Raster):
@@ -174,10 +179,13 @@ def fit(
     mask = None
     if n_valid < valid.size:
         z = fill_nodata(z, valid)
+        if fixed_border:
+            fill_border_nodata(z, valid)
         mask = np.ascontiguousarray(valid, dtype=np.uint8)
+    seeds = border_seeds(z, valid, tol) if fixed_border else None
 
     t0 = time.perf_counter()
-    out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress)
+    out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds)
     seconds = time.perf_counter() - t0
 
     grid = out["points"].astype(np.int64)
@@ -201,8 +209,45 @@ def fit(
     return Tin(vertices=vertices, triangles=triangles, report=report, grid=grid, transform=tf, z_scale=z_scale)
 
 
-def _run(z, mask, tol, max_vertices, max_triangles, strict, progress):
+def _borders(z: np.ndarray, valid: np.ndarray):
+    """The four borders as (heights, valid, grid (x, y) of each sample), each in its canonical
+    direction: rows west→east, columns north→south."""
+    h, w = z.shape
+    cols, rows = np.arange(w), np.arange(h)
+    yield z[0], valid[0], np.column_stack([cols, np.zeros(w, int)])
+    yield z[h - 1], valid[h - 1], np.column_stack([cols, np.full(w, h - 1)])
+    yield z[:, 0], valid[:, 0], np.column_stack([np.zeros(h, int), rows])
+    yield z[:, w - 1], valid[:, w - 1], np.column_stack([np.full(h, w - 1), rows])
+
+
+def border_seeds(z: np.ndarray, valid: np.ndarray, tol: float) -> np.ndarray:
+    """Grid vertices (x, y) on the raster's border, from each border's samples alone."""
+    seeds = []
+    for zb, vb, xy in _borders(z, valid):
+        keep = _core.simplify_profile(np.ascontiguousarray(zb, dtype=np.float64), np.ascontiguousarray(vb, dtype=np.uint8), tol)
+        seeds.append(xy[keep])
+    return np.ascontiguousarray(np.unique(np.vstack(seeds), axis=0), dtype=np.uint32)
+
+
+def fill_border_nodata(z: np.ndarray, valid: np.ndarray) -> None:
+    """Refills the nodata samples of each border from the nearest valid sample along that
+    border (ties to the west/north), so that neighbours, which share the border but not the
+    interior, agree. A border without any valid sample keeps the 2-D fill."""
+    for zb, vb, _ in _borders(z, valid):
+        good = np.flatnonzero(vb)
+        if good.size == 0 or good.size == vb.size:
+            continue
+        i = np.arange(vb.size)
+        right = np.clip(np.searchsorted(good, i), 0, good.size - 1)
+        left = np.clip(right - 1, 0, good.size - 1)
+        nearest = np.where(np.abs(good[left] - i) <= np.abs(good[right] - i), good[left], good[right])
+        zb[~vb] = zb[nearest[~vb]]  # zb is a view into z
+
+
+def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None):
     kw = dict(tol=tol, valid=mask, max_vertices=max_vertices, max_triangles=max_triangles, strict=strict)
+    if seeds is not None:
+        kw.update(seeds=seeds, lock_border=True)
     if not progress:
         return _core.refine_grid(z, **kw)
     import sys

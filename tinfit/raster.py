@@ -266,7 +266,8 @@ def _read_oiio(path, window, channel, transform=None, nodata=None):
             a = inp.read_scanlines(0, 0, spec.y + r0, spec.y + r1, 0, ch, ch + 1, fmt)
             off = (0, c0)
         if a is None or (hasattr(a, "size") and a.size == 0):
-            raise TinfitError(f"{path}: cannot read pixels ({' '.join(oiio.geterror().split()) or 'corrupt file'})")
+            why = " ".join(oiio.geterror().split()) or "corrupt data"
+            raise TinfitError(f"{path}: cannot read rows {r0}–{r1 - 1}, columns {c0}–{c1 - 1} ({why})")
         a = np.asarray(a)
         a = a.reshape(a.shape[0], a.shape[1], -1)[..., 0]
         z = a[off[0] : off[0] + (r1 - r0), off[1] : off[1] + (c1 - c0)]

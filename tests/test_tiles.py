@@ -1,0 +1,217 @@
+"""Tiling and batch runs: watertight seams, the tolerance per tile, resume, executors, errors."""
+
+import json
+import logging
+import os
+import subprocess
+import sys
+from collections import Counter
+
+import numpy as np
+import pytest
+
+import tinfit
+from data_synth import heightfields as hf
+from error_oracle import max_error
+from tinfit.tiling import plan
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "tinfit.cli", *map(str, args)], capture_output=True, text=True)
+
+
+def load_obj(path):
+    v, f = [], []
+    for line in open(path):
+        if line.startswith("v "):
+            v.append([float(t) for t in line.split()[1:]])
+        elif line.startswith("f "):
+            f.append([int(t) - 1 for t in line.split()[1:]])
+    return np.array(v), np.array(f, dtype=np.int64)
+
+
+def merged(outdir):
+    """All tiles as one mesh, vertices merged by exact coordinates."""
+    ids, verts, faces, per_tile = {}, [], [], {}
+    for name in sorted(os.listdir(outdir)):
+        if not name.endswith(".obj"):
+            continue
+        v, f = load_obj(os.path.join(outdir, name))
+        local = []
+        for p in map(tuple, v):
+            if p not in ids:
+                ids[p] = len(verts)
+                verts.append(p)
+            local.append(ids[p])
+        local = np.array(local)
+        faces.append(local[f])
+        per_tile[name] = (v, f)
+    return np.array(verts), np.vstack(faces), per_tile
+
+
+def check_watertight(verts, faces, x_range, y_range):
+    edges = Counter()
+    for a, b, c in faces:
+        for u, w in ((a, b), (b, c), (c, a)):
+            edges[(min(u, w), max(u, w))] += 1
+    assert max(edges.values()) == 2, "an edge shared by more than two triangles"
+    for (u, w), n in edges.items():
+        if n == 1:  # a boundary edge must lie on the outer rectangle
+            p, q = verts[u], verts[w]
+            on_x = p[0] == q[0] and p[0] in x_range
+            on_y = p[1] == q[1] and p[1] in y_range
+            assert on_x or on_y, f"open edge inside the mosaic: {p} – {q} (a crack or T-junction)"
+
+
+@pytest.mark.parametrize("h,w,size", [(97, 130, 32), (66, 66, 32), (40, 75, 16), (34, 34, 33)])
+def test_tiles_are_watertight_and_within_tol(tmp_path, h, w, size):
+    z = hf.fbm(max(h, w), seed=h + w)[:h, :w].copy()
+    src = tmp_path / "dem.npy"
+    np.save(src, z)
+    out = tmp_path / "tiles"
+    tol = 3.0
+    r = cli("tiles", src, "--tol", tol, "--tile-size", size, "-o", out, "--workers", 2)
+    assert r.returncode == 0, r.stderr
+    tiles = plan(h, w, size)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert len(manifest["tiles"]) == len(tiles)
+    verts, faces, per_tile = merged(out)
+    check_watertight(verts, faces, (0.0, float(w - 1)), (0.0, float(h - 1)))
+    # Every tile is within tol of its own window, by the independent oracle.
+    for t, e in zip(tiles, manifest["tiles"]):
+        assert (e["row"], e["col"]) == (t.row, t.col) and e["status"] == "ok"
+        v, f = per_tile[e["file"]]
+        win = z[t.r0 : t.r1 + 1, t.c0 : t.c1 + 1]
+        tf = tinfit.Transform(float(t.c0), float(h - 1 - t.r0), 1.0, 1.0)
+        tin = tinfit.Tin(v, f, None, None, tf)
+        assert max_error(tin, win) <= tol
+        assert e["max_error"] <= tol
+    # The whole mosaic is within tol too, and covers every sample.
+    whole = tinfit.Tin(verts, faces, None, None, tinfit.Transform.default(h))
+    assert max_error(whole, z) <= tol
+
+
+def test_plan_shares_rows_and_handles_thin_last_tiles():
+    tiles = plan(66, 10, 32)
+    assert [(t.r0, t.r1) for t in tiles] == [(0, 32), (32, 64), (64, 65)]
+    assert all(t.c0 == 0 and t.c1 == 9 for t in tiles)
+    with pytest.raises(tinfit.TinfitError, match="at least 2"):
+        plan(10, 10, 1)
+
+
+def test_resume_skips_complete_tiles(tmp_path):
+    src = tmp_path / "dem.npy"
+    np.save(src, hf.fbm(65, seed=2))
+    out = tmp_path / "t"
+    assert cli("tiles", src, "--tol", 2, "--tile-size", 32, "-o", out).returncode == 0
+    first = {p: os.stat(out / p).st_mtime_ns for p in os.listdir(out) if p.endswith(".obj")}
+    victim = sorted(first)[1]
+    os.unlink(out / victim)
+    assert cli("tiles", src, "--tol", 2, "--tile-size", 32, "-o", out).returncode == 0
+    again = {p: os.stat(out / p).st_mtime_ns for p in os.listdir(out) if p.endswith(".obj")}
+    assert again.keys() == first.keys()
+    assert [p for p in first if again[p] != first[p]] == [victim]
+
+
+def test_worker_count_does_not_change_a_byte(tmp_path):
+    src = tmp_path / "dem.npy"
+    np.save(src, hf.fbm(80, seed=3))
+    for n in (1, 2):
+        assert cli("tiles", src, "--tol", 1.5, "--tile-size", 20, "-o", tmp_path / f"w{n}", "--workers", n).returncode == 0
+    names = sorted(p for p in os.listdir(tmp_path / "w1"))
+    assert names == sorted(os.listdir(tmp_path / "w2"))
+    for n in names:
+        assert (tmp_path / "w1" / n).read_bytes() == (tmp_path / "w2" / n).read_bytes(), n
+
+
+def test_dask_cluster_gives_identical_tiles(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    src = tmp_path / "dem.npy"
+    np.save(src, hf.fbm(70, seed=4))
+    assert cli("tiles", src, "--tol", 2, "--tile-size", 24, "-o", tmp_path / "local").returncode == 0
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
+        dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
+    ) as cluster:
+        r = cli("tiles", src, "--tol", 2, "--tile-size", 24, "-o", tmp_path / "dask", "--scheduler", cluster.scheduler_address)
+    assert r.returncode == 0, r.stderr
+    for n in sorted(os.listdir(tmp_path / "local")):
+        assert (tmp_path / "local" / n).read_bytes() == (tmp_path / "dask" / n).read_bytes(), n
+
+
+def _geotiff(path, z, x0, y0, cell):
+    import tifffile
+
+    tifffile.imwrite(
+        path, z,
+        extratags=[(33550, "d", 3, (cell, cell, 0.0)), (33922, "d", 6, (0.0, 0.0, 0.0, x0, y0, 0.0))],
+    )
+
+
+def test_batch_files_sharing_a_column_meet_exactly(tmp_path):
+    z = hf.fbm(101, seed=5)
+    cell, x0, y0 = 30.0, 400000.0, 4500000.0  # top-left corner of the whole raster
+    _geotiff(tmp_path / "west.tif", z[:, :51], x0, y0, cell)
+    _geotiff(tmp_path / "east.tif", z[:, 50:], x0 + 50 * cell, y0, cell)
+    r = cli("batch", tmp_path / "west.tif", tmp_path / "east.tif", "--tol", 2, "-o", tmp_path / "out")
+    assert r.returncode == 0, r.stderr
+    vw, _ = load_obj(tmp_path / "out" / "west.obj")
+    ve, _ = load_obj(tmp_path / "out" / "east.obj")
+    seam_x = x0 + cell / 2 + 50 * cell
+    a = vw[vw[:, 0] == seam_x]
+    b = ve[ve[:, 0] == seam_x]
+    assert len(a) >= 2
+    np.testing.assert_array_equal(a[np.argsort(a[:, 1])], b[np.argsort(b[:, 1])])
+    verts, faces, _ = merged(tmp_path / "out")
+    xs = (x0 + cell / 2, x0 + cell / 2 + 100 * cell)
+    ys = (y0 - cell / 2 - 100 * cell, y0 - cell / 2)
+    check_watertight(verts, faces, xs, ys)
+
+
+def test_corrupt_block_fails_one_tile_only(tmp_path):
+    import tifffile
+
+    z = hf.fbm(200, seed=6)
+    src = tmp_path / "c.tif"
+    tifffile.imwrite(src, z, tile=(64, 64), compression="zlib")
+    with tifffile.TiffFile(src) as t:
+        off, cnt = t.pages[0].dataoffsets[5], t.pages[0].databytecounts[5]  # block row 1, col 1
+    data = bytearray(src.read_bytes())
+    data[off + 10 : off + cnt - 10] = bytes((b * 7 + 3) % 256 for b in data[off + 10 : off + cnt - 10])
+    src.write_bytes(bytes(data))
+    r = cli("tiles", src, "--tol", 5, "--tile-size", 64, "-o", tmp_path / "out")
+    assert r.returncode == 2
+    m = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    failed = [e for e in m["tiles"] if e["status"] != "ok"]
+    assert failed and all("cannot read" in e["error"] for e in failed)
+    assert len(failed) < len(m["tiles"])
+    assert all((tmp_path / "out" / e["file"]).exists() for e in m["tiles"] if e["status"] == "ok")
+    assert not any((tmp_path / "out" / e["file"]).exists() for e in failed)
+
+
+def test_bad_arguments(tmp_path):
+    src = tmp_path / "dem.npy"
+    np.save(src, hf.fbm(20))
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    for args, message in [
+        (["tiles", src, "--tol", 1, "--tile-size", 1, "-o", tmp_path / "a"], "--tile-size"),
+        (["tiles", src, "--tol", 1, "--tile-size", 8, "-o", blocker / "sub"], "cannot create output directory"),
+        (["tiles", src, "--tol", 0, "--tile-size", 8, "-o", tmp_path / "b"], "tol: expected a positive"),
+        (["tiles", src, "--tol", 1, "--tile-size", 8, "--format", "xyz", "-o", tmp_path / "c"], "--format"),
+        (["batch", tmp_path / "none.tif", "--tol", 1, "-o", tmp_path / "d"], "no such file"),
+    ]:
+        r = cli(*args)
+        assert r.returncode == 2 and message in r.stderr and r.stderr.count("\n") == 1, (args, r.stderr)
+
+
+def test_unreachable_scheduler_fails_fast(tmp_path):
+    import time
+
+    pytest.importorskip("distributed")
+    src = tmp_path / "dem.npy"
+    np.save(src, hf.fbm(20))
+    t0 = time.monotonic()
+    r = cli("tiles", src, "--tol", 1, "--tile-size", 8, "-o", tmp_path / "x", "--scheduler", "tcp://127.0.0.1:9")
+    assert r.returncode == 2 and "cannot reach" in r.stderr, r.stderr
+    assert time.monotonic() - t0 < 30

@@ -1,0 +1,209 @@
+"""Tiling huge terrains: watertight seams, bounded memory, resumable runs.
+
+A tiling of an H×W raster with tile size S: tile (i, j) covers rows [i·S, min((i+1)·S, H−1)] and
+columns [j·S, min((j+1)·S, W−1)], inclusive, so neighbours share one row or column of samples.
+Each tile is fitted with ``fixed_border=True``: the vertices of a shared border depend on that
+border's samples and the tolerance alone, so both neighbours emit the same ones, and interior
+refinement never adds any. Each task reads only its window of the file; tasks carry paths and
+windows, never arrays, so they run the same on a local process pool or a Dask cluster.
+
+``OUTDIR/manifest.json`` lists every tile (file, row, column, window, world bounds, counts,
+achieved max error, size and SHA-256 of the file) and the run's options; a re-run skips the
+tiles whose file matches its entry. Tile files are written atomically.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+
+from tinfit.atomic import atomic_write
+from tinfit.errors import TinfitError
+
+FORMATS = ("obj", "ply", "stl", "glb")
+MANIFEST = "manifest.json"
+
+
+@dataclass(frozen=True)
+class Tile:
+    row: int
+    col: int
+    r0: int  # first row, inclusive
+    r1: int  # last row, inclusive
+    c0: int
+    c1: int
+
+    @property
+    def window(self) -> tuple[int, int, int, int]:
+        """Half-open (row0, row1, col0, col1), as ``tinfit.read`` takes it."""
+        return (self.r0, self.r1 + 1, self.c0, self.c1 + 1)
+
+
+def plan(height: int, width: int, size: int) -> list[Tile]:
+    """The tiles of an H×W raster, row-major; each at least 2×2 samples."""
+    if not isinstance(size, int) or size < 2:
+        raise TinfitError(f"--tile-size: expected an integer of at least 2, got {size!r}")
+    if height < 2 or width < 2:
+        raise TinfitError(f"expected a raster of at least 2×2 samples, got {height}×{width}")
+    n_rows, n_cols = -(-(height - 1) // size), -(-(width - 1) // size)
+    return [
+        Tile(i, j, i * size, min((i + 1) * size, height - 1), j * size, min((j + 1) * size, width - 1))
+        for i in range(n_rows)
+        for j in range(n_cols)
+    ]
+
+
+def tile_name(tile: Tile, fmt: str) -> str:
+    return f"tile_r{tile.row:04d}_c{tile.col:04d}.{fmt}"
+
+
+def sha256(path: str) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def fit_to_file(task: dict) -> dict:
+    """One task: read a window, fit it seam-compatibly, write the mesh, return its manifest entry.
+
+    Runs in a worker process (local pool or Dask): everything it needs is in ``task``. A user
+    error (a corrupt block, say) comes back as an entry with ``status: "failed"``.
+    """
+    import tinfit
+    from tinfit.exchange import export
+    from tinfit.raster import Transform
+
+    entry = {k: task[k] for k in ("file", "row", "col", "window") if k in task}
+    try:
+        win = task.get("window")
+        read_window = None if win is None else (win[0], win[1] + 1, win[2], win[3] + 1)
+        raster = tinfit.read(task["input"], window=read_window, channel=task.get("channel"), nodata=task.get("nodata"))
+        tf = raster.transform
+        if tf is None:  # no georeference: the whole raster's default, shifted to the window
+            full_h = (raster.shape_full or raster.shape)[0]
+            tf = Transform.default(full_h).window(win[0] if win else 0, win[2] if win else 0)
+        tin = tinfit.fit(raster, tol=task["tol"], z_scale=task.get("z_scale", 1.0), transform=tf, fixed_border=True)
+        out = os.path.join(task["outdir"], task["file"])
+        export(tin, out)
+        v = tin.vertices
+        entry.update(
+            status="ok",
+            bounds=[float(v[:, 0].min()), float(v[:, 1].min()), float(v[:, 0].max()), float(v[:, 1].max())],
+            vertices=tin.report.vertices,
+            triangles=tin.report.triangles,
+            max_error=tin.report.max_error,
+            rms_error=tin.report.rms_error,
+            bytes=os.path.getsize(out),
+            sha256=sha256(out),
+        )
+    except TinfitError as exc:
+        entry.update(status="failed", error=str(exc))
+    return entry
+
+
+def load_manifest(outdir: str) -> dict | None:
+    path = os.path.join(outdir, MANIFEST)
+    if not os.path.exists(path):
+        return None
+    try:
+        with open(path, "rb") as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return None  # a damaged manifest: redo everything
+
+
+def is_complete(outdir: str, entry: dict) -> bool:
+    path = os.path.join(outdir, entry.get("file", ""))
+    return (
+        entry.get("status") == "ok"
+        and os.path.isfile(path)
+        and os.path.getsize(path) == entry.get("bytes")
+        and sha256(path) == entry.get("sha256")
+    )
+
+
+def write_manifest(outdir: str, options: dict, entries: list[dict]) -> None:
+    doc = {"options": options, "tiles": sorted(entries, key=lambda e: (e.get("row", 0), e.get("col", 0), e.get("file")))}
+    with atomic_write(os.path.join(outdir, MANIFEST), "wb") as f:
+        f.write(json.dumps(doc, indent=1, sort_keys=True).encode())
+
+
+def prepare_outdir(outdir: str) -> None:
+    try:
+        os.makedirs(outdir, exist_ok=True)
+    except OSError as exc:
+        raise TinfitError(f"{outdir}: cannot create output directory ({exc.strerror})") from None
+    if not os.access(outdir, os.W_OK | os.X_OK):
+        raise TinfitError(f"{outdir}: output directory is not writable")
+
+
+def run_tasks(tasks: list[dict], options: dict, outdir: str, executor, progress=None) -> list[dict]:
+    """Runs the tasks not already complete in the manifest; keeps the manifest current after
+    every finished task, so a killed run resumes where it stopped."""
+    previous = load_manifest(outdir)
+    done: dict[str, dict] = {}
+    if previous and previous.get("options") == options:
+        for e in previous.get("tiles", []):
+            if is_complete(outdir, e):
+                done[e["file"]] = e
+    todo = [t for t in tasks if t["file"] not in done]
+    entries = dict(done)
+    if progress:
+        progress(len(done), len(tasks))
+    for entry in executor.map_unordered(fit_to_file, todo):
+        entries[entry["file"]] = entry
+        write_manifest(outdir, options, list(entries.values()))
+        if progress:
+            progress(len(entries), len(tasks))
+    write_manifest(outdir, options, list(entries.values()))
+    return sorted(entries.values(), key=lambda e: (e.get("row", 0), e.get("col", 0), e["file"]))
+
+
+def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **opts) -> tuple[list[dict], dict]:
+    """The tasks of a tiled run, and the run's options as the manifest records them."""
+    import tinfit
+
+    if fmt not in FORMATS:
+        raise TinfitError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
+    head = tinfit.read(input_path, window=(0, 2, 0, 2), channel=opts.get("channel"), nodata=opts.get("nodata"))
+    h, w = head.shape_full
+    tiles = plan(h, w, size)
+    options = {"input": os.path.abspath(input_path), "tol": tol, "tile_size": size, "format": fmt, **{k: v for k, v in opts.items() if v is not None}}
+    tasks = []
+    for t in tiles:
+        tasks.append(
+            {
+                "input": os.path.abspath(input_path),
+                "outdir": os.path.abspath(outdir),
+                "file": tile_name(t, fmt),
+                "row": t.row,
+                "col": t.col,
+                "window": [t.r0, t.r1, t.c0, t.c1],
+                "tol": tol,
+                **{k: v for k, v in opts.items() if v is not None},
+            }
+        )
+    return tasks, options
+
+
+def batch_tasks(inputs: list[str], outdir: str, tol: float, fmt: str, **opts) -> tuple[list[dict], dict]:
+    """One task per file, each fitted whole and seam-compatibly (files that share a border row
+    or column, like overlapping SRTM blocks, meet exactly)."""
+    if fmt not in FORMATS:
+        raise TinfitError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
+    names = [os.path.splitext(os.path.basename(p))[0] + "." + fmt for p in inputs]
+    if len(set(names)) != len(names):
+        raise TinfitError("batch: two inputs have the same file name; outputs would collide")
+    for p in inputs:
+        if not os.path.isfile(p):
+            raise TinfitError(f"{p}: no such file")
+    options = {"inputs": [os.path.abspath(p) for p in inputs], "tol": tol, "format": fmt, **{k: v for k, v in opts.items() if v is not None}}
+    tasks = [
+        {"input": os.path.abspath(p), "outdir": os.path.abspath(outdir), "file": n, "window": None, "tol": tol, **{k: v for k, v in opts.items() if v is not None}}
+        for p, n in zip(inputs, names)
+    ]
+    return tasks, options
