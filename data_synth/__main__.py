@@ -3,7 +3,7 @@
 import argparse
 import sys
 
-from data_synth.heightfields import HEIGHTFIELDS, write
+from data_synth.heightfields import HEIGHTFIELDS, write, write_tiled_exr
 
 
 def main(argv=None) -> int:
@@ -16,6 +16,11 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.size < 2:
         p.exit(2, "data_synth: size must be at least 2\n")
+    if args.name == "value-fbm" and args.tile and args.output.lower().endswith(".exr"):
+        # Huge rasters: computed and written tile by tile, never whole in memory.
+        write_tiled_exr(args.output, args.size, tile=args.tile, seed=args.seed)
+        print(f"{args.output}: value-fbm {args.size}×{args.size}, tiled {args.tile}×{args.tile}")
+        return 0
     z = HEIGHTFIELDS[args.name](args.size, seed=args.seed)
     try:
         write(z, args.output, tile=args.tile)

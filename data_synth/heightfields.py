@@ -142,3 +142,67 @@ def write(z: np.ndarray, path: str, *, tile: int | None = None) -> None:
     out = oiio.ImageOutput.create(path)
     if out is None or not out.open(path, spec) or not out.write_image(data[..., None]) or not out.close():
         raise OSError(f"{path}: {oiio.geterror()}")
+
+
+def _lattice(ix: np.ndarray, iy: np.ndarray, octave: int, seed: int) -> np.ndarray:
+    """A fixed pseudo-random value in [0, 1) per integer lattice point (an integer hash)."""
+    h = (ix.astype(np.uint64) * np.uint64(0x9E3779B1) + iy.astype(np.uint64) * np.uint64(0x85EBCA77)
+         + np.uint64((octave * 0x27D4EB2F + seed * 0x165667B1) & 0xFFFFFFFF))
+    h ^= h >> np.uint64(15)
+    h *= np.uint64(0x2C1B3C6D)
+    h ^= h >> np.uint64(12)
+    h *= np.uint64(0x297A2D39)
+    h ^= h >> np.uint64(15)
+    return (h & np.uint64(0xFFFFFF)).astype(np.float32) / np.float32(1 << 24)
+
+
+def value_fbm_window(r0: int, r1: int, c0: int, c1: int, seed: int = 0, base: int = 2048, octaves: int = 10, relief: float = 1000.0) -> np.ndarray:
+    """Rows r0…r1−1, columns c0…c1−1 of an unbounded fBm made of value-noise octaves (lattice
+    spacing ``base`` samples, halving per octave). Any window is computed on its own, so a huge
+    raster can be written tile by tile in bounded memory."""
+    r = np.arange(r0, r1, dtype=np.float64)[:, None]
+    c = np.arange(c0, c1, dtype=np.float64)[None, :]
+    z = np.zeros((r1 - r0, c1 - c0), dtype=np.float32)
+    amp, spacing, total = 1.0, float(base), 0.0
+    for o in range(octaves):
+        fy, fx = r / spacing, c / spacing
+        iy, ix = np.floor(fy), np.floor(fx)
+        ty, tx = (fy - iy).astype(np.float32), (fx - ix).astype(np.float32)
+        ty, tx = ty * ty * (3 - 2 * ty), tx * tx * (3 - 2 * tx)  # smoothstep
+        iy, ix = iy.astype(np.int64) + (1 << 20), ix.astype(np.int64) + (1 << 20)
+        v00, v01 = _lattice(ix, iy, o, seed), _lattice(ix + 1, iy, o, seed)
+        v10, v11 = _lattice(ix, iy + 1, o, seed), _lattice(ix + 1, iy + 1, o, seed)
+        top = v00 + (v01 - v00) * tx
+        bottom = v10 + (v11 - v10) * tx
+        z += np.float32(amp) * (top + (bottom - top) * ty)
+        total += amp
+        amp *= 0.5
+        spacing /= 2.0
+    return z * np.float32(relief / total)
+
+
+def write_tiled_exr(path: str, size: int, *, tile: int = 256, seed: int = 0) -> None:
+    """Writes a size×size float32 EXR of ``value_fbm_window`` tile by tile (memory: one row of tiles)."""
+    import OpenImageIO as oiio
+
+    spec = oiio.ImageSpec(size, size, 1, "float")
+    spec.channelnames = ("Z",)
+    spec.tile_width = spec.tile_height = tile
+    spec.attribute("compression", "zip")
+    out = oiio.ImageOutput.create(path)
+    if out is None or not out.open(path, spec):
+        raise OSError(f"{path}: {oiio.geterror()}")
+    for y in range(0, size, tile):
+        y1 = min(y + tile, size)
+        band = value_fbm_window(y, y1, 0, size, seed=seed)
+        for x in range(0, size, tile):
+            x1 = min(x + tile, size)
+            block = np.zeros((tile, tile, 1), dtype=np.float32)
+            block[: y1 - y, : x1 - x, 0] = band[:, x:x1]
+            if not out.write_tile(x, y, 0, block):
+                raise OSError(f"{path}: {oiio.geterror()}")
+    if not out.close():
+        raise OSError(f"{path}: {oiio.geterror()}")
+
+
+HEIGHTFIELDS["value-fbm"] = lambda size, seed=0: value_fbm_window(0, size, 0, size, seed=seed)
