@@ -87,7 +87,13 @@ fn sign_f64(v: f64) -> i32 {
 #[derive(Clone, Debug)]
 pub struct IntKernel {
     pts: Vec<[i64; 2]>,
+    /// Every coordinate is within [0, SMALL_LIMIT): the in-circle determinant then fits an
+    /// `i64` (differences < 2^14, lifted terms < 2^29, products < 2^58), which is cheaper.
+    small: bool,
 }
+
+/// Bound for the cheaper in-circle evaluation (raster grids up to 8192 samples a side).
+const SMALL_LIMIT: i64 = 1 << 13;
 
 impl IntKernel {
     /// Returns `None` unless every coordinate is an integer within [`INT_KERNEL_LIMIT`].
@@ -96,11 +102,18 @@ impl IntKernel {
         if !coords.iter().all(|p| fits(p[0]) && fits(p[1])) {
             return None;
         }
-        Some(IntKernel { pts: coords.iter().map(|p| [p[0] as i64, p[1] as i64]).collect() })
+        let pts: Vec<[i64; 2]> = coords.iter().map(|p| [p[0] as i64, p[1] as i64]).collect();
+        let small = pts.iter().all(|p| Self::is_small(*p));
+        Some(IntKernel { pts, small })
     }
 
     pub fn with_capacity(n: usize) -> Self {
-        IntKernel { pts: Vec::with_capacity(n) }
+        IntKernel { pts: Vec::with_capacity(n), small: true }
+    }
+
+    #[inline(always)]
+    fn is_small(p: [i64; 2]) -> bool {
+        (0..SMALL_LIMIT).contains(&p[0]) && (0..SMALL_LIMIT).contains(&p[1])
     }
 
     /// Removes the last point (one that turned out to duplicate a vertex).
@@ -110,6 +123,7 @@ impl IntKernel {
 
     /// Appends a point (refinement inserts grid samples); the caller keeps it within range.
     pub fn push(&mut self, x: i64, y: i64) -> u32 {
+        self.small &= Self::is_small([x, y]);
         self.pts.push([x, y]);
         (self.pts.len() - 1) as u32
     }
@@ -140,6 +154,14 @@ impl Kernel for IntKernel {
         let (adx, ady) = (a[0] - d[0], a[1] - d[1]);
         let (bdx, bdy) = (b[0] - d[0], b[1] - d[1]);
         let (cdx, cdy) = (c[0] - d[0], c[1] - d[1]);
+        if self.small {
+            let alift = adx * adx + ady * ady;
+            let blift = bdx * bdx + bdy * bdy;
+            let clift = cdx * cdx + cdy * cdy;
+            return sign_i64(
+                alift * (bdx * cdy - cdx * bdy) + blift * (cdx * ady - adx * cdy) + clift * (adx * bdy - bdx * ady),
+            );
+        }
         let alift = (adx * adx + ady * ady) as i128;
         let blift = (bdx * bdx + bdy * bdy) as i128;
         let clift = (cdx * cdx + cdy * cdy) as i128;
@@ -220,6 +242,27 @@ mod tests {
         assert_eq!(f.incircle(0, 1, 2, 3), 0);
         assert_eq!(f.incircle(0, 1, 2, 4), 1);
         assert_eq!(f.incircle(0, 1, 2, 5), -1);
+    }
+
+    #[test]
+    fn small_and_large_integer_paths_agree() {
+        let mut s = 1u64;
+        let mut next = |m: i64| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 33) as i64) % m
+        };
+        for _ in 0..20000 {
+            let m = if next(2) == 0 { 4 } else { SMALL_LIMIT };
+            let pts: Vec<[f64; 2]> = (0..4).map(|_| [next(m) as f64, next(m) as f64]).collect();
+            let small = IntKernel::try_new(&pts).unwrap();
+            assert!(small.small);
+            let large = IntKernel { small: false, ..small.clone() };
+            assert_eq!(small.incircle(0, 1, 2, 3), large.incircle(0, 1, 2, 3), "{pts:?}");
+        }
+        // At the bound itself the small path is exact: the extreme square is cocircular.
+        let e = (SMALL_LIMIT - 1) as f64;
+        let k = IntKernel::try_new(&[[0.0, 0.0], [e, 0.0], [e, e], [0.0, e]]).unwrap();
+        assert!(k.small && k.incircle(0, 1, 2, 3) == 0);
     }
 
     #[test]
