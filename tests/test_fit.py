@@ -179,3 +179,11 @@ def test_exact_ties_are_within_tolerance_and_not_refined():
     for tol in (0.3, np.nextafter(0.3, 0), np.nextafter(0.3, 1)):
         tin = tinfit.fit(tilted, tol=tol)
         assert max_error(tin, tilted) <= tol
+
+
+def test_thread_count_does_not_change_the_tin():
+    z = hf.fbm(300, seed=12)
+    a = tinfit.fit(z, tol=0.5, threads=1)
+    b = tinfit.fit(z, tol=0.5, threads=2)
+    np.testing.assert_array_equal(a.vertices, b.vertices)
+    np.testing.assert_array_equal(a.triangles, b.triangles)

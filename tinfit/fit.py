@@ -139,6 +139,7 @@ def fit(
     strict: bool = False,
     progress: bool = False,
     fixed_border: bool = False,
+    threads: int | None = None,
 ) -> Tin:
     """Fits a TIN to a heightfield so that every valid sample is within ``tol`` of it.
 
@@ -151,6 +152,8 @@ def fit(
     borders are chosen from that border's samples and ``tol`` alone (a 1-D simplification of the
     profile, west→east and north→south), and refinement never inserts a border sample. Two
     rasters that share a row or column of samples then meet with identical vertices and edges.
+    ``threads``: threads for scanning big triangles (default: all cores); the TIN is the same
+    for any value.
     """
     raster_transform = None
     if isinstance(heights, Raster):
@@ -185,7 +188,9 @@ def fit(
     seeds = border_seeds(z, valid, tol) if fixed_border else None
 
     t0 = time.perf_counter()
-    out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds)
+    if threads is not None and (not isinstance(threads, (int, np.integer)) or threads < 1):
+        raise TinfitError(f"threads: expected a positive integer, got {threads!r}")
+    out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds, threads)
     seconds = time.perf_counter() - t0
 
     grid = out["points"].astype(np.int64)
@@ -244,8 +249,8 @@ def fill_border_nodata(z: np.ndarray, valid: np.ndarray) -> None:
         zb[~vb] = zb[nearest[~vb]]  # zb is a view into z
 
 
-def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None):
-    kw = dict(tol=tol, valid=mask, max_vertices=max_vertices, max_triangles=max_triangles, strict=strict)
+def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None, threads=None):
+    kw = dict(tol=tol, valid=mask, max_vertices=max_vertices, max_triangles=max_triangles, strict=strict, threads=threads)
     if seeds is not None:
         kw.update(seeds=seeds, lock_border=True)
     if not progress:

@@ -86,7 +86,8 @@ def fit_to_file(task: dict) -> dict:
         if tf is None:  # no georeference: the whole raster's default, shifted to the window
             full_h = (raster.shape_full or raster.shape)[0]
             tf = Transform.default(full_h).window(win[0] if win else 0, win[2] if win else 0)
-        tin = tinfit.fit(raster, tol=task["tol"], z_scale=task.get("z_scale", 1.0), transform=tf, fixed_border=True)
+        # One thread per task: the parallelism is across tasks (and threads never change a TIN).
+        tin = tinfit.fit(raster, tol=task["tol"], z_scale=task.get("z_scale", 1.0), transform=tf, fixed_border=True, threads=1)
         out = os.path.join(task["outdir"], task["file"])
         export(tin, out)
         v = tin.vertices

@@ -86,9 +86,16 @@ impl Worst {
 /// points, calling `visit(sample index, x, y, interpolated height)`. Rows are cut exactly by
 /// the three integer edge functions; heights are barycentric in `f64`.
 #[inline]
-pub fn for_each_sample<Z: Height>(
+pub fn for_each_sample<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], visit: impl FnMut(usize, i64, i64, f64)) {
+    for_each_sample_in_rows(r, p, (i64::MIN, i64::MAX), visit)
+}
+
+/// [`for_each_sample`] restricted to the rows `rows.0 ..= rows.1` (a band of a big triangle).
+#[inline]
+pub fn for_each_sample_in_rows<Z: Height>(
     r: &Raster<Z>,
     p: [[i64; 2]; 3],
+    rows: (i64, i64),
     mut visit: impl FnMut(usize, i64, i64, f64),
 ) {
     let zc = [r.at(p[0][0], p[0][1]), r.at(p[1][0], p[1][1]), r.at(p[2][0], p[2][1])];
@@ -113,7 +120,7 @@ pub fn for_each_sample<Z: Height>(
     // The weights are integers below 2^53, so stepping them in f64 is exact.
     let step = [a[0] as f64, a[1] as f64, a[2] as f64];
     let narrow = xmax - xmin < NARROW;
-    for y in ymin..=ymax {
+    for y in ymin.max(rows.0)..=ymax.min(rows.1) {
         let row = y as usize * r.width;
         if narrow {
             // A small triangle: test each sample of the bounding-box row (no divisions).
@@ -186,6 +193,30 @@ fn div_ceil(n: i64, d: i64) -> i64 {
 /// The worst valid, non-corner sample of triangle `p`. With `skip_border`, samples on the
 /// raster's outer rows and columns are not candidates (tile borders are fixed in advance).
 pub fn scan<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], skip_border: bool) -> Worst {
+    scan_rows(r, p, skip_border, (i64::MIN, i64::MAX))
+}
+
+/// The rows of a triangle's bounding box, and its sample count bound (bounding-box area).
+pub fn extent(p: [[i64; 2]; 3]) -> (i64, i64, i64) {
+    let (y0, y1) = (p[0][1].min(p[1][1]).min(p[2][1]), p[0][1].max(p[1][1]).max(p[2][1]));
+    let (x0, x1) = (p[0][0].min(p[1][0]).min(p[2][0]), p[0][0].max(p[1][0]).max(p[2][0]));
+    (y0, y1, (y1 - y0 + 1) * (x1 - x0 + 1))
+}
+
+impl Worst {
+    /// The worse of two candidates; of equal errors the lower sample index (row-major order),
+    /// which is what a single sequential scan picks, so banded scans agree with it exactly.
+    pub fn worse(self, other: Worst) -> Worst {
+        if other.error > self.error || (other.error == self.error && other.sample < self.sample) {
+            other
+        } else {
+            self
+        }
+    }
+}
+
+/// [`scan`] over the rows `rows.0 ..= rows.1` only.
+pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], skip_border: bool, rows: (i64, i64)) -> Worst {
     let mut worst = Worst::NONE;
     let (w1, h1) = (r.width as i64 - 1, r.height as i64 - 1);
     // Corners and (with skip_border) border samples are never candidates; testing that only
@@ -194,13 +225,13 @@ pub fn scan<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], skip_border: bool) -> Wo
         !p.contains(&[x, y]) && !(skip_border && (x == 0 || y == 0 || x == w1 || y == h1))
     };
     match r.valid {
-        None => for_each_sample(r, p, |i, x, y, v| {
+        None => for_each_sample_in_rows(r, p, rows, |i, x, y, v| {
             let e = (r.z[i].to_f64() - v).abs();
             if e > worst.error && eligible(x, y) {
                 worst = Worst { error: e, sample: i };
             }
         }),
-        Some(mask) => for_each_sample(r, p, |i, x, y, v| {
+        Some(mask) => for_each_sample_in_rows(r, p, rows, |i, x, y, v| {
             let e = (r.z[i].to_f64() - v).abs();
             if e > worst.error && mask[i] != 0 && eligible(x, y) {
                 worst = Worst { error: e, sample: i };

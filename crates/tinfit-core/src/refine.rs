@@ -17,7 +17,7 @@ use crate::insert::{Inserter, Location};
 use crate::mesh::Mesh;
 use crate::predicates::{IntKernel, Kernel};
 use crate::queue::Queue;
-use crate::raster::{exact_worst, for_each_sample, scan, Height, Raster, Worst};
+use crate::raster::{exact_worst, extent, for_each_sample, scan, scan_rows, Height, Raster, Worst};
 
 /// Stop rules and options, one struct (keys = the Python keywords = the CLI flags).
 #[derive(Clone, Debug)]
@@ -33,6 +33,9 @@ pub struct Params {
     pub strict: bool,
     /// Live counters for a progress display (read from another thread).
     pub progress: Option<std::sync::Arc<Progress>>,
+    /// Threads for scanning big triangles: `Some(1)` runs on the caller's thread only; `None`
+    /// uses rayon's pool. The TIN is the same either way.
+    pub threads: Option<usize>,
 }
 
 /// Live progress of a refinement: vertices so far and the current worst error (as f64 bits).
@@ -58,6 +61,7 @@ impl Params {
             seeds: Vec::new(),
             strict: false,
             progress: None,
+            threads: None,
         }
     }
 }
@@ -119,6 +123,10 @@ struct Refiner<'r, Z: Height> {
     /// Keys at or below the tolerance never leave the queue's floor.
     tol: f64,
     lock_border: bool,
+    /// Scan big triangles on several threads.
+    parallel: bool,
+    /// Scratch list of the triangles to rescan.
+    batch: Vec<u32>,
 }
 
 impl<'r, Z: Height> Refiner<'r, Z> {
@@ -130,32 +138,74 @@ impl<'r, Z: Height> Refiner<'r, Z> {
 
     /// Rescans triangle `t` (a ghost gets no key) and updates its queue entry.
     fn rescan(&mut self, t: u32) {
+        let w = if self.ins.mesh.is_ghost(t) {
+            Worst::NONE
+        } else {
+            let p = self.corners(t);
+            self.settle(p, scan(self.raster, p, self.lock_border))
+        };
+        self.record(t, w);
+    }
+
+    /// Turns a scan's worst computed error into the triangle's verdict. Within a rounding
+    /// margin of the tolerance, rounding could decide: those samples are settled exactly, so
+    /// that neither an exact tie (common with integer heights) is refined needlessly nor a
+    /// rounding-hidden overshoot is left in. Returns `Worst::NONE` when the triangle passes.
+    fn settle(&self, p: [[i64; 2]; 3], w: Worst) -> Worst {
+        let r = self.raster;
+        let zc = [r.at(p[0][0], p[0][1]), r.at(p[1][0], p[1][1]), r.at(p[2][0], p[2][1])];
+        let margin = rounding_margin(zc, self.zmax);
+        if w.sample == usize::MAX || w.error > self.tol {
+            w
+        } else if w.error <= self.tol - margin {
+            Worst::NONE
+        } else {
+            exact_worst(r, p, self.lock_border, self.tol, self.tol - margin)
+        }
+    }
+
+    /// Stores triangle `t`'s worst failing sample and its queue key (just above `tol` for a
+    /// sample that fails only exactly).
+    fn record(&mut self, t: u32, w: Worst) {
         let i = t as usize;
         if i >= self.worst.len() {
             self.worst.resize(i + 1, Worst::NONE);
         }
-        if self.ins.mesh.is_ghost(t) {
-            self.worst[i] = Worst::NONE;
-            self.queue.set(t, f64::NEG_INFINITY, self.tol);
-            return;
-        }
-        let p = self.corners(t);
-        let mut w = scan(self.raster, p, self.lock_border);
-        let zc = [self.raster.at(p[0][0], p[0][1]), self.raster.at(p[1][0], p[1][1]), self.raster.at(p[2][0], p[2][1])];
-        let margin = rounding_margin(zc, self.zmax);
-        // Within `margin` of the tolerance, rounding could decide: settle those samples exactly,
-        // so that neither an exact tie (common with integer heights) is refined needlessly nor
-        // a rounding-hidden overshoot is left in.
-        if w.sample != usize::MAX && w.error <= self.tol && w.error > self.tol - margin {
-            w = exact_worst(self.raster, p, self.lock_border, self.tol, self.tol - margin);
-        }
         self.worst[i] = w;
-        let key = if w.sample == usize::MAX || w.error + margin <= self.tol && w.error <= self.tol {
-            f64::NEG_INFINITY
-        } else {
-            w.error.max(self.tol.next_up())
-        };
+        let key = if w.sample == usize::MAX { f64::NEG_INFINITY } else { w.error.max(self.tol.next_up()) };
         self.queue.set(t, key, self.tol);
+    }
+
+    /// Scans many triangles at once, cutting big ones into bands of rows, on rayon's threads.
+    /// Bands merge by [`Worst::worse`], which picks what one sequential scan would: the result
+    /// does not depend on the thread count.
+    fn rescan_parallel(&mut self, ts: &[u32]) {
+        use rayon::prelude::*;
+        let mut jobs: Vec<(usize, [[i64; 2]; 3], (i64, i64))> = Vec::new();
+        for (j, &t) in ts.iter().enumerate() {
+            if self.ins.mesh.is_ghost(t) {
+                continue;
+            }
+            let p = self.corners(t);
+            let (y0, y1, area) = extent(p);
+            let bands = (area / BAND_SAMPLES).clamp(1, 64);
+            let rows = (y1 - y0 + 1 + bands - 1) / bands;
+            let mut y = y0;
+            while y <= y1 {
+                jobs.push((j, p, (y, (y + rows - 1).min(y1))));
+                y += rows;
+            }
+        }
+        let (r, lock) = (self.raster, self.lock_border);
+        let found: Vec<(usize, Worst)> = jobs.par_iter().map(|&(j, p, rows)| (j, scan_rows(r, p, lock, rows))).collect();
+        let mut worst = vec![Worst::NONE; ts.len()];
+        for (j, w) in found {
+            worst[j] = worst[j].worse(w);
+        }
+        for (j, &t) in ts.iter().enumerate() {
+            let w = if self.ins.mesh.is_ghost(t) { Worst::NONE } else { self.settle(self.corners(t), worst[j]) };
+            self.record(t, w);
+        }
     }
 
     /// Inserts grid point (x, y), starting TRIFIND at `near`; returns whether it was new.
@@ -174,9 +224,13 @@ impl<'r, Z: Height> Refiner<'r, Z> {
         }
     }
 
-    /// Rescans every triangle the last insertion created or changed, once each.
+    /// Rescans every triangle the last insertion created or changed, once each; in parallel
+    /// when they cover enough samples to pay for it.
     fn rescan_touched(&mut self, round: u32) {
         let touched = std::mem::take(&mut self.ins.touched);
+        let mut unique = std::mem::take(&mut self.batch);
+        unique.clear();
+        let mut area = 0i64;
         for &t in &touched {
             let i = t as usize;
             if i >= self.stamp.len() {
@@ -184,15 +238,44 @@ impl<'r, Z: Height> Refiner<'r, Z> {
             }
             if self.stamp[i] != round {
                 self.stamp[i] = round;
+                unique.push(t);
+                if self.parallel && !self.ins.mesh.is_ghost(t) {
+                    area += extent(self.corners(t)).2;
+                }
+            }
+        }
+        if self.parallel && area >= PARALLEL_SAMPLES {
+            self.rescan_parallel(&unique);
+        } else {
+            for &t in &unique {
                 self.rescan(t);
             }
         }
         self.ins.touched = touched;
+        self.batch = unique;
     }
 }
 
+/// Rescans covering fewer samples than this run on one thread (dispatch would cost more).
+const PARALLEL_SAMPLES: i64 = 1 << 13;
+/// Samples per band when a big triangle is cut into rows for parallel scanning.
+const BAND_SAMPLES: i64 = 1 << 12;
+
 /// Fits a TIN to `raster` within `params.tol`.
 pub fn refine<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
+    match params.threads {
+        Some(n) if n > 1 => {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| Error::Internal {
+                function: "refine",
+                detail: format!("cannot start {n} threads: {e}"),
+            })?;
+            pool.install(|| refine_here(raster, params))
+        }
+        _ => refine_here(raster, params),
+    }
+}
+
+fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
     if !(params.tol.is_finite() && params.tol > 0.0) {
         return Err(Error::Parameter(format!("tol: expected a positive finite tolerance, got {}", params.tol)));
     }
@@ -222,6 +305,8 @@ pub fn refine<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         zmax,
         tol: params.tol,
         lock_border: params.lock_border,
+        parallel: params.threads != Some(1),
+        batch: Vec::new(),
     };
     for &[x, y] in &params.seeds {
         if x as i64 >= w || y as i64 >= h {

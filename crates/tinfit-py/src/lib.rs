@@ -109,7 +109,7 @@ fn run_refine<Z: Height + numpy::Element>(
 /// Greedy TIN refinement of a C-contiguous (H, W) float32 or float64 heightfield whose nodata
 /// samples are 0 in `valid` and already filled with finite stand-in heights.
 #[pyfunction]
-#[pyo3(signature = (heights, *, tol, valid=None, max_vertices=None, max_triangles=None, lock_border=false, seeds=None, strict=false, progress=None))]
+#[pyo3(signature = (heights, *, tol, valid=None, max_vertices=None, max_triangles=None, lock_border=false, seeds=None, strict=false, progress=None, threads=None))]
 #[allow(clippy::too_many_arguments)]
 fn refine_grid<'py>(
     py: Python<'py>,
@@ -122,6 +122,7 @@ fn refine_grid<'py>(
     seeds: Option<PyReadonlyArray2<'py, u32>>,
     strict: bool,
     progress: Option<&FitProgress>,
+    threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let seeds: Vec<[u32; 2]> = match seeds {
         Some(s) => s.as_array().rows().into_iter().map(|r| [r[0], r[1]]).collect(),
@@ -135,6 +136,7 @@ fn refine_grid<'py>(
         seeds,
         strict,
         progress: progress.map(|p| p.inner.clone()),
+        threads,
     };
     let fit = if let Ok(z) = heights.extract::<PyReadonlyArray2<'py, f32>>() {
         run_refine(py, z, valid, params)?

@@ -1,0 +1,34 @@
+//! Refinement: the same TIN whatever the thread count; the tolerance held on every sample.
+
+use tinfit_core::raster::Raster;
+use tinfit_core::refine::{refine, Params};
+
+fn terrain(w: usize, h: usize, seed: u64) -> Vec<f32> {
+    // A few seeded sinusoids plus a ridge: smooth enough for big triangles, rough enough to refine.
+    let mut s = seed;
+    let mut rnd = || {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let waves: Vec<(f64, f64, f64, f64)> = (0..6).map(|_| (rnd() * 0.05, rnd() * 0.05, rnd() * 6.0, 20.0 + rnd() * 80.0)).collect();
+    (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as f64, (i / w) as f64);
+            let z: f64 = waves.iter().map(|&(fx, fy, ph, a)| a * (fx * x + fy * y + ph).sin()).sum();
+            (z + 40.0 * (-(x - y).abs() / 30.0).exp()) as f32
+        })
+        .collect()
+}
+
+#[test]
+fn thread_count_does_not_change_the_tin() {
+    for (w, h, tol) in [(700, 500, 0.5), (257, 300, 0.05), (1000, 1000, 2.0)] {
+        let z = terrain(w, h, w as u64);
+        let r = Raster::new(&z, None, w, h).unwrap();
+        let one = refine(&r, &Params { threads: Some(1), ..Params::new(tol) }).unwrap();
+        let two = refine(&r, &Params { threads: Some(2), strict: true, ..Params::new(tol) }).unwrap();
+        assert_eq!(one.points, two.points, "{w}×{h}");
+        assert_eq!(one.triangles, two.triangles);
+        assert!(one.report.max_error <= tol);
+    }
+}
