@@ -193,13 +193,19 @@ def fit(
     out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds, threads)
     seconds = time.perf_counter() - t0
 
-    grid = out["points"].astype(np.int64)
-    zv = z[grid[:, 1], grid[:, 0]].astype(np.float64)
-    vertices = np.column_stack(
-        [tf.x0 + grid[:, 0] * tf.dx, tf.y0 - grid[:, 1] * tf.dy, zv * z_scale]
-    )
-    # The core's triangles are CCW in (column, row); rows grow southwards, so swap two corners.
-    triangles = np.ascontiguousarray(out["triangles"][:, [0, 2, 1]], dtype=np.uint32)
+    grid = out.pop("points")  # (N, 2) uint32 (column, row)
+    vertices = np.empty((len(grid), 3))
+    vertices[:, 0] = grid[:, 0]
+    vertices[:, 0] *= tf.dx
+    vertices[:, 0] += tf.x0
+    vertices[:, 1] = grid[:, 1]
+    vertices[:, 1] *= -tf.dy
+    vertices[:, 1] += tf.y0
+    vertices[:, 2] = z[grid[:, 1], grid[:, 0]]
+    vertices[:, 2] *= z_scale
+    # The core's triangles are CCW in (column, row); rows grow southwards: swap two corners.
+    triangles = out.pop("triangles")
+    triangles[:, [1, 2]] = triangles[:, [2, 1]]
     r = out["report"]
     report = Report(
         vertices=r["vertices"],

@@ -20,34 +20,42 @@ fn two_product(a: f64, b: f64) -> (f64, f64) {
     (p, a.mul_add(b, -p))
 }
 
-/// Adds `b` to the expansion `e` (nonoverlapping components, increasing magnitude), in place.
-fn grow(e: &mut Vec<f64>, b: f64) {
+/// Adds `b` to the expansion `e[..n]` (nonoverlapping components, increasing magnitude), in
+/// place; returns the new length. Zero components are dropped, so `n` grows by at most one.
+fn grow(e: &mut [f64], n: usize, b: f64) -> usize {
     let mut q = b;
-    let mut out = Vec::with_capacity(e.len() + 1);
-    for &c in e.iter() {
-        let (s, err) = two_sum(q, c);
+    let mut m = 0;
+    for i in 0..n {
+        let (s, err) = two_sum(q, e[i]);
         if err != 0.0 {
-            out.push(err);
+            e[m] = err;
+            m += 1;
         }
         q = s;
     }
     if q != 0.0 {
-        out.push(q);
+        e[m] = q;
+        m += 1;
     }
-    *e = out;
+    m
 }
 
-/// The exact sign of Σ aᵢ·bᵢ.
+/// The most terms [`sign_of_dot`] takes (two expansion components each).
+const MAX_TERMS: usize = 8;
+
+/// The exact sign of Σ aᵢ·bᵢ, for at most `MAX_TERMS` terms.
 pub fn sign_of_dot(terms: &[(f64, f64)]) -> i32 {
-    let mut e: Vec<f64> = Vec::with_capacity(2 * terms.len());
+    assert!(terms.len() <= MAX_TERMS, "sign_of_dot takes at most {MAX_TERMS} terms");
+    let mut e = [0.0f64; 2 * MAX_TERMS + 1];
+    let mut n = 0;
     for &(a, b) in terms {
         let (p, err) = two_product(a, b);
-        grow(&mut e, err);
-        grow(&mut e, p);
+        n = grow(&mut e, n, err);
+        n = grow(&mut e, n, p);
     }
-    match e.last() {
-        Some(&v) if v > 0.0 => 1,
-        Some(&v) if v < 0.0 => -1,
+    match n.checked_sub(1).map(|i| e[i]) {
+        Some(v) if v > 0.0 => 1,
+        Some(v) if v < 0.0 => -1,
         _ => 0,
     }
 }

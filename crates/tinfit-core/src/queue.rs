@@ -1,17 +1,23 @@
 //! A max-priority queue of triangles keyed by their worst error.
 //!
-//! An indexed binary heap (as in delatin): `heap` holds triangle ids, `pos[t]` where triangle
-//! t sits in it (or `ABSENT`), `key[t]` its key. Changing a key sifts the triangle in place, so
-//! the heap never holds stale entries. Ties go to the lower triangle index, so the order of
-//! insertions — and the resulting TIN — is deterministic.
+//! An indexed binary heap (as in delatin): `heap` holds (key, triangle) entries, `pos[t]` where
+//! triangle t sits in it (or `ABSENT`). Keys live in the heap entries themselves, so a sift reads
+//! contiguous memory rather than chasing triangle ids. Changing a key sifts the triangle in
+//! place, so the heap never holds stale entries. Ties go to the lower triangle index, so the
+//! order of insertions — and the resulting TIN — is deterministic.
 
 const ABSENT: u32 = u32::MAX;
 
+#[derive(Clone, Copy)]
+struct Entry {
+    key: f64,
+    triangle: u32,
+}
+
 #[derive(Default)]
 pub struct Queue {
-    heap: Vec<u32>,
+    heap: Vec<Entry>,
     pos: Vec<u32>,
-    key: Vec<f64>,
 }
 
 impl Queue {
@@ -19,15 +25,14 @@ impl Queue {
     #[inline(always)]
     fn above(&self, i: usize, j: usize) -> bool {
         let (a, b) = (self.heap[i], self.heap[j]);
-        let (ka, kb) = (self.key[a as usize], self.key[b as usize]);
-        ka > kb || (ka == kb && a < b)
+        a.key > b.key || (a.key == b.key && a.triangle < b.triangle)
     }
 
     #[inline(always)]
     fn swap(&mut self, i: usize, j: usize) {
         self.heap.swap(i, j);
-        self.pos[self.heap[i] as usize] = i as u32;
-        self.pos[self.heap[j] as usize] = j as u32;
+        self.pos[self.heap[i].triangle as usize] = i as u32;
+        self.pos[self.heap[j].triangle as usize] = j as u32;
     }
 
     fn sift_up(&mut self, mut i: usize) {
@@ -80,7 +85,6 @@ impl Queue {
         let ti = t as usize;
         if ti >= self.pos.len() {
             self.pos.resize(ti + 1, ABSENT);
-            self.key.resize(ti + 1, f64::NEG_INFINITY);
         }
         let present = self.pos[ti] != ABSENT;
         if !(key > floor) {
@@ -89,17 +93,17 @@ impl Queue {
             }
             return;
         }
-        let old = self.key[ti];
-        self.key[ti] = key;
         if present {
             let i = self.pos[ti] as usize;
+            let old = self.heap[i].key;
+            self.heap[i].key = key;
             if key > old {
                 self.sift_up(i);
             } else {
                 self.sift_down(i);
             }
         } else {
-            self.heap.push(t);
+            self.heap.push(Entry { key, triangle: t });
             let i = self.heap.len() - 1;
             self.pos[ti] = i as u32;
             self.sift_up(i);
@@ -108,7 +112,7 @@ impl Queue {
 
     /// The triangle with the largest key, and that key.
     pub fn peek(&self) -> Option<(u32, f64)> {
-        self.heap.first().map(|&t| (t, self.key[t as usize]))
+        self.heap.first().map(|e| (e.triangle, e.key))
     }
 
     pub fn len(&self) -> usize {

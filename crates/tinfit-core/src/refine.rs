@@ -117,8 +117,9 @@ struct Refiner<'r, Z: Height> {
     raster: &'r Raster<'r, Z>,
     ins: Inserter<IntKernel>,
     queue: Queue,
-    worst: Vec<Worst>,
-    stamp: Vec<u32>,
+    /// Per triangle, the sample to insert when it reaches the top of the queue (its key, the
+    /// error, lives in the queue). `u32`: refinement takes rasters below 2^32 samples.
+    candidate: Vec<u32>,
     zmax: f64,
     /// Keys at or below the tolerance never leave the queue's floor.
     tol: f64,
@@ -168,10 +169,10 @@ impl<'r, Z: Height> Refiner<'r, Z> {
     /// sample that fails only exactly).
     fn record(&mut self, t: u32, w: Worst) {
         let i = t as usize;
-        if i >= self.worst.len() {
-            self.worst.resize(i + 1, Worst::NONE);
+        if i >= self.candidate.len() {
+            self.candidate.resize(i + 1, u32::MAX);
         }
-        self.worst[i] = w;
+        self.candidate[i] = if w.sample == usize::MAX { u32::MAX } else { w.sample as u32 };
         let key = if w.sample == usize::MAX { f64::NEG_INFINITY } else { w.error.max(self.tol.next_up()) };
         self.queue.set(t, key, self.tol);
     }
@@ -226,18 +227,14 @@ impl<'r, Z: Height> Refiner<'r, Z> {
 
     /// Rescans every triangle the last insertion created or changed, once each; in parallel
     /// when they cover enough samples to pay for it.
-    fn rescan_touched(&mut self, round: u32) {
+    fn rescan_touched(&mut self) {
         let touched = std::mem::take(&mut self.ins.touched);
         let mut unique = std::mem::take(&mut self.batch);
         unique.clear();
         let mut area = 0i64;
+        // The list is short (a split plus a few swaps): a linear scan dedupes it.
         for &t in &touched {
-            let i = t as usize;
-            if i >= self.stamp.len() {
-                self.stamp.resize(i + 1, u32::MAX);
-            }
-            if self.stamp[i] != round {
-                self.stamp[i] = round;
+            if !unique.contains(&t) {
                 unique.push(t);
                 if self.parallel && !self.ins.mesh.is_ghost(t) {
                     area += extent(self.corners(t)).2;
@@ -286,6 +283,12 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         return Err(Error::Parameter("max_triangles: expected at least 2".into()));
     }
     let (w, h) = (raster.width as i64, raster.height as i64);
+    if raster.z.len() > u32::MAX as usize {
+        return Err(Error::Raster(format!(
+            "{}×{} samples is more than one fit takes (2^32): cut it into tiles (tinfit tiles)",
+            raster.height, raster.width
+        )));
+    }
     let valid_samples = (0..raster.z.len()).filter(|&i| raster.is_valid(i)).count();
     if valid_samples == 0 {
         return Err(Error::Raster("every sample is nodata".into()));
@@ -300,8 +303,7 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         raster,
         ins: Inserter::new(kernel, Mesh::from_quad(0, 1, 2, 3)),
         queue: Queue::default(),
-        worst: Vec::new(),
-        stamp: Vec::new(),
+        candidate: Vec::new(),
         zmax,
         tol: params.tol,
         lock_border: params.lock_border,
@@ -334,7 +336,7 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         if params.max_triangles.is_some_and(|m| triangles + 2 > m) {
             break Stop::MaxTriangles;
         }
-        let s = r.worst[t as usize].sample;
+        let s = r.candidate[t as usize] as usize;
         let (x, y) = ((s % raster.width) as i64, (s / raster.width) as i64);
         let on_border = x == 0 || y == 0 || x == w - 1 || y == h - 1;
         if !r.insert(x, y, t)? {
@@ -342,7 +344,7 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         }
         hull += on_border as usize;
         round = round.wrapping_add(1);
-        r.rescan_touched(round);
+        r.rescan_touched();
         if let Some(p) = params.progress.as_deref().filter(|_| round % 1024 == 0) {
             use std::sync::atomic::Ordering::Relaxed;
             p.vertices.store(r.ins.kernel.len() as u64, Relaxed);
@@ -353,7 +355,7 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
     if params.strict {
         check::check(&r.ins.mesh, &r.ins.kernel)?;
     }
-    Ok(finish(&r, stop, valid_samples))
+    Ok(finish(r, stop, valid_samples))
 }
 
 fn count_border_seeds(seeds: &[[u32; 2]], w: i64, h: i64) -> usize {
@@ -370,23 +372,26 @@ fn count_border_seeds(seeds: &[[u32; 2]], w: i64, h: i64) -> usize {
 }
 
 /// Measures the final errors over every valid sample exactly once, drops the triangles that
-/// cover no valid sample (wholly over nodata), and renumbers the vertices that remain.
-fn finish<Z: Height>(r: &Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
-    let raster = r.raster;
-    let m = &r.ins.mesh;
-    let mut seen = vec![false; raster.z.len()];
+/// cover no valid sample (wholly over nodata), and renumbers the vertices that remain (in order
+/// of first use). Consumes the refiner, so its queue is freed before the output is built.
+fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
+    let Refiner { raster, ins, .. } = r;
+    let (m, kernel) = (ins.mesh, ins.kernel);
+    let mut seen = vec![0u64; raster.z.len().div_ceil(64)];
     let (mut max_error, mut sum_sq) = (0.0f64, 0.0f64);
-    let mut kept = Vec::new();
+    let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(m.len());
     for t in 0..m.len() as u32 {
         if m.is_ghost(t) {
             continue;
         }
+        let c = m.corners(t);
         let mut any_valid = false;
-        for_each_sample(raster, r.corners(t), |i, _, _, v| {
+        for_each_sample(raster, c.map(|v| kernel.get(v)), |i, _, _, v| {
             if raster.is_valid(i) {
                 any_valid = true;
-                if !seen[i] {
-                    seen[i] = true;
+                let (word, bit) = (i / 64, 1u64 << (i % 64));
+                if seen[word] & bit == 0 {
+                    seen[word] |= bit;
                     let e = (raster.z[i].to_f64() - v).abs();
                     max_error = max_error.max(e);
                     sum_sq += e * e;
@@ -394,21 +399,22 @@ fn finish<Z: Height>(r: &Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
             }
         });
         if any_valid {
-            kept.push(m.corners(t));
+            triangles.push(c);
         }
     }
-    let mut index = vec![u32::MAX; r.ins.kernel.len()];
+    drop(seen);
+    drop(m);
+    let mut index = vec![u32::MAX; kernel.len()];
     let mut points = Vec::new();
-    let mut triangles = Vec::with_capacity(kept.len());
-    for t in kept {
-        triangles.push(t.map(|v| {
-            if index[v as usize] == u32::MAX {
-                index[v as usize] = points.len() as u32;
-                let [x, y] = r.ins.kernel.get(v);
+    for t in triangles.iter_mut() {
+        for v in t.iter_mut() {
+            if index[*v as usize] == u32::MAX {
+                index[*v as usize] = points.len() as u32;
+                let [x, y] = kernel.get(*v);
                 points.push([x as u32, y as u32]);
             }
-            index[v as usize]
-        }));
+            *v = index[*v as usize];
+        }
     }
     let report = Report {
         vertices: points.len(),
@@ -417,7 +423,7 @@ fn finish<Z: Height>(r: &Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
         rms_error: (sum_sq / valid_samples as f64).sqrt(),
         valid_samples,
         stop,
-        swaps: r.ins.swaps,
+        swaps: ins.swaps,
     };
     Fit { points, triangles, report }
 }

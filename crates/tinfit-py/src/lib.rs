@@ -26,7 +26,7 @@ fn to_py(err: Error) -> PyErr {
 
 fn rows<T: numpy::Element, const K: usize>(py: Python<'_>, v: Vec<[T; K]>) -> PyResult<Py<PyAny>> {
     let n = v.len();
-    let flat: Vec<T> = v.into_iter().flatten().collect();
+    let flat: Vec<T> = v.into_flattened(); // no copy: numpy takes this buffer over
     let a = Array2::from_shape_vec((n, K), flat).map_err(|e| InternalError::new_err(e.to_string()))?;
     Ok(a.into_pyarray(py).into_any().unbind())
 }
