@@ -105,19 +105,7 @@ ENGINES = {
 # ----------------------------------------------------------------------------- timing
 
 
-def time_once(fn, pts):
-    """Wall seconds, CPU seconds of this process and result of one call of ``fn(pts)``
-    (gc collected before, off during). Every engine is single-threaded, so CPU / wall well
-    below 1 means another process had the CPU."""
-    gc.collect()
-    gc.disable()
-    try:
-        c0, t0 = time.process_time(), time.perf_counter()
-        out = fn(pts)
-        t1, c1 = time.perf_counter(), time.process_time()
-        return t1 - t0, c1 - c0, out
-    finally:
-        gc.enable()
+from timing import time_once  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 
 
 @dataclass

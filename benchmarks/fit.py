@@ -334,17 +334,7 @@ def band_errors(p, zv, zf, w, tris, tri, r0, cmin, bw, n):
 # ----------------------------------------------------------------------------- timing
 
 
-def time_once(fn, *args):
-    """Wall seconds, CPU seconds and result of one call (gc collected before, off during)."""
-    gc.collect()
-    gc.disable()
-    try:
-        c0, t0 = time.process_time(), time.perf_counter()
-        out = fn(*args)
-        t1, c1 = time.perf_counter(), time.process_time()
-        return t1 - t0, c1 - c0, out
-    finally:
-        gc.enable()
+from timing import time_once  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 
 
 @dataclass
