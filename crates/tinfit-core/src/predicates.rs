@@ -86,7 +86,8 @@ fn sign_f64(v: f64) -> i32 {
 /// Integer coordinates with |x|, |y| ≤ 2^28.
 #[derive(Clone, Debug)]
 pub struct IntKernel {
-    pts: Vec<[i64; 2]>,
+    /// Stored as `i32` (the limit is 2^28), computed in `i64`/`i128`: half the memory per point.
+    pts: Vec<[i32; 2]>,
     /// Every coordinate is within [0, SMALL_LIMIT): the in-circle determinant then fits an
     /// `i64` (differences < 2^14, lifted terms < 2^29, products < 2^58), which is cheaper.
     small: bool,
@@ -102,8 +103,8 @@ impl IntKernel {
         if !coords.iter().all(|p| fits(p[0]) && fits(p[1])) {
             return None;
         }
-        let pts: Vec<[i64; 2]> = coords.iter().map(|p| [p[0] as i64, p[1] as i64]).collect();
-        let small = pts.iter().all(|p| Self::is_small(*p));
+        let pts: Vec<[i32; 2]> = coords.iter().map(|p| [p[0] as i32, p[1] as i32]).collect();
+        let small = pts.iter().all(|p| Self::is_small([p[0] as i64, p[1] as i64]));
         Some(IntKernel { pts, small })
     }
 
@@ -124,13 +125,15 @@ impl IntKernel {
     /// Appends a point (refinement inserts grid samples); the caller keeps it within range.
     pub fn push(&mut self, x: i64, y: i64) -> u32 {
         self.small &= Self::is_small([x, y]);
-        self.pts.push([x, y]);
+        debug_assert!(x.abs() <= 1 << 28 && y.abs() <= 1 << 28);
+        self.pts.push([x as i32, y as i32]);
         (self.pts.len() - 1) as u32
     }
 
     #[inline(always)]
     pub fn get(&self, i: u32) -> [i64; 2] {
-        self.pts[i as usize]
+        let p = self.pts[i as usize];
+        [p[0] as i64, p[1] as i64]
     }
 }
 

@@ -12,6 +12,9 @@ const ABSENT: u32 = u32::MAX;
 struct Entry {
     key: f64,
     triangle: u32,
+    /// What the owner wants back with the triangle (the refinement: the sample to insert);
+    /// it fills the entry's padding, so it costs nothing.
+    payload: u32,
 }
 
 #[derive(Default)]
@@ -82,6 +85,11 @@ impl Queue {
     /// Sets triangle `t`'s key; a key not above `floor` takes `t` out of the queue (it can
     /// never be picked).
     pub fn set(&mut self, t: u32, key: f64, floor: f64) {
+        self.set_with(t, key, floor, 0)
+    }
+
+    /// [`Queue::set`], with a payload returned by [`Queue::peek_with`].
+    pub fn set_with(&mut self, t: u32, key: f64, floor: f64, payload: u32) {
         let ti = t as usize;
         if ti >= self.pos.len() {
             self.pos.resize(ti + 1, ABSENT);
@@ -97,13 +105,14 @@ impl Queue {
             let i = self.pos[ti] as usize;
             let old = self.heap[i].key;
             self.heap[i].key = key;
+            self.heap[i].payload = payload;
             if key > old {
                 self.sift_up(i);
             } else {
                 self.sift_down(i);
             }
         } else {
-            self.heap.push(Entry { key, triangle: t });
+            self.heap.push(Entry { key, triangle: t, payload });
             let i = self.heap.len() - 1;
             self.pos[ti] = i as u32;
             self.sift_up(i);
@@ -113,6 +122,11 @@ impl Queue {
     /// The triangle with the largest key, and that key.
     pub fn peek(&self) -> Option<(u32, f64)> {
         self.heap.first().map(|e| (e.triangle, e.key))
+    }
+
+    /// The top triangle, its key and its payload.
+    pub fn peek_with(&self) -> Option<(u32, f64, u32)> {
+        self.heap.first().map(|e| (e.triangle, e.key, e.payload))
     }
 
     pub fn len(&self) -> usize {

@@ -14,7 +14,7 @@
 use crate::check;
 use crate::error::{Error, Result};
 use crate::insert::{Inserter, Location};
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, GHOST};
 use crate::predicates::{IntKernel, Kernel};
 use crate::queue::Queue;
 use crate::raster::{exact_worst, extent, for_each_sample, scan, scan_rows, Height, Raster, Worst};
@@ -117,9 +117,6 @@ struct Refiner<'r, Z: Height> {
     raster: &'r Raster<'r, Z>,
     ins: Inserter<IntKernel>,
     queue: Queue,
-    /// Per triangle, the sample to insert when it reaches the top of the queue (its key, the
-    /// error, lives in the queue). `u32`: refinement takes rasters below 2^32 samples.
-    candidate: Vec<u32>,
     zmax: f64,
     /// Keys at or below the tolerance never leave the queue's floor.
     tol: f64,
@@ -168,13 +165,11 @@ impl<'r, Z: Height> Refiner<'r, Z> {
     /// Stores triangle `t`'s worst failing sample and its queue key (just above `tol` for a
     /// sample that fails only exactly).
     fn record(&mut self, t: u32, w: Worst) {
-        let i = t as usize;
-        if i >= self.candidate.len() {
-            self.candidate.resize(i + 1, u32::MAX);
+        // The sample to insert rides in the queue entry (u32: rasters below 2^32 samples).
+        match w.sample {
+            usize::MAX => self.queue.set(t, f64::NEG_INFINITY, self.tol),
+            s => self.queue.set_with(t, w.error.max(self.tol.next_up()), self.tol, s as u32),
         }
-        self.candidate[i] = if w.sample == usize::MAX { u32::MAX } else { w.sample as u32 };
-        let key = if w.sample == usize::MAX { f64::NEG_INFINITY } else { w.error.max(self.tol.next_up()) };
-        self.queue.set(t, key, self.tol);
     }
 
     /// Scans many triangles at once, cutting big ones into bands of rows, on rayon's threads.
@@ -303,7 +298,6 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         raster,
         ins: Inserter::new(kernel, Mesh::from_quad(0, 1, 2, 3)),
         queue: Queue::default(),
-        candidate: Vec::new(),
         zmax,
         tol: params.tol,
         lock_border: params.lock_border,
@@ -324,7 +318,7 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
     let mut hull = 4 + count_border_seeds(&params.seeds, w, h);
     let mut round = 0u32;
     let stop = loop {
-        let Some((t, key)) = r.queue.peek() else { break Stop::Tolerance };
+        let Some((t, key, sample)) = r.queue.peek_with() else { break Stop::Tolerance };
         if key <= params.tol {
             break Stop::Tolerance;
         }
@@ -336,7 +330,7 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         if params.max_triangles.is_some_and(|m| triangles + 2 > m) {
             break Stop::MaxTriangles;
         }
-        let s = r.candidate[t as usize] as usize;
+        let s = sample as usize;
         let (x, y) = ((s % raster.width) as i64, (s / raster.width) as i64);
         let on_border = x == 0 || y == 0 || x == w - 1 || y == h - 1;
         if !r.insert(x, y, t)? {
@@ -376,15 +370,19 @@ fn count_border_seeds(seeds: &[[u32; 2]], w: i64, h: i64) -> usize {
 /// of first use). Consumes the refiner, so its queue is freed before the output is built.
 fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
     let Refiner { raster, ins, .. } = r;
-    let (m, kernel) = (ins.mesh, ins.kernel);
+    let (swaps, kernel) = (ins.swaps, ins.kernel);
+    // Only the corners are needed from here: free the twins, and compact the kept triangles
+    // into the front of the corner array itself (write position ≤ read position).
+    let Mesh { verts: mut corners, twins } = ins.mesh;
+    drop(twins);
     let mut seen = vec![0u64; raster.z.len().div_ceil(64)];
     let (mut max_error, mut sum_sq) = (0.0f64, 0.0f64);
-    let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(m.len());
-    for t in 0..m.len() as u32 {
-        if m.is_ghost(t) {
+    let mut kept = 0usize;
+    for t in 0..corners.len() / 3 {
+        let c = [corners[3 * t], corners[3 * t + 1], corners[3 * t + 2]];
+        if c.contains(&GHOST) {
             continue;
         }
-        let c = m.corners(t);
         let mut any_valid = false;
         for_each_sample(raster, c.map(|v| kernel.get(v)), |i, _, _, v| {
             if raster.is_valid(i) {
@@ -399,11 +397,14 @@ fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
             }
         });
         if any_valid {
-            triangles.push(c);
+            corners[3 * kept..3 * kept + 3].copy_from_slice(&c);
+            kept += 1;
         }
     }
+    corners.truncate(3 * kept);
+    let mut triangles: Vec<[u32; 3]> = corners.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    drop(corners);
     drop(seen);
-    drop(m);
     let mut index = vec![u32::MAX; kernel.len()];
     let mut points = Vec::new();
     for t in triangles.iter_mut() {
@@ -423,7 +424,7 @@ fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
         rms_error: (sum_sq / valid_samples as f64).sqrt(),
         valid_samples,
         stop,
-        swaps: ins.swaps,
+        swaps,
     };
     Fit { points, triangles, report }
 }
