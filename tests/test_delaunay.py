@@ -219,3 +219,32 @@ def test_deterministic():
     np.testing.assert_array_equal(a.triangles, b.triangles)
     g = grid(60, 40)
     np.testing.assert_array_equal(tinfit.delaunay(g).triangles, tinfit.delaunay(g).triangles)
+
+
+def test_voronoi_matches_scipy_in_general_position():
+    import scipy.spatial
+
+    pts = uniform(300, 12)
+    vor = tinfit.voronoi(pts)
+    ref = scipy.spatial.Voronoi(pts)
+    # The same Voronoi vertices (one per Delaunay triangle; scipy merges none here).
+    ours = np.sort(np.round(vor.vertices, 9).view("f8,f8").ravel())
+    theirs = np.sort(np.round(ref.vertices, 9).view("f8,f8").ravel())
+    assert len(ours) == len(theirs) and (ours == theirs).all()
+    for i in range(len(pts)):
+        region = ref.regions[ref.point_region[i]]
+        assert vor.unbounded[i] == (-1 in region)
+        cell = vor.vertices[vor.region(i)]
+        # Every vertex of i's cell is equidistant from i and the nearest other points: it is a
+        # circumcentre of a triangle at i, and no point is closer to it than i.
+        d_i = np.hypot(*(cell - pts[i]).T)
+        d_all = np.min(np.hypot(cell[:, None, 0] - pts[None, :, 0], cell[:, None, 1] - pts[None, :, 1]), axis=1)
+        np.testing.assert_allclose(d_i, d_all, rtol=1e-9)
+        assert len(cell) == len([v for v in region if v >= 0])
+        if vor.unbounded[i]:
+            assert np.isfinite(vor.rays[i]).all()
+        else:
+            # A bounded cell is convex and counter-clockwise around its point.
+            a = np.roll(cell, -1, axis=0) - cell
+            b = np.roll(cell, -2, axis=0) - np.roll(cell, -1, axis=0)
+            assert (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0] >= -1e-12).all()

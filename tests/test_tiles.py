@@ -215,3 +215,19 @@ def test_unreachable_scheduler_fails_fast(tmp_path):
     r = cli("tiles", src, "--tol", 1, "--tile-size", 8, "-o", tmp_path / "x", "--scheduler", "tcp://127.0.0.1:9")
     assert r.returncode == 2 and "cannot reach" in r.stderr, r.stderr
     assert time.monotonic() - t0 < 30
+
+
+def test_batch_job_file(tmp_path):
+    z = hf.fbm(41, seed=7)
+    np.save(tmp_path / "a.npy", z[:, :21])
+    np.save(tmp_path / "b.npy", z[:, 20:])
+    job = tmp_path / "job.toml"
+    job.write_text('inputs = ["a.npy", "b.npy"]\ntol = 3.0\n')
+    r = cli("batch", job, "-o", tmp_path / "out", "--format", "ply")
+    assert r.returncode == 0, r.stderr
+    m = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    assert [e["file"] for e in m["tiles"]] == ["a.ply", "b.ply"] and m["options"]["tol"] == 3.0
+    bad = tmp_path / "bad.toml"
+    bad.write_text('inputs = ["a.npy"]\ntolerance = 1\n')
+    r = cli("batch", bad, "-o", tmp_path / "out2")
+    assert r.returncode == 2 and "unknown job key 'tolerance'" in r.stderr
