@@ -105,7 +105,7 @@ ENGINES = {
 # ----------------------------------------------------------------------------- timing
 
 
-from timing import time_once  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
+from timing import cpu_model, time_once  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 
 
 @dataclass
@@ -349,14 +349,6 @@ def fmt_load(load):
 # ----------------------------------------------------------------------------- machine
 
 
-def cpu_model():
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def mem_available():

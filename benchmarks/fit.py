@@ -334,7 +334,7 @@ def band_errors(p, zv, zf, w, tris, tri, r0, cmin, bw, n):
 # ----------------------------------------------------------------------------- timing
 
 
-from timing import time_once  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
+from timing import cpu_model, time_once  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 
 
 @dataclass
@@ -705,14 +705,6 @@ def print_goals(rows, memory):
 # ----------------------------------------------------------------------------- machine
 
 
-def cpu_model():
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def versions():

@@ -1,7 +1,9 @@
-"""Timing shared by the benchmark scripts."""
+"""Timing and machine facts shared by the benchmark scripts."""
 
 import gc
+import platform
 import time
+from pathlib import Path
 
 
 def time_once(fn, *args):
@@ -17,3 +19,13 @@ def time_once(fn, *args):
         return t1 - t0, c1 - c0, out
     finally:
         gc.enable()
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
