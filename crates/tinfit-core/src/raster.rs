@@ -190,10 +190,22 @@ fn div_ceil(n: i64, d: i64) -> i64 {
     -div_floor(-n, d)
 }
 
-/// The worst valid, non-corner sample of triangle `p`. With `skip_border`, samples on the
-/// raster's outer rows and columns are not candidates (tile borders are fixed in advance).
-pub fn scan<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], skip_border: bool) -> Worst {
-    scan_rows(r, p, skip_border, (i64::MIN, i64::MAX))
+/// What a scan tests each sample against: the tolerance, and the threshold below which a
+/// computed error passes outright (`tol` minus a bound on the computation's rounding).
+#[derive(Clone, Copy, Debug)]
+pub struct Test {
+    pub tol: f64,
+    pub threshold: f64,
+    /// Never pick a sample of the raster's outer rows and columns (fixed tile borders).
+    pub skip_border: bool,
+}
+
+/// The worst sample of triangle `p` that fails the tolerance: its computed float64 error
+/// exceeds `tol`, or (within the rounding margin below `tol`) its exact error does. Corners,
+/// nodata and (with `skip_border`) border samples are never candidates. `Worst::NONE` when
+/// every sample passes.
+pub fn scan<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test) -> Worst {
+    scan_rows(r, p, test, (i64::MIN, i64::MAX))
 }
 
 /// The rows of a triangle's bounding box, and its sample count bound (bounding-box area).
@@ -216,24 +228,34 @@ impl Worst {
 }
 
 /// [`scan`] over the rows `rows.0 ..= rows.1` only.
-pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], skip_border: bool, rows: (i64, i64)) -> Worst {
+pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (i64, i64)) -> Worst {
     let mut worst = Worst::NONE;
     let (w1, h1) = (r.width as i64 - 1, r.height as i64 - 1);
-    // Corners and (with skip_border) border samples are never candidates; testing that only
-    // when a sample would become the worst keeps the common path to one compare.
-    let eligible = |x: i64, y: i64| {
-        !p.contains(&[x, y]) && !(skip_border && (x == 0 || y == 0 || x == w1 || y == h1))
+    let zc = [r.at(p[0][0], p[0][1]), r.at(p[1][0], p[1][1]), r.at(p[2][0], p[2][1])];
+    // Everything but the first compare runs only for a sample that would become the worst.
+    let fails = |i: usize, x: i64, y: i64, e: f64| {
+        if e <= test.threshold || p.contains(&[x, y]) {
+            return false;
+        }
+        if test.skip_border && (x == 0 || y == 0 || x == w1 || y == h1) {
+            return false;
+        }
+        if e > test.tol {
+            return true;
+        }
+        let (w, d) = weights(p, x, y);
+        !crate::exact::within(r.z[i].to_f64(), w, zc, d, test.tol)
     };
     match r.valid {
         None => for_each_sample_in_rows(r, p, rows, |i, x, y, v| {
             let e = (r.z[i].to_f64() - v).abs();
-            if e > worst.error && eligible(x, y) {
+            if e > worst.error && fails(i, x, y, e) {
                 worst = Worst { error: e, sample: i };
             }
         }),
         Some(mask) => for_each_sample_in_rows(r, p, rows, |i, x, y, v| {
             let e = (r.z[i].to_f64() - v).abs();
-            if e > worst.error && mask[i] != 0 && eligible(x, y) {
+            if e > worst.error && mask[i] != 0 && fails(i, x, y, e) {
                 worst = Worst { error: e, sample: i };
             }
         }),
@@ -247,30 +269,6 @@ fn weights(p: [[i64; 2]; 3], x: i64, y: i64) -> ([f64; 3], f64) {
     let orient = |s: [i64; 2], t: [i64; 2]| (t[0] - s[0]) * (y - s[1]) - (t[1] - s[1]) * (x - s[0]);
     let w = [orient(p[1], p[2]), orient(p[2], p[0]), orient(p[0], p[1])];
     ([w[0] as f64, w[1] as f64, w[2] as f64], (w[0] + w[1] + w[2]) as f64)
-}
-
-/// The worst sample of triangle `p` that fails the tolerance *exactly*: its computed error
-/// exceeds `tol`, or its exact error does. Only samples whose computed error exceeds
-/// `threshold` (below which no rounding can matter) are examined; `Worst::NONE` if all pass.
-pub fn exact_worst<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], skip_border: bool, tol: f64, threshold: f64) -> Worst {
-    let mut worst = Worst::NONE;
-    let (w1, h1) = (r.width as i64 - 1, r.height as i64 - 1);
-    let zc = [r.at(p[0][0], p[0][1]), r.at(p[1][0], p[1][1]), r.at(p[2][0], p[2][1])];
-    for_each_sample(r, p, |i, x, y, v| {
-        if !r.is_valid(i) || p.contains(&[x, y]) || (skip_border && (x == 0 || y == 0 || x == w1 || y == h1)) {
-            return;
-        }
-        let z = r.z[i].to_f64();
-        let e = (z - v).abs();
-        if e <= threshold || e <= worst.error {
-            return;
-        }
-        let (w, d) = weights(p, x, y);
-        if e > tol || !crate::exact::within(z, w, zc, d, tol) {
-            worst = Worst { error: e, sample: i };
-        }
-    });
-    worst
 }
 
 #[cfg(test)]
@@ -292,8 +290,12 @@ mod tests {
     fn interpolation_is_exact_on_a_plane() {
         let z: Vec<f64> = (0..36).map(|i| (i % 6) as f64 * 2.0 + (i / 6) as f64 * 3.0).collect();
         let r = Raster::new(&z, None, 6, 6).unwrap();
-        let w = scan(&r, [[0, 0], [5, 1], [2, 5]], false);
-        assert!(w.error < 1e-12);
+        let w = scan(&r, [[0, 0], [5, 1], [2, 5]], Test { tol: 1e-12, threshold: 0.0, skip_border: false });
+        assert_eq!(w, Worst::NONE);
+        let bumped: Vec<f64> = z.iter().enumerate().map(|(i, &v)| if i == 14 { v + 0.5 } else { v }).collect();
+        let r = Raster::new(&bumped, None, 6, 6).unwrap();
+        let w = scan(&r, [[0, 0], [5, 1], [2, 5]], Test { tol: 0.25, threshold: 0.2, skip_border: false });
+        assert_eq!(w.sample, 14);
     }
 
     #[test]

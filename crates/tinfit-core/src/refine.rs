@@ -17,7 +17,7 @@ use crate::insert::{Inserter, Location};
 use crate::mesh::{Mesh, GHOST};
 use crate::predicates::{IntKernel, Kernel};
 use crate::queue::Queue;
-use crate::raster::{exact_worst, extent, for_each_sample, scan, scan_rows, Height, Raster, Worst};
+use crate::raster::{extent, for_each_sample, scan, scan_rows, Height, Raster, Test, Worst};
 
 /// Stop rules and options, one struct (keys = the Python keywords = the CLI flags).
 #[derive(Clone, Debug)]
@@ -140,30 +140,23 @@ impl<'r, Z: Height> Refiner<'r, Z> {
             Worst::NONE
         } else {
             let p = self.corners(t);
-            self.settle(p, scan(self.raster, p, self.lock_border))
+            scan(self.raster, p, self.test(p))
         };
         self.record(t, w);
     }
 
-    /// Turns a scan's worst computed error into the triangle's verdict. Within a rounding
-    /// margin of the tolerance, rounding could decide: those samples are settled exactly, so
-    /// that neither an exact tie (common with integer heights) is refined needlessly nor a
-    /// rounding-hidden overshoot is left in. Returns `Worst::NONE` when the triangle passes.
-    fn settle(&self, p: [[i64; 2]; 3], w: Worst) -> Worst {
+    /// The per-sample test inside triangle `p`. Within a rounding margin below the tolerance,
+    /// rounding could decide: those samples are settled exactly, so that neither an exact tie
+    /// (common with integer heights) is refined needlessly nor a rounding-hidden overshoot is
+    /// left in.
+    fn test(&self, p: [[i64; 2]; 3]) -> Test {
         let r = self.raster;
         let zc = [r.at(p[0][0], p[0][1]), r.at(p[1][0], p[1][1]), r.at(p[2][0], p[2][1])];
-        let margin = rounding_margin(zc, self.zmax);
-        if w.sample == usize::MAX || w.error > self.tol {
-            w
-        } else if w.error <= self.tol - margin {
-            Worst::NONE
-        } else {
-            exact_worst(r, p, self.lock_border, self.tol, self.tol - margin)
-        }
+        Test { tol: self.tol, threshold: self.tol - rounding_margin(zc, self.zmax), skip_border: self.lock_border }
     }
 
     /// Stores triangle `t`'s worst failing sample and its queue key (just above `tol` for a
-    /// sample that fails only exactly).
+    /// sample that fails only exactly); a passing triangle leaves the queue.
     fn record(&mut self, t: u32, w: Worst) {
         // The sample to insert rides in the queue entry (u32: rasters below 2^32 samples).
         match w.sample {
@@ -177,29 +170,29 @@ impl<'r, Z: Height> Refiner<'r, Z> {
     /// does not depend on the thread count.
     fn rescan_parallel(&mut self, ts: &[u32]) {
         use rayon::prelude::*;
-        let mut jobs: Vec<(usize, [[i64; 2]; 3], (i64, i64))> = Vec::new();
+        let mut jobs: Vec<(usize, [[i64; 2]; 3], Test, (i64, i64))> = Vec::new();
         for (j, &t) in ts.iter().enumerate() {
             if self.ins.mesh.is_ghost(t) {
                 continue;
             }
             let p = self.corners(t);
+            let test = self.test(p);
             let (y0, y1, area) = extent(p);
             let bands = (area / BAND_SAMPLES).clamp(1, 64);
             let rows = (y1 - y0 + 1 + bands - 1) / bands;
             let mut y = y0;
             while y <= y1 {
-                jobs.push((j, p, (y, (y + rows - 1).min(y1))));
+                jobs.push((j, p, test, (y, (y + rows - 1).min(y1))));
                 y += rows;
             }
         }
-        let (r, lock) = (self.raster, self.lock_border);
-        let found: Vec<(usize, Worst)> = jobs.par_iter().map(|&(j, p, rows)| (j, scan_rows(r, p, lock, rows))).collect();
+        let r = self.raster;
+        let found: Vec<(usize, Worst)> = jobs.par_iter().map(|&(j, p, test, rows)| (j, scan_rows(r, p, test, rows))).collect();
         let mut worst = vec![Worst::NONE; ts.len()];
         for (j, w) in found {
             worst[j] = worst[j].worse(w);
         }
-        for (j, &t) in ts.iter().enumerate() {
-            let w = if self.ins.mesh.is_ghost(t) { Worst::NONE } else { self.settle(self.corners(t), worst[j]) };
+        for (&t, &w) in ts.iter().zip(&worst) {
             self.record(t, w);
         }
     }
