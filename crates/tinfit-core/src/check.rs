@@ -28,7 +28,7 @@ fn fail(detail: String) -> Error {
 
 pub fn check<K: Kernel>(m: &Mesh, k: &K) -> Result<Counts> {
     let n_half = m.verts.len();
-    if n_half % 3 != 0 || m.twins.len() != n_half {
+    if !n_half.is_multiple_of(3) || m.twins.len() != n_half {
         return Err(fail(format!("{n_half} half-edges and {} twins", m.twins.len())));
     }
     let mut used = vec![false; k.len()];

@@ -95,6 +95,8 @@ impl Queue {
             self.pos.resize(ti + 1, ABSENT);
         }
         let present = self.pos[ti] != ABSENT;
+        // Negated on purpose: a NaN key is not above the floor either.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(key > floor) {
             if present {
                 self.remove(t);

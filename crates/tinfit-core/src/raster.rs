@@ -48,6 +48,8 @@ impl<'a, Z: Height> Raster<'a, Z> {
             return Err(Error::Raster(format!("{} heights for a {height}×{width} raster", z.len())));
         }
         // Beyond 2^500 the exact products of the tolerance test could overflow.
+        // Negated on purpose: NaN fails the bound too.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if let Some(i) = z.iter().position(|v| !(v.to_f64().abs() < 3.2e150)) {
             return Err(Error::Raster(format!(
                 "sample (row {}, column {}) is not a finite height of plausible size: nodata must be masked and filled",

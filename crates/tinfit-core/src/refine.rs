@@ -170,7 +170,7 @@ impl<'r, Z: Height> Refiner<'r, Z> {
     /// does not depend on the thread count.
     fn rescan_parallel(&mut self, ts: &[u32]) {
         use rayon::prelude::*;
-        let mut jobs: Vec<(usize, [[i64; 2]; 3], Test, (i64, i64))> = Vec::new();
+        let mut jobs: Vec<Band> = Vec::new();
         for (j, &t) in ts.iter().enumerate() {
             if self.ins.mesh.is_ghost(t) {
                 continue;
@@ -240,6 +240,9 @@ impl<'r, Z: Height> Refiner<'r, Z> {
         self.batch = unique;
     }
 }
+
+/// One parallel scan job: (index in the batch, triangle corners, test, rows).
+type Band = (usize, [[i64; 2]; 3], Test, (i64, i64));
 
 /// Rescans covering fewer samples than this run on one thread (dispatch would cost more).
 const PARALLEL_SAMPLES: i64 = 1 << 13;
@@ -332,7 +335,7 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         hull += on_border as usize;
         round = round.wrapping_add(1);
         r.rescan_touched();
-        if let Some(p) = params.progress.as_deref().filter(|_| round % 1024 == 0) {
+        if let Some(p) = params.progress.as_deref().filter(|_| round.is_multiple_of(1024)) {
             use std::sync::atomic::Ordering::Relaxed;
             p.vertices.store(r.ins.kernel.len() as u64, Relaxed);
             p.worst_error_bits.store(key.to_bits(), Relaxed);

@@ -49,7 +49,7 @@ pub fn bin_order<K: Kernel>(k: &K, points: &[u32], bbox: [f64; 4], per_bin: f64)
         let [x, y] = k.xy(i);
         let c = (((x - x0) * sx) as usize).min(cols - 1);
         let r = (((y - y0) * sy) as usize).min(rows - 1);
-        r * cols + if r % 2 == 0 { c } else { cols - 1 - c }
+        r * cols + if r.is_multiple_of(2) { c } else { cols - 1 - c }
     };
     // Counting sort on the serpentine bin key.
     let keys: Vec<u32> = points.iter().map(|&i| key(i) as u32).collect();
