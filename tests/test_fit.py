@@ -187,3 +187,27 @@ def test_thread_count_does_not_change_the_tin():
     b = tinfit.fit(z, tol=0.5, threads=2)
     np.testing.assert_array_equal(a.vertices, b.vertices)
     np.testing.assert_array_equal(a.triangles, b.triangles)
+
+
+def test_progress_bar_draws_and_clears():
+    import io
+    import threading
+
+    from tinfit.fit import _progress_bar
+
+    class Fake:
+        def __init__(self):
+            self.calls = 0
+
+        def read(self):
+            self.calls += 1
+            return 100 * self.calls, 100.0 / self.calls
+
+    out, done = io.StringIO(), threading.Event()
+    t = threading.Thread(target=_progress_bar, args=(Fake(), 1.0, done, out))
+    t.start()
+    threading.Event().wait(1.6)
+    done.set()
+    t.join()
+    text = out.getvalue()
+    assert "fitting [" in text and "vertices" in text and text.endswith("\r")
