@@ -1,12 +1,15 @@
 //! A max-priority queue of triangles keyed by their worst error.
 //!
-//! An indexed binary heap (as in delatin): `heap` holds (key, triangle) entries, `pos[t]` where
+//! An indexed 4-ary heap (delatin's indexed heap, wider): `heap` holds (key, triangle) entries, `pos[t]` where
 //! triangle t sits in it (or `ABSENT`). Keys live in the heap entries themselves, so a sift reads
 //! contiguous memory rather than chasing triangle ids. Changing a key sifts the triangle in
 //! place, so the heap never holds stale entries. Ties go to the lower triangle index, so the
 //! order of insertions — and the resulting TIN — is deterministic.
 
 const ABSENT: u32 = u32::MAX;
+/// Children per node: a 4-ary heap is half as deep as a binary one, and its four children
+/// share a cache line or two (entries are 16 bytes).
+const ARITY: usize = 4;
 
 #[derive(Clone, Copy)]
 struct Entry {
@@ -40,7 +43,7 @@ impl Queue {
 
     fn sift_up(&mut self, mut i: usize) {
         while i > 0 {
-            let parent = (i - 1) / 2;
+            let parent = (i - 1) / ARITY;
             if !self.above(i, parent) {
                 break;
             }
@@ -52,13 +55,12 @@ impl Queue {
     fn sift_down(&mut self, mut i: usize) {
         let n = self.heap.len();
         loop {
-            let (l, r) = (2 * i + 1, 2 * i + 2);
+            let first = ARITY * i + 1;
             let mut best = i;
-            if l < n && self.above(l, best) {
-                best = l;
-            }
-            if r < n && self.above(r, best) {
-                best = r;
+            for c in first..(first + ARITY).min(n) {
+                if self.above(c, best) {
+                    best = c;
+                }
             }
             if best == i {
                 break;
