@@ -82,8 +82,16 @@ impl<K: Kernel> Inserter<K> {
             if crossed {
                 continue;
             }
-            let zeros: Vec<u32> = (0..3).filter(|&i| signs[i as usize] == 0).collect();
-            return Ok(match zeros.as_slice() {
+            // The edges p lies on (no allocation: this runs once per insertion).
+            let mut on = [0u32; 3];
+            let mut n_on = 0;
+            for i in 0..3u32 {
+                if signs[i as usize] == 0 {
+                    on[n_on] = i;
+                    n_on += 1;
+                }
+            }
+            return Ok(match &on[..n_on] {
                 [] => Location::Face(t),
                 [i] => Location::Edge(e0 + i),
                 // Two edges through p: p is the vertex they share.
