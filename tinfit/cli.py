@@ -140,7 +140,7 @@ def build_fit_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="tinfit",
         description="Fit a TIN to a heightfield with a guaranteed vertical error. "
-        "Other commands: tinfit delaunay --help.",
+        "Other commands: tinfit tiles, tinfit batch, tinfit delaunay (each with --help).",
     )
     p.add_argument("--version", action="version", version=_version())
     p.add_argument("input", help="heightfield: .exr .tif .png .hgt .asc .npy")
@@ -299,8 +299,8 @@ class _Parser(argparse.ArgumentParser):
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    sub = bool(argv) and (argv[0] in SUBCOMMANDS or argv[0] in ("-h", "--help") and len(argv) == 1)
-    parser = build_parser() if sub or not argv else build_fit_parser()
+    sub = bool(argv) and argv[0] in SUBCOMMANDS
+    parser = build_parser() if sub else build_fit_parser()
     if not argv:
         parser.print_usage(sys.stderr)
         return USAGE_ERROR
