@@ -4,3 +4,10 @@ import sys
 # Tests import data_synth from the checkout (it also ships in the wheel).
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.dirname(__file__))
+
+from hypothesis import settings  # noqa: E402
+
+# CI runs the property tests with a fixed derivation of examples (reproducible); local runs
+# explore new examples each time.
+settings.register_profile("ci", derandomize=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
