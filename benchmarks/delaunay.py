@@ -36,7 +36,6 @@ on 1e6 uniform points and the 1000² grid for several points per bin, including 
 from __future__ import annotations
 
 import argparse
-import gc
 import math
 import os
 import platform

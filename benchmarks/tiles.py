@@ -75,7 +75,6 @@ def main(argv=None) -> int:
 
     import json
 
-    import numpy as np
 
     import tinfit
     from data_synth.heightfields import value_fbm_window, write_tiled_exr

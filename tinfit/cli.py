@@ -90,8 +90,7 @@ def _cmd_fit(args) -> int:
         v = getattr(args, k, None)
         if v is not None and v is not False:
             opts[k] = v
-    if "tol" not in opts:
-        raise TinfitError("--tol: a vertical tolerance is required (e.g. --tol 2.0)")
+    opts["tol"] = _check_tol(opts.get("tol"))
     writer_for(args.output)  # an unknown suffix fails before any work
     for target in filter(None, (args.output, args.report)):
         folder = os.path.dirname(os.path.abspath(target))
@@ -269,15 +268,12 @@ def _load_job(path: str) -> dict:
 
 
 def _check_tol(tol):
-    import math
-
     from tinfit.errors import TinfitError
+    from tinfit.fit import positive
 
     if tol is None:
         raise TinfitError("--tol: a vertical tolerance is required (e.g. --tol 2.0)")
-    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
-        raise TinfitError(f"tol: expected a positive number, got {tol!r}")
-    return float(tol)
+    return positive("tol", tol)
 
 
 def _add_batch_options(p) -> None:

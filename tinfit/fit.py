@@ -162,7 +162,7 @@ def fit(
             nodata = heights.nodata
         heights = heights.z
     z = _as_heights(heights)
-    tol = _positive("tol", tol)
+    tol = positive("tol", tol)
     z_scale = _finite("z_scale", z_scale)
     for name, v in (("max_vertices", max_vertices), ("max_triangles", max_triangles)):
         if v is not None and (not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1):
@@ -275,18 +275,23 @@ def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None
         bar.join()
 
 
-def _finite(name: str, v) -> float:
+def _number(name: str, v) -> float:
     try:
-        f = float(v)
+        return float(v)
     except (TypeError, ValueError):
         raise TinfitError(f"{name}: expected a number, got {v!r}") from None
+
+
+def _finite(name: str, v) -> float:
+    f = _number(name, v)
     if not math.isfinite(f):
         raise TinfitError(f"{name}: expected a finite number, got {v!r}")
     return f
 
 
-def _positive(name: str, v) -> float:
-    f = _finite(name, v) if not (isinstance(v, float) and math.isnan(v)) else math.nan
-    if not (f > 0):
+def positive(name: str, v) -> float:
+    """A positive finite number (a tolerance), or a one-line TinfitError naming the option."""
+    f = _number(name, v)
+    if not (math.isfinite(f) and f > 0):
         raise TinfitError(f"{name}: expected a positive number, got {v!r}")
     return f

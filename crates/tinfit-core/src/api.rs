@@ -6,7 +6,7 @@ use crate::divide_conquer::divide_conquer;
 use crate::error::{Error, Result};
 use crate::mesh::{prev, triangle, Mesh, GHOST};
 use crate::predicates::{FloatKernel, IntKernel, Kernel};
-use crate::tribuild::{tribuild, tribuild_in_rectangle, Triangulation, DEFAULT_POINTS_PER_BIN};
+use crate::tribuild::{check_inside, tribuild, tribuild_in_rectangle, Triangulation, DEFAULT_POINTS_PER_BIN};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
@@ -86,12 +86,7 @@ fn run<K: Kernel>(k: &K, n: usize, opts: &Options, integer_kernel: bool) -> Resu
             // The corners first, so that a point on a corner is the duplicate, not the corner.
             let [x0, y0] = k.xy(n as u32);
             let [x1, y1] = k.xy(n as u32 + 2);
-            for &i in &points {
-                let [x, y] = k.xy(i);
-                if !(x0 <= x && x <= x1 && y0 <= y && y <= y1) {
-                    return Err(Error::OutsideRectangle { index: i as usize, x, y });
-                }
-            }
+            check_inside(k, &points, [x0, y0, x1, y1])?;
             let mut with_corners: Vec<u32> = (n as u32..n as u32 + 4).collect();
             with_corners.extend_from_slice(&points);
             divide_conquer(k, &with_corners)?

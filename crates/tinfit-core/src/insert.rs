@@ -33,8 +33,7 @@ pub struct Inserter<K: Kernel> {
     pub last: u32,
     /// Triangles created or changed by the last insertion (the refinement rescans them).
     pub touched: Vec<u32>,
-    /// Work counters: triangles visited by TRIFIND, swaps made by legalize.
-    pub steps: std::cell::Cell<u64>,
+    /// Swaps made by legalize (reported by the refinement).
     pub swaps: u64,
     stack: Vec<u32>,
 }
@@ -42,7 +41,7 @@ pub struct Inserter<K: Kernel> {
 impl<K: Kernel> Inserter<K> {
     pub fn new(kernel: K, mesh: Mesh) -> Self {
         let last = (0..mesh.len() as u32).find(|&t| !mesh.is_ghost(t)).unwrap_or(0);
-        Inserter { kernel, mesh, last, touched: Vec::new(), steps: Default::default(), swaps: 0, stack: Vec::with_capacity(64) }
+        Inserter { kernel, mesh, last, touched: Vec::new(), swaps: 0, stack: Vec::with_capacity(64) }
     }
 
     /// TRIFIND: walks from the last triangle towards `p`, crossing any edge that has `p`
@@ -54,7 +53,6 @@ impl<K: Kernel> Inserter<K> {
         let mut entry = u32::MAX; // half-edge we came in through (p is strictly left of it)
         let bound = m.len() + 8;
         for _ in 0..bound {
-            self.steps.set(self.steps.get() + 1);
             let e0 = 3 * t;
             // Start with the edge after the entry edge, so the walk does not look back.
             let first = if entry == u32::MAX { e0 } else { next(entry) };

@@ -86,12 +86,8 @@ impl Queue {
 
     /// Sets triangle `t`'s key; a key not above `floor` takes `t` out of the queue (it can
     /// never be picked).
-    pub fn set(&mut self, t: u32, key: f64, floor: f64) {
-        self.set_with(t, key, floor, 0)
-    }
-
-    /// [`Queue::set`], with a payload returned by [`Queue::peek_with`].
-    pub fn set_with(&mut self, t: u32, key: f64, floor: f64, payload: u32) {
+    /// The `payload` comes back with the triangle from [`Queue::peek`].
+    pub fn set(&mut self, t: u32, key: f64, floor: f64, payload: u32) {
         let ti = t as usize;
         if ti >= self.pos.len() {
             self.pos.resize(ti + 1, ABSENT);
@@ -123,13 +119,8 @@ impl Queue {
         }
     }
 
-    /// The triangle with the largest key, and that key.
-    pub fn peek(&self) -> Option<(u32, f64)> {
-        self.heap.first().map(|e| (e.triangle, e.key))
-    }
-
     /// The top triangle, its key and its payload.
-    pub fn peek_with(&self) -> Option<(u32, f64, u32)> {
+    pub fn peek(&self) -> Option<(u32, f64, u32)> {
         self.heap.first().map(|e| (e.triangle, e.key, e.payload))
     }
 
@@ -149,14 +140,14 @@ mod tests {
     #[test]
     fn keys_update_in_place_and_ties_go_to_the_lower_index() {
         let mut q = Queue::default();
-        q.set(3, 5.0, 0.0);
-        q.set(1, 5.0, 0.0);
-        q.set(2, 9.0, 0.0);
-        assert_eq!(q.peek(), Some((2, 9.0)));
-        q.set(2, 1.0, 0.0);
-        assert_eq!(q.peek(), Some((1, 5.0)));
-        q.set(1, 0.0, 0.5);
-        assert_eq!(q.peek(), Some((3, 5.0)));
+        q.set(3, 5.0, 0.0, 0);
+        q.set(1, 5.0, 0.0, 0);
+        q.set(2, 9.0, 0.0, 0);
+        assert_eq!(q.peek(), Some((2, 9.0, 0)));
+        q.set(2, 1.0, 0.0, 0);
+        assert_eq!(q.peek(), Some((1, 5.0, 0)));
+        q.set(1, 0.0, 0.5, 0);
+        assert_eq!(q.peek(), Some((3, 5.0, 0)));
         assert_eq!(q.len(), 2);
     }
 
@@ -169,10 +160,13 @@ mod tests {
             s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             let t = (s >> 40) as usize % 200;
             let k = ((s >> 20) % 1000) as f64 - 100.0;
-            q.set(t as u32, k, 0.0);
+            q.set(t as u32, k, 0.0, t as u32);
             keys[t] = if k > 0.0 { k } else { f64::NEG_INFINITY };
             let best = (0..200).filter(|&i| keys[i] > 0.0).max_by(|&a, &b| keys[a].total_cmp(&keys[b]).then(b.cmp(&a)));
-            assert_eq!(q.peek().map(|(t, _)| t as usize), best, "step {step}");
+            assert_eq!(q.peek().map(|(t, _, p)| {
+                assert_eq!(p, t);
+                t as usize
+            }), best, "step {step}");
         }
     }
 }

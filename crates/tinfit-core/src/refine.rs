@@ -14,7 +14,7 @@
 use crate::check;
 use crate::error::{Error, Result};
 use crate::insert::{Inserter, Location};
-use crate::mesh::{Mesh, GHOST};
+use crate::mesh::{triangle, Mesh, GHOST};
 use crate::predicates::{IntKernel, Kernel};
 use crate::queue::Queue;
 use crate::raster::{extent, for_each_sample, scan, scan_rows, Height, Raster, Test, Worst};
@@ -125,6 +125,8 @@ struct Refiner<'r, Z: Height> {
     parallel: bool,
     /// Scratch list of the triangles to rescan.
     batch: Vec<u32>,
+    /// Vertices on the rectangle's boundary (Lemma 1's N_h): triangles = 2V − 2 − hull.
+    hull: usize,
 }
 
 impl<'r, Z: Height> Refiner<'r, Z> {
@@ -160,8 +162,8 @@ impl<'r, Z: Height> Refiner<'r, Z> {
     fn record(&mut self, t: u32, w: Worst) {
         // The sample to insert rides in the queue entry (u32: rasters below 2^32 samples).
         match w.sample {
-            usize::MAX => self.queue.set(t, f64::NEG_INFINITY, self.tol),
-            s => self.queue.set_with(t, w.error.max(self.tol.next_up()), self.tol, s as u32),
+            usize::MAX => self.queue.set(t, f64::NEG_INFINITY, self.tol, 0),
+            s => self.queue.set(t, w.error.max(self.tol.next_up()), self.tol, s as u32),
         }
     }
 
@@ -207,6 +209,10 @@ impl<'r, Z: Height> Refiner<'r, Z> {
                 Ok(false)
             }
             loc => {
+                // A split of a boundary edge (its twin a ghost) adds a vertex to the hull.
+                if let Location::Edge(e) = loc {
+                    self.hull += self.ins.mesh.is_ghost(triangle(self.ins.mesh.twin(e))) as usize;
+                }
                 self.ins.insert_at(p, loc)?;
                 Ok(true)
             }
@@ -299,6 +305,7 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         lock_border: params.lock_border,
         parallel: params.threads != Some(1),
         batch: Vec::new(),
+        hull: 4,
     };
     for &[x, y] in &params.seeds {
         if x as i64 >= w || y as i64 >= h {
@@ -311,10 +318,9 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         r.rescan(t);
     }
 
-    let mut hull = 4 + count_border_seeds(&params.seeds, w, h);
     let mut round = 0u32;
     let stop = loop {
-        let Some((t, key, sample)) = r.queue.peek_with() else { break Stop::Tolerance };
+        let Some((t, key, sample)) = r.queue.peek() else { break Stop::Tolerance };
         if key <= params.tol {
             break Stop::Tolerance;
         }
@@ -322,17 +328,15 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         if params.max_vertices.is_some_and(|m| vertices >= m) {
             break Stop::MaxVertices;
         }
-        let triangles = 2 * vertices - 2 - hull;
+        let triangles = 2 * vertices - 2 - r.hull;
         if params.max_triangles.is_some_and(|m| triangles + 2 > m) {
             break Stop::MaxTriangles;
         }
         let s = sample as usize;
         let (x, y) = ((s % raster.width) as i64, (s / raster.width) as i64);
-        let on_border = x == 0 || y == 0 || x == w - 1 || y == h - 1;
         if !r.insert(x, y, t)? {
             return Err(Error::Internal { function: "refine", detail: format!("sample ({x}, {y}) is already a vertex") });
         }
-        hull += on_border as usize;
         round = round.wrapping_add(1);
         r.rescan_touched();
         if let Some(p) = params.progress.as_deref().filter(|_| round.is_multiple_of(1024)) {
@@ -346,19 +350,6 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         check::check(&r.ins.mesh, &r.ins.kernel)?;
     }
     Ok(finish(r, stop, valid_samples))
-}
-
-fn count_border_seeds(seeds: &[[u32; 2]], w: i64, h: i64) -> usize {
-    let mut s: Vec<[u32; 2]> = seeds.to_vec();
-    s.sort_unstable();
-    s.dedup();
-    s.iter()
-        .filter(|&&[x, y]| {
-            let (x, y) = (x as i64, y as i64);
-            let corner = (x == 0 || x == w - 1) && (y == 0 || y == h - 1);
-            !corner && (x == 0 || y == 0 || x == w - 1 || y == h - 1)
-        })
-        .count()
 }
 
 /// Measures the final errors over every valid sample exactly once, drops the triangles that

@@ -132,6 +132,17 @@ fn insert_all<K: Kernel>(ins: &mut Inserter<&K>, order: &[u32], skip: &[u32]) ->
     Ok(duplicates)
 }
 
+/// Every point lies in the closed rectangle [x0, x1] × [y0, y1].
+pub fn check_inside<K: Kernel>(k: &K, points: &[u32], [x0, y0, x1, y1]: [f64; 4]) -> Result<()> {
+    for &i in points {
+        let [x, y] = k.xy(i);
+        if !(x0 <= x && x <= x1 && y0 <= y && y <= y1) {
+            return Err(Error::OutsideRectangle { index: i as usize, x, y });
+        }
+    }
+    Ok(())
+}
+
 /// Delaunay triangulation of `points` (indices into the kernel) inside the rectangle whose
 /// corners are the kernel points `corners`, counter-clockwise from the lower left. Points on
 /// a corner count as duplicates.
@@ -146,12 +157,7 @@ pub fn tribuild_in_rectangle<K: Kernel>(
     if !(x0 < x1 && y0 < y1) {
         return Err(Error::BadRectangle { x0, y0, x1, y1 });
     }
-    for &i in points {
-        let [x, y] = k.xy(i);
-        if !(x0 <= x && x <= x1 && y0 <= y && y <= y1) {
-            return Err(Error::OutsideRectangle { index: i as usize, x, y });
-        }
-    }
+    check_inside(k, points, [x0, y0, x1, y1])?;
     let order = insertion_order(k, points, [x0, y0, x1, y1], per_bin);
     let [a, b, c, d] = corners;
     let mut ins = Inserter::new(k, Mesh::from_quad(a, b, c, d));
