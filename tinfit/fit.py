@@ -19,7 +19,7 @@ import numpy as np
 
 from tinfit import _core
 from tinfit.errors import TinfitError
-from tinfit.raster import Raster, Transform
+from tinfit.raster import Raster, Transform, valid_mask
 
 
 @dataclass(frozen=True)
@@ -86,14 +86,6 @@ def _as_heights(heights) -> np.ndarray:
     elif z.dtype == np.float16:
         z = z.astype(np.float32)
     return np.ascontiguousarray(z)
-
-
-def valid_mask(z: np.ndarray, nodata=None) -> np.ndarray:
-    """Valid samples: finite, and not equal to the nodata sentinel."""
-    valid = np.isfinite(z)
-    if nodata is not None and not (isinstance(nodata, float) and math.isnan(nodata)):
-        valid &= z != z.dtype.type(nodata)
-    return valid
 
 
 def fill_nodata(z: np.ndarray, valid: np.ndarray) -> np.ndarray:

@@ -78,10 +78,16 @@ class Raster:
     @property
     def valid(self) -> np.ndarray:
         """The mask of valid samples: finite and not the nodata sentinel."""
-        v = np.isfinite(self.z) if self.z.dtype.kind == "f" else np.ones(self.z.shape, bool)
-        if self.nodata is not None and not math.isnan(self.nodata):
-            v &= self.z != self.z.dtype.type(self.nodata)
-        return v
+        return valid_mask(self.z, self.nodata)
+
+
+def valid_mask(z: np.ndarray, nodata=None) -> np.ndarray:
+    """Valid samples: finite, and not equal to the nodata sentinel (NaN sentinels mean NaN)."""
+    valid = np.isfinite(z)
+    if nodata is not None and not (isinstance(nodata, float) and math.isnan(nodata)):
+        # Floats: the sentinel as the file's type stores it; integers: compare exactly.
+        valid &= z != (z.dtype.type(nodata) if z.dtype.kind == "f" else nodata)
+    return valid
 
 
 def _magic(path: str) -> str | None:
