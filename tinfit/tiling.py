@@ -164,16 +164,22 @@ def run_tasks(tasks: list[dict], options: dict, outdir: str, executor, progress=
     return sorted(entries.values(), key=lambda e: (e.get("row", 0), e.get("col", 0), e["file"]))
 
 
+def _common_options(fmt: str, opts: dict) -> dict:
+    """Checks the format; keeps the options that are set (they go into every task)."""
+    if fmt not in FORMATS:
+        raise TinfitError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
+    return {k: v for k, v in opts.items() if v is not None}
+
+
 def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **opts) -> tuple[list[dict], dict]:
     """The tasks of a tiled run, and the run's options as the manifest records them."""
     import tinfit
 
-    if fmt not in FORMATS:
-        raise TinfitError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
+    opts = _common_options(fmt, opts)
     head = tinfit.read(input_path, window=(0, 2, 0, 2), channel=opts.get("channel"), nodata=opts.get("nodata"))
     h, w = head.shape_full
     tiles = plan(h, w, size)
-    options = {"input": os.path.abspath(input_path), "tol": tol, "tile_size": size, "format": fmt, **{k: v for k, v in opts.items() if v is not None}}
+    options = {"input": os.path.abspath(input_path), "tol": tol, "tile_size": size, "format": fmt, **opts}
     tasks = []
     for t in tiles:
         tasks.append(
@@ -185,7 +191,7 @@ def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **
                 "col": t.col,
                 "window": [t.r0, t.r1, t.c0, t.c1],
                 "tol": tol,
-                **{k: v for k, v in opts.items() if v is not None},
+                **opts,
             }
         )
     return tasks, options
@@ -194,17 +200,16 @@ def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **
 def batch_tasks(inputs: list[str], outdir: str, tol: float, fmt: str, **opts) -> tuple[list[dict], dict]:
     """One task per file, each fitted whole and seam-compatibly (files that share a border row
     or column, like overlapping SRTM blocks, meet exactly)."""
-    if fmt not in FORMATS:
-        raise TinfitError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
+    opts = _common_options(fmt, opts)
     names = [os.path.splitext(os.path.basename(p))[0] + "." + fmt for p in inputs]
     if len(set(names)) != len(names):
         raise TinfitError("batch: two inputs have the same file name; outputs would collide")
     for p in inputs:
         if not os.path.isfile(p):
             raise TinfitError(f"{p}: no such file")
-    options = {"inputs": [os.path.abspath(p) for p in inputs], "tol": tol, "format": fmt, **{k: v for k, v in opts.items() if v is not None}}
+    options = {"inputs": [os.path.abspath(p) for p in inputs], "tol": tol, "format": fmt, **opts}
     tasks = [
-        {"input": os.path.abspath(p), "outdir": os.path.abspath(outdir), "file": n, "window": None, "tol": tol, **{k: v for k, v in opts.items() if v is not None}}
+        {"input": os.path.abspath(p), "outdir": os.path.abspath(outdir), "file": n, "window": None, "tol": tol, **opts}
         for p, n in zip(inputs, names)
     ]
     return tasks, options
