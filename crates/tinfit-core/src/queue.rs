@@ -26,58 +26,71 @@ pub struct Queue {
     pos: Vec<u32>,
 }
 
+/// Whether entry `a` must sit above entry `b`.
+#[inline(always)]
+fn above(a: &Entry, b: &Entry) -> bool {
+    a.key > b.key || (a.key == b.key && a.triangle < b.triangle)
+}
+
 impl Queue {
-    /// Whether heap slot `i` must sit above slot `j`.
+    /// Moves entry `e` into slot `i` and records where it went.
     #[inline(always)]
-    fn above(&self, i: usize, j: usize) -> bool {
-        let (a, b) = (self.heap[i], self.heap[j]);
-        a.key > b.key || (a.key == b.key && a.triangle < b.triangle)
+    fn place(&mut self, i: usize, e: Entry) {
+        self.heap[i] = e;
+        self.pos[e.triangle as usize] = i as u32;
     }
 
-    #[inline(always)]
-    fn swap(&mut self, i: usize, j: usize) {
-        self.heap.swap(i, j);
-        self.pos[self.heap[i].triangle as usize] = i as u32;
-        self.pos[self.heap[j].triangle as usize] = j as u32;
-    }
-
+    /// Sifts the entry at slot `i` up: parents it beats move down into the hole it leaves,
+    /// and it is written once, where it stops.
     fn sift_up(&mut self, mut i: usize) {
+        let e = self.heap[i];
         while i > 0 {
             let parent = (i - 1) / ARITY;
-            if !self.above(i, parent) {
+            let p = self.heap[parent];
+            if !above(&e, &p) {
                 break;
             }
-            self.swap(i, parent);
+            self.place(i, p);
             i = parent;
         }
+        self.place(i, e);
     }
 
+    /// Sifts the entry at slot `i` down, the same way.
     fn sift_down(&mut self, mut i: usize) {
+        let e = self.heap[i];
         let n = self.heap.len();
         loop {
             let first = ARITY * i + 1;
-            let mut best = i;
-            for c in first..(first + ARITY).min(n) {
-                if self.above(c, best) {
+            if first >= n {
+                break;
+            }
+            let children = &self.heap[first..(first + ARITY).min(n)];
+            let mut best = 0;
+            for (c, entry) in children.iter().enumerate().skip(1) {
+                if above(entry, &children[best]) {
                     best = c;
                 }
             }
-            if best == i {
+            let child = children[best];
+            if !above(&child, &e) {
                 break;
             }
-            self.swap(i, best);
-            i = best;
+            self.place(i, child);
+            i = first + best;
         }
+        self.place(i, e);
     }
 
     fn remove(&mut self, t: u32) {
         let i = self.pos[t as usize] as usize;
         let last = self.heap.len() - 1;
-        if i != last {
-            self.swap(i, last);
-        }
+        let moved = self.heap[last];
         self.heap.pop();
         self.pos[t as usize] = ABSENT;
+        if i != last {
+            self.place(i, moved);
+        }
         if i < self.heap.len() {
             self.sift_down(i);
             self.sift_up(i);

@@ -89,18 +89,25 @@ impl Worst {
 /// the three integer edge functions; heights are barycentric in `f64`.
 #[inline]
 pub fn for_each_sample<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], visit: impl FnMut(usize, i64, i64, f64)) {
-    for_each_sample_in_rows(r, p, (i64::MIN, i64::MAX), visit)
+    for_each_sample_in_rows(r, p, corner_heights(r, p), (i64::MIN, i64::MAX), visit)
 }
 
-/// [`for_each_sample`] restricted to the rows `rows.0 ..= rows.1` (a band of a big triangle).
-#[inline]
-pub fn for_each_sample_in_rows<Z: Height>(
+/// The heights at the three corners of `p`.
+#[inline(always)]
+pub fn corner_heights<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3]) -> [f64; 3] {
+    [r.at(p[0][0], p[0][1]), r.at(p[1][0], p[1][1]), r.at(p[2][0], p[2][1])]
+}
+
+/// [`for_each_sample`] restricted to the rows `rows.0 ..= rows.1` (a band of a big triangle),
+/// with the corner heights `zc` already read.
+#[inline(always)]
+fn for_each_sample_in_rows<Z: Height>(
     r: &Raster<Z>,
     p: [[i64; 2]; 3],
+    zc: [f64; 3],
     rows: (i64, i64),
     mut visit: impl FnMut(usize, i64, i64, f64),
 ) {
-    let zc = [r.at(p[0][0], p[0][1]), r.at(p[1][0], p[1][1]), r.at(p[2][0], p[2][1])];
     // Edge function of the edge opposite corner i: w_i(x, y) = a_i·x + b_i·y + c_i, which is
     // twice the area of the sub-triangle facing corner i; w_0 + w_1 + w_2 = d.
     let mut a = [0i64; 3];
@@ -119,10 +126,14 @@ pub fn for_each_sample_in_rows<Z: Height>(
     let inv_d = 1.0 / d as f64;
     let (xmin, xmax) = (p[0][0].min(p[1][0]).min(p[2][0]), p[0][0].max(p[1][0]).max(p[2][0]));
     let (ymin, ymax) = (p[0][1].min(p[1][1]).min(p[2][1]), p[0][1].max(p[1][1]).max(p[2][1]));
+    let (y0, y1) = (ymin.max(rows.0), ymax.min(rows.1));
+    if y0 > y1 {
+        return;
+    }
     // The weights are integers below 2^53, so stepping them in f64 is exact.
     let step = [a[0] as f64, a[1] as f64, a[2] as f64];
     let narrow = xmax - xmin < NARROW;
-    for y in ymin.max(rows.0)..=ymax.min(rows.1) {
+    for y in y0..=y1 {
         let row = y as usize * r.width;
         if narrow {
             // A small triangle: test each sample of the bounding-box row (no divisions).
@@ -192,12 +203,12 @@ fn div_ceil(n: i64, d: i64) -> i64 {
     -div_floor(-n, d)
 }
 
-/// What a scan tests each sample against: the tolerance, and the threshold below which a
-/// computed error passes outright (`tol` minus a bound on the computation's rounding).
+/// What a scan tests each sample against: the tolerance, and the largest height magnitude in
+/// the raster (which bounds the rounding of a computed error, see [`rounding_margin`]).
 #[derive(Clone, Copy, Debug)]
 pub struct Test {
     pub tol: f64,
-    pub threshold: f64,
+    pub zmax: f64,
     /// Never pick a sample of the raster's outer rows and columns (fixed tile borders).
     pub skip_border: bool,
 }
@@ -231,38 +242,57 @@ impl Worst {
 
 /// [`scan`] over the rows `rows.0 ..= rows.1` only.
 pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (i64, i64)) -> Worst {
-    let mut worst = Worst::NONE;
     let (w1, h1) = (r.width as i64 - 1, r.height as i64 - 1);
-    let zc = [r.at(p[0][0], p[0][1]), r.at(p[1][0], p[1][1]), r.at(p[2][0], p[2][1])];
-    // Everything but the first compare runs only for a sample that would become the worst.
-    let fails = |i: usize, x: i64, y: i64, e: f64| {
-        if e <= test.threshold || p.contains(&[x, y]) {
+    let zc = corner_heights(r, p);
+    // Below `threshold` a computed error passes outright, above `certain` it fails; within the
+    // rounding margin around `tol`, rounding could decide, so those samples are settled
+    // exactly: neither an exact tie (common with integer heights) is refined needlessly nor a
+    // rounding-hidden overshoot left in.
+    let margin = rounding_margin(zc, test.zmax);
+    let (threshold, certain) = (test.tol - margin, test.tol + margin);
+    let fails = |i: usize, e: f64| {
+        let (x, y) = ((i % r.width) as i64, (i / r.width) as i64);
+        if p.contains(&[x, y]) {
             return false;
         }
         if test.skip_border && (x == 0 || y == 0 || x == w1 || y == h1) {
             return false;
         }
-        if e > test.tol {
+        if e > certain {
             return true;
         }
         let (w, d) = weights(p, x, y);
         !crate::exact::within(r.z[i].to_f64(), w, zc, d, test.tol)
     };
+    // Only a sample that would become the worst (e > bar) gets past the first compare; of
+    // equal errors the first in row-major order stays.
+    let mut worst = Worst::NONE;
+    let mut bar = threshold;
     match r.valid {
-        None => for_each_sample_in_rows(r, p, rows, |i, x, y, v| {
+        None => for_each_sample_in_rows(r, p, zc, rows, |i, _, _, v| {
             let e = (r.z[i].to_f64() - v).abs();
-            if e > worst.error && fails(i, x, y, e) {
+            if e > bar && fails(i, e) {
                 worst = Worst { error: e, sample: i };
+                bar = e;
             }
         }),
-        Some(mask) => for_each_sample_in_rows(r, p, rows, |i, x, y, v| {
+        Some(mask) => for_each_sample_in_rows(r, p, zc, rows, |i, _, _, v| {
             let e = (r.z[i].to_f64() - v).abs();
-            if e > worst.error && mask[i] != 0 && fails(i, x, y, e) {
+            if e > bar && mask[i] != 0 && fails(i, e) {
                 worst = Worst { error: e, sample: i };
+                bar = e;
             }
         }),
     }
     worst
+}
+
+/// Upper bound (generous) on the rounding of the computed error of a sample inside a triangle
+/// with corner heights `zc`, for samples of magnitude at most `zmax`: a few ulps of the
+/// magnitudes that enter the barycentric sum.
+#[inline]
+pub fn rounding_margin(zc: [f64; 3], zmax: f64) -> f64 {
+    16.0 * f64::EPSILON * (zc[0].abs() + zc[1].abs() + zc[2].abs() + zmax)
 }
 
 /// Exact barycentric weights (twice the sub-triangle areas) of grid point (x, y) in the CCW
@@ -292,11 +322,11 @@ mod tests {
     fn interpolation_is_exact_on_a_plane() {
         let z: Vec<f64> = (0..36).map(|i| (i % 6) as f64 * 2.0 + (i / 6) as f64 * 3.0).collect();
         let r = Raster::new(&z, None, 6, 6).unwrap();
-        let w = scan(&r, [[0, 0], [5, 1], [2, 5]], Test { tol: 1e-12, threshold: 0.0, skip_border: false });
+        let w = scan(&r, [[0, 0], [5, 1], [2, 5]], Test { tol: 1e-12, zmax: 100.0, skip_border: false });
         assert_eq!(w, Worst::NONE);
         let bumped: Vec<f64> = z.iter().enumerate().map(|(i, &v)| if i == 14 { v + 0.5 } else { v }).collect();
         let r = Raster::new(&bumped, None, 6, 6).unwrap();
-        let w = scan(&r, [[0, 0], [5, 1], [2, 5]], Test { tol: 0.25, threshold: 0.2, skip_border: false });
+        let w = scan(&r, [[0, 0], [5, 1], [2, 5]], Test { tol: 0.25, zmax: 100.0, skip_border: false });
         assert_eq!(w.sample, 14);
     }
 

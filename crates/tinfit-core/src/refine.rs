@@ -105,14 +105,6 @@ pub struct Fit {
     pub report: Report,
 }
 
-/// Upper bound (generous) on the rounding of the computed error of a sample inside a triangle
-/// with corner heights `zc`, for samples of magnitude at most `zmax`: a few ulps of the
-/// magnitudes that enter the barycentric sum.
-#[inline]
-fn rounding_margin(zc: [f64; 3], zmax: f64) -> f64 {
-    16.0 * f64::EPSILON * (zc[0].abs() + zc[1].abs() + zc[2].abs() + zmax)
-}
-
 struct Refiner<'r, Z: Height> {
     raster: &'r Raster<'r, Z>,
     ins: Inserter<IntKernel>,
@@ -142,19 +134,14 @@ impl<'r, Z: Height> Refiner<'r, Z> {
             Worst::NONE
         } else {
             let p = self.corners(t);
-            scan(self.raster, p, self.test(p))
+            scan(self.raster, p, self.test())
         };
         self.record(t, w);
     }
 
-    /// The per-sample test inside triangle `p`. Within a rounding margin below the tolerance,
-    /// rounding could decide: those samples are settled exactly, so that neither an exact tie
-    /// (common with integer heights) is refined needlessly nor a rounding-hidden overshoot is
-    /// left in.
-    fn test(&self, p: [[i64; 2]; 3]) -> Test {
-        let r = self.raster;
-        let zc = [r.at(p[0][0], p[0][1]), r.at(p[1][0], p[1][1]), r.at(p[2][0], p[2][1])];
-        Test { tol: self.tol, threshold: self.tol - rounding_margin(zc, self.zmax), skip_border: self.lock_border }
+    /// The per-sample test of every triangle.
+    fn test(&self) -> Test {
+        Test { tol: self.tol, zmax: self.zmax, skip_border: self.lock_border }
     }
 
     /// Stores triangle `t`'s worst failing sample and its queue key (just above `tol` for a
@@ -178,7 +165,7 @@ impl<'r, Z: Height> Refiner<'r, Z> {
                 continue;
             }
             let p = self.corners(t);
-            let test = self.test(p);
+            let test = self.test();
             let (y0, y1, area) = extent(p);
             let bands = (area / BAND_SAMPLES).clamp(1, 64);
             let rows = (y1 - y0 + 1 + bands - 1) / bands;
@@ -249,6 +236,33 @@ impl<'r, Z: Height> Refiner<'r, Z> {
 
 /// One parallel scan job: (index in the batch, triangle corners, test, rows).
 type Band = (usize, [[i64; 2]; 3], Test, (i64, i64));
+
+/// Triangles per chunk of the final error measurement.
+const FINISH_CHUNK: usize = 1 << 12;
+
+/// Whether triangle `p` is the one that counts sample (x, y) of its closed area in the final
+/// figures, so that each sample counts once: an interior sample, yes; a sample on an edge, in
+/// just one of the edge's two triangles (the one that directs it from the lower to the higher
+/// grid point), or in its only triangle on the raster's border; a vertex never (its error is
+/// exactly zero: vertex heights are samples).
+#[inline]
+fn owns<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], x: i64, y: i64) -> bool {
+    let orient = |s: [i64; 2], t: [i64; 2]| (t[0] - s[0]) * (y - s[1]) - (t[1] - s[1]) * (x - s[0]);
+    let mut on = None;
+    for i in 0..3 {
+        let (s, t) = (p[(i + 1) % 3], p[(i + 2) % 3]);
+        if orient(s, t) == 0 {
+            if on.is_some() {
+                return false; // on two edges: a vertex
+            }
+            on = Some((s, t));
+        }
+    }
+    match on {
+        None => true,
+        Some((s, t)) => s < t || x == 0 || y == 0 || x == r.width as i64 - 1 || y == r.height as i64 - 1,
+    }
+}
 
 /// Rescans covering fewer samples than this run on one thread (dispatch would cost more).
 const PARALLEL_SAMPLES: i64 = 1 << 13;
@@ -356,42 +370,55 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
 /// cover no valid sample (wholly over nodata), and renumbers the vertices that remain (in order
 /// of first use). Consumes the refiner, so its queue is freed before the output is built.
 fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
-    let Refiner { raster, ins, .. } = r;
+    let Refiner { raster, ins, parallel, .. } = r;
     let (swaps, kernel) = (ins.swaps, ins.kernel);
     // Only the corners are needed from here: free the twins, and compact the kept triangles
     // into the front of the corner array itself (write position ≤ read position).
     let Mesh { verts: mut corners, twins } = ins.mesh;
     drop(twins);
-    let mut seen = vec![0u64; raster.z.len().div_ceil(64)];
-    let (mut max_error, mut sum_sq) = (0.0f64, 0.0f64);
-    let mut kept = 0usize;
-    for t in 0..corners.len() / 3 {
-        let c = [corners[3 * t], corners[3 * t + 1], corners[3 * t + 2]];
-        if c.contains(&GHOST) {
-            continue;
-        }
-        let mut any_valid = false;
-        for_each_sample(raster, c.map(|v| kernel.get(v)), |i, _, _, v| {
-            if raster.is_valid(i) {
-                any_valid = true;
-                let (word, bit) = (i / 64, 1u64 << (i % 64));
-                if seen[word] & bit == 0 {
-                    seen[word] |= bit;
-                    let e = (raster.z[i].to_f64() - v).abs();
-                    max_error = max_error.max(e);
-                    sum_sq += e * e;
-                }
+    // Fixed chunks of triangles, summed in chunk order: the same figures for any thread count.
+    let mut keep = vec![false; corners.len() / 3];
+    let measure = |(k, keep): (usize, &mut [bool])| {
+        let (mut max_error, mut sum_sq) = (0.0f64, 0.0f64);
+        for (j, kept) in keep.iter_mut().enumerate() {
+            let t = k * FINISH_CHUNK + j;
+            let c = [corners[3 * t], corners[3 * t + 1], corners[3 * t + 2]];
+            if c.contains(&GHOST) {
+                continue;
             }
-        });
-        if any_valid {
-            corners[3 * kept..3 * kept + 3].copy_from_slice(&c);
+            let p = c.map(|v| kernel.get(v));
+            for_each_sample(raster, p, |i, x, y, v| {
+                if raster.is_valid(i) {
+                    *kept = true;
+                    if owns(raster, p, x, y) {
+                        let e = (raster.z[i].to_f64() - v).abs();
+                        max_error = max_error.max(e);
+                        sum_sq += e * e;
+                    }
+                }
+            });
+        }
+        (max_error, sum_sq)
+    };
+    let parts: Vec<(f64, f64)> = if parallel {
+        use rayon::prelude::*;
+        keep.par_chunks_mut(FINISH_CHUNK).enumerate().map(measure).collect()
+    } else {
+        keep.chunks_mut(FINISH_CHUNK).enumerate().map(measure).collect()
+    };
+    let max_error = parts.iter().fold(0.0f64, |m, p| m.max(p.0));
+    let sum_sq: f64 = parts.iter().map(|p| p.1).sum();
+    let mut kept = 0usize;
+    for (t, &k) in keep.iter().enumerate() {
+        if k {
+            corners.copy_within(3 * t..3 * t + 3, 3 * kept);
             kept += 1;
         }
     }
+    drop(keep);
     corners.truncate(3 * kept);
     let mut triangles: Vec<[u32; 3]> = corners.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
     drop(corners);
-    drop(seen);
     let mut index = vec![u32::MAX; kernel.len()];
     let mut points = Vec::new();
     for t in triangles.iter_mut() {
