@@ -85,10 +85,10 @@ impl Worst {
 }
 
 /// Visits every sample (closed: edges included) of the CCW triangle `p` whose corners are grid
-/// points, calling `visit(sample index, x, y, interpolated height)`. Rows are cut exactly by
+/// points, calling `visit(sample index, x, y, interpolated height, sample height)`. Rows are cut exactly by
 /// the three integer edge functions; heights are barycentric in `f64`.
 #[inline]
-pub fn for_each_sample<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], visit: impl FnMut(usize, i64, i64, f64)) {
+pub fn for_each_sample<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], visit: impl FnMut(usize, i64, i64, f64, f64)) {
     for_each_sample_in_rows(r, p, corner_heights(r, p), (i64::MIN, i64::MAX), visit)
 }
 
@@ -106,7 +106,7 @@ fn for_each_sample_in_rows<Z: Height>(
     p: [[i64; 2]; 3],
     zc: [f64; 3],
     rows: (i64, i64),
-    mut visit: impl FnMut(usize, i64, i64, f64),
+    mut visit: impl FnMut(usize, i64, i64, f64, f64),
 ) {
     // Edge function of the edge opposite corner i: w_i(x, y) = a_i·x + b_i·y + c_i, which is
     // twice the area of the sub-triangle facing corner i; w_0 + w_1 + w_2 = d.
@@ -133,7 +133,7 @@ fn for_each_sample_in_rows<Z: Height>(
     // The weights are integers below 2^53, so stepping them in f64 is exact.
     let step = [a[0] as f64, a[1] as f64, a[2] as f64];
     let narrow = xmax - xmin < NARROW;
-    for y in y0..=y1 {
+    for y in y0..y1 + 1 {
         let row = y as usize * r.width;
         if narrow {
             // A small triangle: test each sample of the bounding-box row (no divisions).
@@ -142,10 +142,12 @@ fn for_each_sample_in_rows<Z: Height>(
                 (a[1] * xmin + b[1] * y + c[1]) as f64,
                 (a[2] * xmin + b[2] * y + c[2]) as f64,
             ];
-            for x in xmin..=xmax {
+            // One bounds check per row: the heights come from the row's slice.
+            let heights = &r.z[row + xmin as usize..=row + xmax as usize];
+            for (x, z) in (xmin..xmax + 1).zip(heights) {
                 if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
                     let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
-                    visit(row + x as usize, x, y, v);
+                    visit(row + x as usize, x, y, v, z.to_f64());
                 }
                 w[0] += step[0];
                 w[1] += step[1];
@@ -175,9 +177,10 @@ fn for_each_sample_in_rows<Z: Height>(
             (a[1] * lo + b[1] * y + c[1]) as f64,
             (a[2] * lo + b[2] * y + c[2]) as f64,
         ];
-        for x in lo..=hi {
+        let heights = &r.z[row + lo as usize..=row + hi as usize];
+        for (x, z) in (lo..hi + 1).zip(heights) {
             let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
-            visit(row + x as usize, x, y, v);
+            visit(row + x as usize, x, y, v, z.to_f64());
             w[0] += step[0];
             w[1] += step[1];
             w[2] += step[2];
@@ -242,6 +245,11 @@ impl Worst {
 
 /// [`scan`] over the rows `rows.0 ..= rows.1` only.
 pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (i64, i64)) -> Worst {
+    // By Pick's theorem a lattice triangle of doubled area 1 covers its three corners and no
+    // other sample: nothing to test (common once the TIN nears full resolution).
+    if doubled_area(p) == 1 {
+        return Worst::NONE;
+    }
     let (w1, h1) = (r.width as i64 - 1, r.height as i64 - 1);
     let zc = corner_heights(r, p);
     // Below `threshold` a computed error passes outright, above `certain` it fails; within the
@@ -250,8 +258,7 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
     // rounding-hidden overshoot left in.
     let margin = rounding_margin(zc, test.zmax);
     let (threshold, certain) = (test.tol - margin, test.tol + margin);
-    let fails = |i: usize, e: f64| {
-        let (x, y) = ((i % r.width) as i64, (i / r.width) as i64);
+    let fails = |i: usize, x: i64, y: i64, e: f64| {
         if p.contains(&[x, y]) {
             return false;
         }
@@ -269,22 +276,28 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
     let mut worst = Worst::NONE;
     let mut bar = threshold;
     match r.valid {
-        None => for_each_sample_in_rows(r, p, zc, rows, |i, _, _, v| {
-            let e = (r.z[i].to_f64() - v).abs();
-            if e > bar && fails(i, e) {
+        None => for_each_sample_in_rows(r, p, zc, rows, |i, x, y, v, z| {
+            let e = (z - v).abs();
+            if e > bar && fails(i, x, y, e) {
                 worst = Worst { error: e, sample: i };
                 bar = e;
             }
         }),
-        Some(mask) => for_each_sample_in_rows(r, p, zc, rows, |i, _, _, v| {
-            let e = (r.z[i].to_f64() - v).abs();
-            if e > bar && mask[i] != 0 && fails(i, e) {
+        Some(mask) => for_each_sample_in_rows(r, p, zc, rows, |i, x, y, v, z| {
+            let e = (z - v).abs();
+            if e > bar && mask[i] != 0 && fails(i, x, y, e) {
                 worst = Worst { error: e, sample: i };
                 bar = e;
             }
         }),
     }
     worst
+}
+
+/// Twice the signed area of triangle `p` (positive when counter-clockwise).
+#[inline(always)]
+pub fn doubled_area(p: [[i64; 2]; 3]) -> i64 {
+    (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0])
 }
 
 /// Upper bound (generous) on the rounding of the computed error of a sample inside a triangle
@@ -312,7 +325,7 @@ mod tests {
         let z = vec![0f32; 25];
         let r = Raster::new(&z, None, 5, 5).unwrap();
         let mut seen = Vec::new();
-        for_each_sample(&r, [[0, 0], [4, 0], [0, 4]], |_, x, y, _| seen.push((x, y)));
+        for_each_sample(&r, [[0, 0], [4, 0], [0, 4]], |_, x, y, _, _| seen.push((x, y)));
         // x + y ≤ 4: 15 samples.
         assert_eq!(seen.len(), 15);
         assert!(seen.iter().all(|&(x, y)| x + y <= 4));

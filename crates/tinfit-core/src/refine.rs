@@ -17,7 +17,7 @@ use crate::insert::{Inserter, Location};
 use crate::mesh::{triangle, Mesh, GHOST};
 use crate::predicates::{IntKernel, Kernel};
 use crate::queue::Queue;
-use crate::raster::{extent, for_each_sample, scan, scan_rows, Height, Raster, Test, Worst};
+use crate::raster::{doubled_area, extent, for_each_sample, scan, scan_rows, Height, Raster, Test, Worst};
 
 /// Stop rules and options, one struct (keys = the Python keywords = the CLI flags).
 #[derive(Clone, Debug)]
@@ -387,11 +387,16 @@ fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
                 continue;
             }
             let p = c.map(|v| kernel.get(v));
-            for_each_sample(raster, p, |i, x, y, v| {
+            if doubled_area(p) == 1 {
+                // Only its corners (Pick's theorem), whose errors are zero.
+                *kept = p.iter().any(|&[x, y]| raster.is_valid(y as usize * raster.width + x as usize));
+                continue;
+            }
+            for_each_sample(raster, p, |i, x, y, v, z| {
                 if raster.is_valid(i) {
                     *kept = true;
                     if owns(raster, p, x, y) {
-                        let e = (raster.z[i].to_f64() - v).abs();
+                        let e = (z - v).abs();
                         max_error = max_error.max(e);
                         sum_sq += e * e;
                     }
