@@ -259,14 +259,14 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
     let margin = rounding_margin(zc, test.zmax);
     let (threshold, certain) = (test.tol - margin, test.tol + margin);
     let fails = |i: usize, x: i64, y: i64, e: f64| {
-        if p.contains(&[x, y]) {
-            return false;
-        }
         if test.skip_border && (x == 0 || y == 0 || x == w1 || y == h1) {
             return false;
         }
         if e > certain {
-            return true;
+            return true; // never a corner: a corner's computed error is a few ulps, < margin
+        }
+        if p.contains(&[x, y]) {
+            return false;
         }
         let (w, d) = weights(p, x, y);
         !crate::exact::within(r.z[i].to_f64(), w, zc, d, test.tol)
