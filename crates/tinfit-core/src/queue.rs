@@ -3,8 +3,10 @@
 //! An indexed 4-ary heap (delatin's indexed heap, wider): `heap` holds (key, triangle) entries, `pos[t]` where
 //! triangle t sits in it (or `ABSENT`). Keys live in the heap entries themselves, so a sift reads
 //! contiguous memory rather than chasing triangle ids. Changing a key sifts the triangle in
-//! place, so the heap never holds stale entries. Ties go to the lower triangle index, so the
-//! order of insertions — and the resulting TIN — is deterministic.
+//! place, so the heap never holds stale entries. Of equal keys, whichever the heap's history
+//! puts on top wins: that history is one fixed sequence of operations for given input, so the
+//! order of insertions — and the resulting TIN — is deterministic (and thread-count free:
+//! threads only scan).
 
 const ABSENT: u32 = u32::MAX;
 /// Children per node: a 4-ary heap is half as deep as a binary one, and its four children
@@ -29,7 +31,7 @@ pub struct Queue {
 /// Whether entry `a` must sit above entry `b`.
 #[inline(always)]
 fn above(a: &Entry, b: &Entry) -> bool {
-    a.key > b.key || (a.key == b.key && a.triangle < b.triangle)
+    a.key > b.key
 }
 
 impl Queue {
@@ -151,16 +153,17 @@ mod tests {
     use super::*;
 
     #[test]
-    fn keys_update_in_place_and_ties_go_to_the_lower_index() {
+    fn keys_update_in_place_and_passing_keys_leave() {
         let mut q = Queue::default();
         q.set(3, 5.0, 0.0, 0);
         q.set(1, 5.0, 0.0, 0);
         q.set(2, 9.0, 0.0, 0);
         assert_eq!(q.peek(), Some((2, 9.0, 0)));
         q.set(2, 1.0, 0.0, 0);
-        assert_eq!(q.peek(), Some((1, 5.0, 0)));
-        q.set(1, 0.0, 0.5, 0);
-        assert_eq!(q.peek(), Some((3, 5.0, 0)));
+        let (top, key, _) = q.peek().unwrap();
+        assert!(key == 5.0 && (top == 1 || top == 3));
+        q.set(top, 0.0, 0.5, 0);
+        assert_eq!(q.peek(), Some((4 - top, 5.0, 0)));
         assert_eq!(q.len(), 2);
     }
 
@@ -175,10 +178,11 @@ mod tests {
             let k = ((s >> 20) % 1000) as f64 - 100.0;
             q.set(t as u32, k, 0.0, t as u32);
             keys[t] = if k > 0.0 { k } else { f64::NEG_INFINITY };
-            let best = (0..200).filter(|&i| keys[i] > 0.0).max_by(|&a, &b| keys[a].total_cmp(&keys[b]).then(b.cmp(&a)));
-            assert_eq!(q.peek().map(|(t, _, p)| {
+            let best = (0..200).filter(|&i| keys[i] > 0.0).map(|i| keys[i]).max_by(f64::total_cmp);
+            assert_eq!(q.peek().map(|(t, k, p)| {
                 assert_eq!(p, t);
-                t as usize
+                assert_eq!(k, keys[t as usize]);
+                k
             }), best, "step {step}");
         }
     }
