@@ -54,7 +54,7 @@ def _cmd_delaunay(args) -> int:
 FIT_KEYS = ("tol", "max_vertices", "max_triangles", "nodata", "channel", "z_scale", "pixel_size", "origin", "strict")
 
 
-def _load_config(path: str) -> dict:
+def _load_config(path: str, known=FIT_KEYS) -> dict:
     """A TOML preset: keys = fit() keyword arguments = CLI flags (with - or _)."""
     import tomllib
 
@@ -70,8 +70,8 @@ def _load_config(path: str) -> dict:
     out = {}
     for key, value in data.items():
         k = key.replace("-", "_")
-        if k not in FIT_KEYS:
-            raise TinfitError(f"{path}: unknown config key {key!r} (known: {', '.join(FIT_KEYS)})")
+        if k not in known:
+            raise TinfitError(f"{path}: unknown config key {key!r} (known: {', '.join(known)})")
         out[k] = value
     return out
 
@@ -178,8 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(run=_cmd_delaunay)
     t = sub.add_parser("tiles", help="cut a raster into watertight, independently fitted tiles")
     t.add_argument("input", help="heightfield file")
-    t.add_argument("--tile-size", dest="tile_size", type=int, required=True, help="samples per tile side (tiles share a row/column)")
+    t.add_argument("--tile-size", dest="tile_size", type=int, help="samples per tile side (tiles share a row/column); not for --format terrain")
     _add_batch_options(t)
+    _add_terrain_options(t)
     t.set_defaults(run=_cmd_tiles)
     b = sub.add_parser("batch", help="fit many DEMs (or a TOML job file) with matching shared borders")
     b.add_argument("inputs", nargs="+", help="heightfield files, or one job.toml")
@@ -227,11 +228,77 @@ def _run_batch(args, tasks, options) -> int:
 
 
 def _cmd_tiles(args) -> int:
+    from tinfit.errors import TinfitError
     from tinfit.tiling import tile_tasks
 
+    if args.config:  # flags given on the command line win over the preset
+        preset = _load_config(args.config, TILES_KEYS)
+        given = {k for k in TILES_KEYS if getattr(args, k, None) not in (None, False)}
+        if given & {"tol", "tol_factor"}:  # one tolerance rule: the command line's
+            preset.pop("tol", None), preset.pop("tol_factor", None)
+        for k, v in preset.items():
+            if k not in given:
+                setattr(args, k, v)
+    args.format = args.format or "obj"
+    if args.format == "terrain":
+        return _cmd_terrain(args)
+    if args.tile_size is None:
+        raise TinfitError("--tile-size: required (samples per tile side), except with --format terrain")
     tol = _check_tol(args.tol)
     tasks, options = tile_tasks(args.input, args.output, tol, args.tile_size, args.format, channel=args.channel, nodata=args.nodata, z_scale=args.z_scale)
     return _run_batch(args, tasks, options)
+
+
+# Keys of a `tinfit tiles --config` preset (configs/cesium-terrain.toml).
+TILES_KEYS = ("format", "tol", "tile_size", "tol_factor", "min_zoom", "max_zoom", "normals", "z_scale", "nodata", "channel", "workers")
+
+
+def _add_terrain_options(p) -> None:
+    g = p.add_argument_group("--format terrain (a Cesium quantized-mesh pyramid of a longitude/latitude raster)")
+    g.add_argument("--min-zoom", dest="min_zoom", type=int, help="coarsest zoom (default 0: CesiumJS loads the root tiles)")
+    g.add_argument("--max-zoom", dest="max_zoom", type=int, help="finest zoom (default: the first whose 256-sample tiles are as fine as the raster)")
+    g.add_argument("--tol-factor", dest="tol_factor", type=float, help="each zoom's tolerance = this × metres per grid sample (default 0.5), unless --tol")
+    if "--normals" not in p._option_string_actions:  # the display writers' --normals may be there already
+        g.add_argument("--normals", action="store_true", default=None, help="write vertex normals (terrain: oct-encoded, seamless across tiles)")
+    p.add_argument("--config", help="TOML preset (keys as these flags), e.g. configs/cesium-terrain.toml")
+
+
+def _cmd_terrain(args) -> int:
+    from tinfit.errors import TinfitError
+    from tinfit.executors import make_executor
+    from tinfit.terrain import open_source, plan_zooms, run_pyramid
+    from tinfit.tiling import prepare_outdir
+
+    if args.tile_size is not None:
+        raise TinfitError("--tile-size: not used with --format terrain (each zoom's grid is chosen from the raster's resolution)")
+    z_scale = 1.0 if args.z_scale is None else args.z_scale
+    # Everything is checked before the output directory is touched: a refused input writes nothing.
+    src = open_source(args.input, channel=args.channel, nodata=args.nodata)
+    zooms = plan_zooms(src, min_zoom=args.min_zoom, max_zoom=args.max_zoom, tol=args.tol, tol_factor=args.tol_factor, z_scale=z_scale)
+    make_executor(args.workers, None)  # a bad --workers fails here, before any output
+    for zm in zooms:
+        if zm.chord_exceeds_tol:
+            print(
+                f"tinfit: warning: zoom {zm.zoom}: flat triangles sink up to {zm.chord:.3g} below the curved globe, "
+                f"more than half of --tol {zm.tol:g}; the tolerance holds on the grid only",
+                file=sys.stderr,
+            )
+    prepare_outdir(args.output)
+    entries = run_pyramid(
+        src, zooms, args.output, normals=bool(args.normals), z_scale=z_scale,
+        make_executor=lambda: make_executor(args.workers, args.scheduler), progress=_tile_progress(args.quiet),
+    )
+    failed = [e for e in entries if e.get("status") != "ok"]
+    for e in failed:
+        print(f"tinfit: {e['file']}: {e.get('error')}", file=sys.stderr)
+    if not args.quiet:
+        ok = [e for e in entries if e.get("status") == "ok"]
+        print(
+            f"{args.output}: {len(ok)} of {len(entries)} tiles, zooms {zooms[0].zoom}–{zooms[-1].zoom}, "
+            f"{sum(e['vertices'] for e in ok)} vertices; " + ("layer.json written" if not failed else "layer.json not written (tiles failed)"),
+            file=sys.stderr,
+        )
+    return USAGE_ERROR if failed else 0
 
 
 def _cmd_batch(args) -> int:
@@ -242,7 +309,7 @@ def _cmd_batch(args) -> int:
         job = _load_job(inputs[0])
         inputs, tol = job["inputs"], job.get("tol", tol)
     tol = _check_tol(tol)
-    tasks, options = batch_tasks(inputs, args.output, tol, args.format, channel=args.channel, nodata=args.nodata, z_scale=args.z_scale)
+    tasks, options = batch_tasks(inputs, args.output, tol, args.format or "obj", channel=args.channel, nodata=args.nodata, z_scale=args.z_scale)
     return _run_batch(args, tasks, options)
 
 
@@ -279,7 +346,7 @@ def _check_tol(tol):
 def _add_batch_options(p) -> None:
     p.add_argument("-o", "--output", required=True, help="output directory")
     p.add_argument("--tol", type=float, help="maximum vertical error")
-    p.add_argument("--format", default="obj", help="obj, ply, stl or glb (default obj)")
+    p.add_argument("--format", help="obj, ply, stl or glb (default obj); tinfit tiles also: terrain")
     p.add_argument("--workers", type=int, help="local worker processes (default: the number of cores)")
     p.add_argument("--scheduler", help="run on a Dask cluster: tcp://HOST:PORT")
     p.add_argument("--nodata", type=float)

@@ -312,11 +312,7 @@ def geotiff_tags(path):
         scale, tie, matrix = get("ModelPixelScaleTag"), get("ModelTiepointTag"), get("ModelTransformationTag")
         nodata_tag = get("GDAL_NODATA")
         keys = get("GeoKeyDirectoryTag")
-    pixel_is_point = False
-    if keys is not None and len(keys) >= 4:
-        for k in range(4, len(keys) - 3, 4):
-            if keys[k] == 1025:  # GTRasterTypeGeoKey: 1 = PixelIsArea, 2 = PixelIsPoint
-                pixel_is_point = keys[k + 3] == 2
+    pixel_is_point = geokeys(keys).get(1025) == 2  # GTRasterTypeGeoKey: 1 = PixelIsArea, 2 = PixelIsPoint
     tf = None
     if scale is not None and tie is not None and len(tie) >= 6:
         sx, sy = float(scale[0]), float(scale[1])
@@ -336,3 +332,59 @@ def geotiff_tags(path):
         except ValueError:
             nodata = None
     return tf, nodata
+
+
+def geokeys(directory) -> dict[int, int]:
+    """The GeoKeys stored inline in a GeoKeyDirectoryTag (key id → value); keys whose value lives
+    in another tag (strings, doubles) are left out."""
+    out = {}
+    if directory is not None and len(directory) >= 4:
+        for k in range(4, len(directory) - 3, 4):
+            if directory[k + 1] == 0:  # TIFFTagLocation 0: the value is the short itself
+                out[int(directory[k])] = int(directory[k + 3])
+    return out
+
+
+@dataclass(frozen=True)
+class CoordinateSystem:
+    """What a file says about its coordinates: ``kind`` is "geographic" (longitude, latitude),
+    "projected", "geocentric" or None (the file does not say); ``epsg`` the code of the CRS (the
+    geographic one for geographic files) when given; ``angular_unit`` the EPSG unit code of a
+    geographic CRS (9102 = degree) when given."""
+
+    kind: str | None
+    epsg: int | None = None
+    angular_unit: int | None = None
+
+
+_MODEL_TYPES = {1: "projected", 2: "geographic", 3: "geocentric"}
+
+
+def coordinate_system(path) -> CoordinateSystem:
+    """The coordinate system of a heightfield file: GeoTIFF GeoKeys (GTModelTypeGeoKey,
+    GeographicTypeGeoKey, ProjectedCSTypeGeoKey, GeogAngularUnitsGeoKey), or WGS84 longitude and
+    latitude for an SRTM ``.hgt`` file named after its corner (N37W122.hgt)."""
+    path = os.fspath(path)
+    kind = detect_format(path)
+    if kind == "hgt":
+        named = _HGT_NAME.search(os.path.basename(path))
+        return CoordinateSystem("geographic", 4326, 9102) if named else CoordinateSystem(None)
+    if kind != "tiff":
+        return CoordinateSystem(None)
+    import logging
+
+    import tifffile
+
+    logging.getLogger("tifffile").setLevel(logging.CRITICAL)
+    try:
+        with tifffile.TiffFile(path) as tif:
+            tags = tif.pages[0].tags if len(tif.pages) else {}
+            keys = geokeys(tags["GeoKeyDirectoryTag"].value) if "GeoKeyDirectoryTag" in tags else {}
+    except (OSError, ValueError, IndexError, KeyError) as exc:
+        raise TinfitError(f"{path}: cannot read ({' '.join(str(exc).split())})") from None
+    model = _MODEL_TYPES.get(keys.get(1024))
+    if model == "geographic":
+        return CoordinateSystem(model, keys.get(2048), keys.get(2054))
+    if model == "projected":
+        return CoordinateSystem(model, keys.get(3072))
+    return CoordinateSystem(model)

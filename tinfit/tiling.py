@@ -142,20 +142,27 @@ def prepare_outdir(outdir: str) -> None:
         raise TinfitError(f"{outdir}: output directory is not writable")
 
 
-def run_tasks(tasks: list[dict], options: dict, outdir: str, executor, progress=None) -> list[dict]:
-    """Runs the tasks not already complete in the manifest; keeps the manifest current after
-    every finished task, so a killed run resumes where it stopped."""
+def completed(outdir: str, options: dict) -> dict[str, dict]:
+    """The manifest entries of a previous run with the same options whose file is intact."""
     previous = load_manifest(outdir)
     done: dict[str, dict] = {}
     if previous and previous.get("options") == options:
         for e in previous.get("tiles", []):
             if is_complete(outdir, e):
                 done[e["file"]] = e
+    return done
+
+
+def run_tasks(tasks: list[dict], options: dict, outdir: str, executor, progress=None, work=fit_to_file) -> list[dict]:
+    """Runs ``work`` on the tasks not already complete in the manifest; keeps the manifest
+    current after every finished task, so a killed run resumes where it stopped. ``work`` writes
+    the task's file and returns its manifest entry (``fit_to_file``, or the terrain writer)."""
+    done = completed(outdir, options)
     todo = [t for t in tasks if t["file"] not in done]
     entries = dict(done)
     if progress:
         progress(len(done), len(tasks))
-    for entry in executor.map_unordered(fit_to_file, todo):
+    for entry in executor.map_unordered(work, todo):
         entries[entry["file"]] = entry
         write_manifest(outdir, options, list(entries.values()))
         if progress:

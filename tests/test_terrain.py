@@ -1,0 +1,402 @@
+"""Cesium quantized-mesh pyramids (`tinfit tiles --format terrain`), checked by a decoder that
+shares no code with the encoder (tests/quantized_mesh_decoder.py): every tile decodes, edge
+lists are exact, neighbours meet exactly, normals agree across seams, layer.json matches the
+files, each tile is within its zoom's tolerance by the independent oracle, and the output does
+not depend on the worker count."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+import types
+
+import numpy as np
+import pytest
+
+import tinfit
+from data_synth import heightfields as hf
+from error_oracle import errors
+from quantized_mesh_decoder import decode
+from tinfit import terrain
+
+ROOT = os.path.join(os.path.dirname(__file__), "..")
+WEST, NORTH, STEP, SIZE = 10.0, 46.0, 1.0 / 120.0, 121  # a 1°×1° raster, 30″ samples
+MAX_ZOOM = 9  # two zooms past the raster's own (7): zooms with several tiles each
+WGS84_A, WGS84_F = 6378137.0, 1.0 / 298.257223563
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "tinfit.cli", *map(str, args)], capture_output=True, text=True)
+
+
+def write_geotiff(path, z, lon0, lat0, step, *, model=2, crs=4326, geokeys=True):
+    """A GeoTIFF with PixelIsPoint georeference: sample (0, 0) at (lon0, lat0)."""
+    import tifffile
+
+    tags = [(33550, "d", 3, (step, step, 0.0)), (33922, "d", 6, (0.0, 0.0, 0.0, lon0, lat0, 0.0))]
+    if geokeys:
+        crs_key = 2048 if model == 2 else 3072  # GeographicTypeGeoKey / ProjectedCSTypeGeoKey
+        keys = [1, 1, 0, 3, 1024, 0, 1, model, 1025, 0, 1, 2, crs_key, 0, 1, crs]
+        tags.append((34735, "H", len(keys), keys))
+    tifffile.imwrite(path, z, extratags=tags)
+
+
+def dem():
+    return hf.fbm(SIZE, seed=11, relief=2500.0)
+
+
+@pytest.fixture(scope="module")
+def pyramid(tmp_path_factory):
+    """The same pyramid twice: flags on 1 worker, the Cesium preset on 2 workers."""
+    tmp = tmp_path_factory.mktemp("terrain")
+    src = tmp / "alps.tif"
+    write_geotiff(src, dem(), WEST, NORTH, STEP)
+    one, two = tmp / "w1", tmp / "w2"
+    r = cli("tiles", src, "-o", one, "--format", "terrain", "--normals", "--max-zoom", MAX_ZOOM, "--workers", 1)
+    assert r.returncode == 0, r.stderr
+    preset = os.path.join(ROOT, "configs", "cesium-terrain.toml")
+    r = cli("tiles", src, "-o", two, "--config", preset, "--max-zoom", MAX_ZOOM, "--workers", 2)
+    assert r.returncode == 0, r.stderr
+    manifest = json.loads((one / "manifest.json").read_text())
+    zooms = {zm["zoom"]: zm for zm in manifest["options"]["zooms"]}
+    tiles = {}
+    for e in manifest["tiles"]:
+        tiles[(e["zoom"], e["x"], e["y"])] = decode((one / e["file"]).read_bytes())
+    return types.SimpleNamespace(src=src, out=one, other=two, zooms=zooms, tiles=tiles, manifest=manifest)
+
+
+def tile_rect(z, x, y):
+    size = 180.0 / 2**z
+    return -180 + x * size, -90 + y * size, -180 + (x + 1) * size, -90 + (y + 1) * size
+
+
+def ecef(lon, lat, h):
+    e2 = WGS84_F * (2 - WGS84_F)
+    lon, lat = np.radians(lon), np.radians(lat)
+    n = WGS84_A / np.sqrt(1 - e2 * np.sin(lat) ** 2)
+    return np.column_stack([(n + h) * np.cos(lat) * np.cos(lon), (n + h) * np.cos(lat) * np.sin(lon), (n * (1 - e2) + h) * np.sin(lat)])
+
+
+def reference_grid(z, x, y, n):
+    """The tile's grid by the README's rule, computed here from the DEM array: sample (i, j) at
+    lon −180 + (x·n + j)·step, lat −90 + ((y+1)·n − i)·step, bilinear, 0 outside the raster."""
+    d = dem().astype(np.float64)
+    step = 180.0 / 2**z / n
+    lon = -180 + (x * n + np.arange(n + 1)) * step
+    lat = -90 + ((y + 1) * n - np.arange(n + 1)) * step
+    c, r = (lon - WEST) / STEP, (NORTH - lat) / STEP
+    c_in, r_in = (c > -1e-9) & (c < SIZE - 1 + 1e-9), (r > -1e-9) & (r < SIZE - 1 + 1e-9)
+    c, r = np.clip(c, 0, SIZE - 1), np.clip(r, 0, SIZE - 1)
+    c0, r0 = np.minimum(c.astype(int), SIZE - 2), np.minimum(r.astype(int), SIZE - 2)
+    fc, fr = (c - c0)[None, :], (r - r0)[:, None]
+    R0, C0 = np.meshgrid(r0, c0, indexing="ij")
+    top = d[R0, C0] * (1 - fc) + d[R0, C0 + 1] * fc
+    bottom = d[R0 + 1, C0] * (1 - fc) + d[R0 + 1, C0 + 1] * fc
+    return np.where(r_in[:, None] & c_in[None, :], top * (1 - fr) + bottom * fr, 0.0)
+
+
+def test_every_tile_decodes_with_valid_ccw_triangles_and_header(pyramid):
+    assert len(pyramid.tiles) >= 20
+    for (z, x, y), t in pyramid.tiles.items():
+        tri = t["triangles"]
+        assert t["count"] > 0 and len(tri) > 0
+        assert tri.min() >= 0 and tri.max() < t["count"], (z, x, y)
+        u, v = t["u"].astype(float), t["v"].astype(float)
+        cross = (u[tri[:, 1]] - u[tri[:, 0]]) * (v[tri[:, 2]] - v[tri[:, 0]]) - (v[tri[:, 1]] - v[tri[:, 0]]) * (u[tri[:, 2]] - u[tri[:, 0]])
+        assert (cross > 0).all(), f"tile {z}/{x}/{y}: a triangle is not counter-clockwise in (u, v)"
+        assert t["u"].min() >= 0 and t["u"].max() <= 32767 and t["v"].min() >= 0 and t["v"].max() <= 32767
+        assert t["q"].min() == 0 or t["min_height"] == t["max_height"]
+        assert t["index_bytes"] == 2
+        # The header's bounding sphere holds every vertex (by this test's own ECEF).
+        w, s, e, n = tile_rect(z, x, y)
+        lon, lat = w + u / 32767 * (e - w), s + v / 32767 * (n - s)
+        p = ecef(lon, lat, t["heights"])
+        dist = np.linalg.norm(p - np.array(t["sphere_center"]), axis=1)
+        assert dist.max() <= t["sphere_radius"] * (1 + 1e-9) + 1e-6
+        assert np.all(np.isfinite(t["center"] + t["horizon_occlusion_point"]))
+        # The horizon occlusion point lies along the sphere centre, outside the (scaled) globe.
+        h = np.array(t["horizon_occlusion_point"])
+        assert np.linalg.norm(h) > 1
+        d = np.array(t["sphere_center"]) / np.array([WGS84_A, WGS84_A, WGS84_A * (1 - WGS84_F)])
+        assert np.dot(h, d) / np.linalg.norm(h) / np.linalg.norm(d) > 1 - 1e-9
+
+
+def test_edge_lists_are_exactly_the_vertices_on_the_tile_bounds(pyramid):
+    for key, t in pyramid.tiles.items():
+        u, v = t["u"], t["v"]
+        expected = {"west": u == 0, "south": v == 0, "east": u == 32767, "north": v == 32767}
+        for name, mask in expected.items():
+            listed = t["edges"][name]
+            assert len(set(listed.tolist())) == len(listed), (key, name, "a vertex listed twice")
+            assert sorted(listed.tolist()) == np.flatnonzero(mask).tolist(), (key, name)
+        # Each tile corner is a vertex, on two edge lists.
+        for a, b in (("west", "south"), ("west", "north"), ("east", "south"), ("east", "north")):
+            assert set(t["edges"][a].tolist()) & set(t["edges"][b].tolist()), (key, a, b)
+
+
+def pairs(tiles):
+    """(west tile, east tile) and (south tile, north tile) neighbours among the written tiles."""
+    for z, x, y in tiles:
+        if (z, x + 1, y) in tiles:
+            yield "x", (z, x, y), (z, x + 1, y)
+        if (z, x, y + 1) in tiles:
+            yield "y", (z, x, y), (z, x, y + 1)
+
+
+def shared_edge(tiles, axis, a, b):
+    """Vertex indices of a's and b's common edge, matched by their position along it."""
+    ta, tb = tiles[a], tiles[b]
+    ea, eb, along = ("east", "west", "v") if axis == "x" else ("north", "south", "u")
+    ia, ib = ta["edges"][ea], tb["edges"][eb]
+    ia, ib = ia[np.argsort(ta[along][ia])], ib[np.argsort(tb[along][ib])]
+    return ta, tb, ia, ib, along
+
+
+def test_neighbours_edge_vertices_are_identical(pyramid):
+    tiles = pyramid.tiles
+    found = list(pairs(tiles))
+    assert sum(1 for p in found if p[0] == "x") >= 6 and sum(1 for p in found if p[0] == "y") >= 6
+    for axis, a, b in found:
+        ta, tb, ia, ib, along = shared_edge(tiles, axis, a, b)
+        assert len(ia) >= 2
+        np.testing.assert_array_equal(ta[along][ia], tb[along][ib], err_msg=f"{a} / {b}: edge vertices differ")
+        step = lambda t: (t["max_height"] - t["min_height"]) / 32767  # noqa: E731
+        slack = (step(ta) + step(tb)) / 2 + 1e-3
+        assert np.abs(ta["heights"][ia] - tb["heights"][ib]).max() <= slack, (a, b)
+    # The unquantised heights, straight from the fits, are equal exactly.
+    src = terrain.open_source(pyramid.src)
+    zooms = [terrain.Zoom(**{**zm, "x_range": tuple(zm["x_range"]), "y_range": tuple(zm["y_range"])}) for zm in pyramid.zooms.values()]
+    tasks, _ = terrain.pyramid_tasks(src, zooms, str(pyramid.out), normals=False)
+    by_key = {(t["zoom"], t["x"], t["y"]): t for t in tasks}
+    for axis, a, b in found:
+        ma, mb = terrain.fit_tile(by_key[a]), terrain.fit_tile(by_key[b])
+        n = by_key[a]["n"]
+        if axis == "x":
+            sa, sb = ma.grid[:, 0] == n, mb.grid[:, 0] == 0
+            ka, kb = ma.grid[sa, 1], mb.grid[sb, 1]
+        else:
+            sa, sb = ma.grid[:, 1] == 0, mb.grid[:, 1] == n
+            ka, kb = ma.grid[sa, 0], mb.grid[sb, 0]
+        np.testing.assert_array_equal(np.sort(ka), np.sort(kb))
+        np.testing.assert_array_equal(ma.heights[sa][np.argsort(ka)], mb.heights[sb][np.argsort(kb)])
+
+
+def test_normals_are_unit_upward_and_identical_across_seams(pyramid):
+    tiles = pyramid.tiles
+    for (z, x, y), t in tiles.items():
+        normals = t["normals"]
+        np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-12)
+        w, s, e, n = tile_rect(z, x, y)
+        lon = np.radians(w + t["u"] / 32767 * (e - w))
+        lat = np.radians(s + t["v"] / 32767 * (n - s))
+        up = np.column_stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)])
+        dots = (normals * up).sum(axis=1)
+        # Up everywhere (steepest at the raster's edge, where the terrain drops to the ellipsoid).
+        assert (dots > 0).all() and np.median(dots) > 0.9, (z, x, y)
+    for axis, a, b in pairs(tiles):
+        ta, tb, ia, ib, _ = shared_edge(tiles, axis, a, b)
+        np.testing.assert_array_equal(ta["oct"][ia], tb["oct"][ib], err_msg=f"{a} / {b}: a lighting seam")
+
+
+def test_layer_json_is_valid_and_lists_exactly_the_files(pyramid):
+    layer = json.loads((pyramid.out / "layer.json").read_text())
+    assert layer["tilejson"] == "2.1.0" and layer["format"] == "quantized-mesh-1.0"
+    assert layer["scheme"] == "tms" and layer["projection"] == "EPSG:4326"
+    assert layer["tiles"] == ["{z}/{x}/{y}.terrain?v={version}"]
+    assert layer["bounds"] == [WEST, NORTH - 1.0, WEST + 1.0, NORTH]
+    assert (layer["minzoom"], layer["maxzoom"]) == (0, MAX_ZOOM)
+    assert layer["extensions"] == ["octvertexnormals"]
+    assert len(layer["available"]) == MAX_ZOOM + 1
+    listed = set()
+    for z, ranges in enumerate(layer["available"]):
+        for rg in ranges:
+            assert set(rg) == {"startX", "startY", "endX", "endY"}
+            for x in range(rg["startX"], rg["endX"] + 1):
+                for y in range(rg["startY"], rg["endY"] + 1):
+                    assert (z, x, y) not in listed, "overlapping ranges"
+                    listed.add((z, x, y))
+    written = set()
+    for dirpath, _, files in os.walk(pyramid.out):
+        for f in files:
+            if f.endswith(".terrain"):
+                z, x = (int(p) for p in os.path.relpath(dirpath, pyramid.out).split(os.sep))
+                written.add((z, x, int(f.split(".")[0])))
+    assert listed == written
+    assert {(0, 0, 0), (0, 1, 0)} <= written  # CesiumJS loads both root tiles
+    # Every written tile touches the raster (or is a root tile), and tiles are TMS: y from the south.
+    for z, x, y in written - {(0, 0, 0), (0, 1, 0)}:
+        w, s, e, n = tile_rect(z, x, y)
+        assert w < WEST + 1 and e > WEST and s < NORTH and n > NORTH - 1, (z, x, y)
+
+
+def test_each_tile_is_within_its_zooms_tolerance(pyramid):
+    src = terrain.open_source(pyramid.src)
+    checked = 0
+    for (z, x, y), t in pyramid.tiles.items():
+        zm = pyramid.zooms[z]
+        n, tol = zm["n"], zm["tol"]
+        assert zm["fit_tol"] <= tol
+        if z >= 7:  # the zooms where the raster fills tiles; coarser ones are compared below
+            grid = reference_grid(z, x, y, n)
+            np.testing.assert_allclose(terrain.tile_heights(src, z, x, y, n), grid, rtol=0, atol=1e-6)
+        else:
+            grid = terrain.tile_heights(src, z, x, y, n)
+        k = 32767 // n
+        assert (t["u"] % k == 0).all() and (t["v"] % k == 0).all(), "vertices off the tile's grid"
+        c, r = t["u"] // k, n - t["v"] // k
+        exact = grid[r, c]
+        step = (t["max_height"] - t["min_height"]) / 32767
+        assert np.abs(t["heights"] - exact).max() <= step / 2 + 1e-3, "decoded heights off their samples"
+        tin = types.SimpleNamespace(
+            vertices=np.column_stack([c, -r, exact]).astype(float), triangles=t["triangles"],
+            transform=tinfit.Transform(0.0, 0.0, 1.0, 1.0), z_scale=1.0,
+        )
+        err, covered = errors(tin, grid)
+        assert covered.all(), f"tile {z}/{x}/{y} leaves grid samples uncovered"
+        assert np.nanmax(err) <= tol, f"tile {z}/{x}/{y}: error {np.nanmax(err)} > tol {tol}"
+        # As CesiumJS decodes it: within tol plus half a height step.
+        tin.vertices[:, 2] = t["heights"]
+        assert np.nanmax(errors(tin, grid)[0]) <= tol + step / 2 + 1e-3
+        checked += 1
+    assert checked == len(pyramid.tiles)
+
+
+def test_output_is_byte_identical_across_worker_counts_and_the_preset(pyramid):
+    def files(root):
+        return sorted(os.path.relpath(os.path.join(d, f), root) for d, _, fs in os.walk(root) for f in fs)
+
+    names = files(pyramid.out)
+    assert names == files(pyramid.other)
+    for name in names:
+        assert (pyramid.out / name).read_bytes() == (pyramid.other / name).read_bytes(), name
+
+
+def test_resume_rewrites_only_a_missing_tile(pyramid, tmp_path):
+    out = tmp_path / "resume"
+    r = cli("tiles", pyramid.src, "-o", out, "--format", "terrain", "--normals", "--min-zoom", 8, "--max-zoom", MAX_ZOOM, "--workers", 1)
+    assert r.returncode == 0, r.stderr
+    tiles = sorted(str(p.relative_to(out)) for p in out.rglob("*.terrain"))
+    first = {p: os.stat(out / p).st_mtime_ns for p in tiles}
+    victim = "9/541/385.terrain"
+    before = (out / victim).read_bytes()
+    os.unlink(out / victim)
+    os.unlink(out / "layer.json")
+    r = cli("tiles", pyramid.src, "-o", out, "--format", "terrain", "--normals", "--min-zoom", 8, "--max-zoom", MAX_ZOOM, "--workers", 1)
+    assert r.returncode == 0, r.stderr
+    again = {p: os.stat(out / p).st_mtime_ns for p in tiles}
+    assert [p for p in tiles if again[p] != first[p]] == [victim]
+    assert (out / victim).read_bytes() == before == (pyramid.out / victim).read_bytes()
+    layer = json.loads((out / "layer.json").read_text())
+    assert layer["minzoom"] == 8 and layer["available"][:8] == [[]] * 8
+
+
+@pytest.mark.parametrize(
+    "kind, reason",
+    [("projected", "projected (EPSG:32632)"), ("no-geokeys", "no coordinate system"), ("npy", "no coordinate system"), ("outside", "outside")],
+)
+def test_non_geographic_input_is_refused_with_one_line_and_nothing_written(tmp_path, kind, reason):
+    z = hf.fbm(33, seed=3)
+    if kind == "projected":
+        src = tmp_path / "utm.tif"
+        write_geotiff(src, z, 500000.0, 5000000.0, 30.0, model=1, crs=32632)
+    elif kind == "no-geokeys":
+        src = tmp_path / "bare.tif"
+        write_geotiff(src, z, 10.0, 46.0, 0.01, geokeys=False)
+    elif kind == "npy":
+        src = tmp_path / "dem.npy"
+        np.save(src, z)
+    else:  # longitudes 0…360
+        src = tmp_path / "east.tif"
+        write_geotiff(src, z, 350.0, 46.0, 1.0)
+    out = tmp_path / "out"
+    r = cli("tiles", src, "-o", out, "--format", "terrain")
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and reason in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr
+    assert not out.exists()
+
+
+def test_bad_terrain_options(tmp_path):
+    src = tmp_path / "geo.tif"
+    write_geotiff(src, hf.fbm(33, seed=4), 10.0, 46.0, 1.0 / 32)
+    for args, message in [
+        (["--max-zoom", 30], "--max-zoom: expected an integer from 0 to 22"),
+        (["--min-zoom", 5, "--max-zoom", 3], "--min-zoom: 5 is above --max-zoom 3"),
+        (["--tol", 0], "tol: expected a positive"),
+        (["--tol-factor", -1], "tol_factor: expected a positive"),
+        (["--tol", 1, "--tol-factor", 1], "give one or the other"),
+        (["--tile-size", 64], "--tile-size: not used with --format terrain"),
+        (["--max-zoom", 22], "choose a coarser one"),
+    ]:
+        r = cli("tiles", src, "-o", tmp_path / "out", "--format", "terrain", *args)
+        assert r.returncode == 2 and message in r.stderr, (args, r.stderr)
+        assert len(r.stderr.strip().splitlines()) == 1
+        assert not (tmp_path / "out").exists()
+
+
+def test_plan_follows_the_raster_resolution():
+    src = terrain.Source("x.tif", SIZE, SIZE, (WEST, NORTH, STEP, STEP))
+    zooms = terrain.plan_zooms(src)
+    assert zooms[0].zoom == 0 and zooms[-1].zoom == 7  # 180/2^7/217 = 0.0065° ≤ 1/120° < 180/2^6/217
+    assert [zm.n for zm in zooms] == [217] * 8
+    for zm in zooms:
+        assert zm.n % zm.block == 0 and zm.chord <= zm.tol / 2 and zm.fit_tol == pytest.approx(zm.tol - zm.chord)
+        metres = 6378137.0 * math.radians(180 / 2**zm.zoom / zm.n)
+        assert zm.tol == pytest.approx(0.5 * metres)
+    assert zooms[0].block < zooms[-1].block  # coarse zooms keep small triangles on the curved globe
+    deeper = terrain.plan_zooms(src, min_zoom=7, max_zoom=10, tol=5.0)
+    assert [zm.n for zm in deeper] == [217, 217, 217, 31]  # past the raster: no oversampled grids
+    assert all(zm.tol == 5.0 for zm in deeper)
+
+
+def test_available_ranges_cover_exactly_an_l_shape():
+    tiles = {(3, x, y) for x in range(2, 6) for y in (1, 2)} | {(3, 2, 3), (3, 3, 3), (2, 1, 0)}
+    levels = terrain.available_ranges(sorted(tiles), 3)
+    assert levels[0] == [] and levels[1] == []
+    assert levels[2] == [{"startX": 1, "startY": 0, "endX": 1, "endY": 0}]
+    covered = {(3, x, y) for rg in levels[3] for x in range(rg["startX"], rg["endX"] + 1) for y in range(rg["startY"], rg["endY"] + 1)}
+    assert covered == {t for t in tiles if t[0] == 3} and len(levels[3]) == 2
+
+
+def test_encoder_index_width_and_oct_normals_by_the_independent_decoder():
+    from tinfit.exchange.quantized_mesh import encode_tile
+
+    def grid_mesh(nu, nv):
+        c, r = np.meshgrid(np.arange(nu), np.arange(nv))
+        c, r = c.ravel(), r.ravel()
+        k = lambda i, j: j * nu + i  # noqa: E731
+        quads = [(k(i, j), k(i + 1, j), k(i + 1, j + 1), k(i, j + 1)) for j in range(nv - 1) for i in range(nu - 1)]
+        tris = [t for a, b, cc, d in quads for t in ((a, b, cc), (a, cc, d))]
+        u = c * 32767 // (nu - 1)
+        v = r * 32767 // (nv - 1)
+        return u, v, np.array(tris)
+
+    rng = np.random.default_rng(0)
+    for nu, nv, width in [(5, 4, 2), (256, 256, 4), (257, 256, 4)]:  # 65536 vertices: 32-bit for CesiumJS and the spec alike
+        u, v, tris = grid_mesh(nu, nv)
+        h = rng.uniform(-50, 3000, u.size)
+        normals = rng.normal(size=(u.size, 3))
+        normals /= np.linalg.norm(normals, axis=1)[:, None]
+        data = encode_tile(u=u, v=v, heights=h, triangles=tris, lon=10 + u / 32767, lat=45 + v / 32767, normals=normals)
+        t = decode(data)
+        assert t["index_bytes"] == width and t["count"] >= u.size and t["count"] <= u.size + 1
+        # Same triangles (as vertex positions), same heights within half a step, normals within the
+        # oct-encoding's resolution.
+        pos = {(a, b): i for i, (a, b) in enumerate(zip(u.tolist(), v.tolist()))}
+        back = np.array([pos[(a, b)] for a, b in zip(t["u"].tolist(), t["v"].tolist())])
+        assert sorted(map(tuple, np.sort(back[t["triangles"]], axis=1).tolist())) == sorted(map(tuple, np.sort(tris, axis=1).tolist()))
+        step = (t["max_height"] - t["min_height"]) / 32767
+        assert np.abs(t["heights"] - h[back]).max() <= step / 2 + 1e-6
+        assert t["min_height"] <= h.min() and t["max_height"] >= h.max()
+        assert np.degrees(np.arccos(np.clip((t["normals"] * normals[back]).sum(axis=1), -1, 1))).max() < 1.5
+    # The axes and the poles of the octahedron encode as CesiumJS does.
+    axes = np.array([[0, 0, 1], [0, 0, -1], [1, 0, 0], [-1, 0, 0], [0, 1, 0]], dtype=float)
+    u, v, tris = grid_mesh(5, 1 + 1)  # 10 vertices; the first five carry the axes
+    normals = np.vstack([axes, axes])
+    t = decode(encode_tile(u=u, v=v, heights=np.zeros(10), triangles=tris, lon=u / 32767, lat=v / 32767, normals=normals))
+    back = np.array([{(a, b): i for i, (a, b) in enumerate(zip(u.tolist(), v.tolist()))}[(a, b)] for a, b in zip(t["u"].tolist(), t["v"].tolist())])
+    octs = {tuple(normals[i]): tuple(t["oct"][j]) for j, i in enumerate(back)}
+    assert octs[(0.0, 0.0, 1.0)] == (128, 128) and octs[(0.0, 0.0, -1.0)] == (255, 255)
+    assert octs[(1.0, 0.0, 0.0)] == (255, 128) and octs[(-1.0, 0.0, 0.0)] == (0, 128)
+    np.testing.assert_allclose(t["normals"], normals[back], atol=1e-2)
