@@ -43,7 +43,7 @@ def write_geotiff(path, z, lon0, lat0, step, *, model=2, crs=4326, geokeys=True)
 
 
 def dem():
-    return hf.fbm(SIZE, seed=11, relief=2500.0)
+    return hf.fbm(SIZE, seed=11, beta=2.2, relief=2500.0)
 
 
 @pytest.fixture(scope="module")
@@ -400,3 +400,43 @@ def test_encoder_index_width_and_oct_normals_by_the_independent_decoder():
     assert octs[(0.0, 0.0, 1.0)] == (128, 128) and octs[(0.0, 0.0, -1.0)] == (255, 255)
     assert octs[(1.0, 0.0, 0.0)] == (255, 128) and octs[(-1.0, 0.0, 0.0)] == (0, 128)
     np.testing.assert_allclose(t["normals"], normals[back], atol=1e-2)
+
+
+def test_grid_heights_read_by_row_pairs_equal_one_window(tmp_path, monkeypatch):
+    src_path = tmp_path / "geo.tif"
+    write_geotiff(src_path, dem(), WEST, NORTH, STEP)
+    src = terrain.open_source(src_path)
+    whole = terrain.tile_heights(src, 5, 33, 24, 217)  # the tile spans 5.6°: the raster is a corner of it
+    monkeypatch.setattr(terrain, "READ_LIMIT", 100)
+    np.testing.assert_array_equal(terrain.tile_heights(src, 5, 33, 24, 217), whole)
+    assert (whole != 0).sum() > 100 and (whole == 0).sum() > 100
+
+
+def test_nodata_is_renormalised_around_holes_and_zero_inside(tmp_path):
+    z = np.full((11, 11), 100.0, dtype=np.float32)
+    z[3:8, 3:8] = np.nan
+    src_path = tmp_path / "holes.tif"
+    write_geotiff(src_path, z, 0.0, 10.0 * 0.5, 0.5)  # 0…5° E, 0…5° N
+    src = terrain.open_source(src_path)
+    h = terrain.tile_heights(src, 5, 64, 16, 31)  # tile 0…5.625° E, 0…5.625° N: the raster and a margin
+    lon, lat = terrain.grid_lonlat(5, 64, 16, 31)
+    c, r = (lon - 0.0) / 0.5, (5.0 - lat) / 0.5
+    inside = (r[:, None] >= 0) & (r[:, None] <= 10) & (c[None, :] >= 0) & (c[None, :] <= 10)
+    hole = (r[:, None] > 3) & (r[:, None] < 7) & (c[None, :] > 3) & (c[None, :] < 7)  # all four samples NaN
+    assert np.isfinite(h).all()
+    assert (h[~inside] == 0).all() and (h[hole] == 0).all()
+    np.testing.assert_allclose(h[inside & ~hole], 100.0, rtol=0, atol=1e-9)  # valid neighbours only
+
+
+def test_blocks_of_one_interval_are_the_full_grid():
+    z = hf.fbm(32, seed=7)[:32, :32].astype(np.float64)
+    mesh = terrain.fit_grid(z, 1e-6, 1)
+    assert len(mesh.grid) == 32 * 32 and len(mesh.triangles) == 2 * 31 * 31
+    tin = types.SimpleNamespace(
+        vertices=np.column_stack([mesh.grid[:, 0], -mesh.grid[:, 1], mesh.heights]).astype(float),
+        triangles=mesh.triangles, transform=tinfit.Transform(0.0, 0.0, 1.0, 1.0), z_scale=1.0,
+    )
+    err, covered = errors(tin, z)
+    assert covered.all() and np.nanmax(err) == 0
+    a, b, c = (tin.vertices[mesh.triangles[:, k], :2] for k in range(3))
+    assert ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]) > 0).all()

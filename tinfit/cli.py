@@ -256,7 +256,7 @@ TILES_KEYS = ("format", "tol", "tile_size", "tol_factor", "min_zoom", "max_zoom"
 def _add_terrain_options(p) -> None:
     g = p.add_argument_group("--format terrain (a Cesium quantized-mesh pyramid of a longitude/latitude raster)")
     g.add_argument("--min-zoom", dest="min_zoom", type=int, help="coarsest zoom (default 0: CesiumJS loads the root tiles)")
-    g.add_argument("--max-zoom", dest="max_zoom", type=int, help="finest zoom (default: the first whose 256-sample tiles are as fine as the raster)")
+    g.add_argument("--max-zoom", dest="max_zoom", type=int, help="finest zoom (default: the first whose tile grids are as fine as the raster)")
     g.add_argument("--tol-factor", dest="tol_factor", type=float, help="each zoom's tolerance = this × metres per grid sample (default 0.5), unless --tol")
     if "--normals" not in p._option_string_actions:  # the display writers' --normals may be there already
         g.add_argument("--normals", action="store_true", default=None, help="write vertex normals (terrain: oct-encoded, seamless across tiles)")
@@ -279,7 +279,7 @@ def _cmd_terrain(args) -> int:
     for zm in zooms:
         if zm.chord_exceeds_tol:
             print(
-                f"tinfit: warning: zoom {zm.zoom}: flat triangles sink up to {zm.chord:.3g} below the curved globe, "
+                f"tinfit: warning: zoom {zm.zoom}: flat triangles sink up to {zm.chord:.3g} (height units) below the curved globe, "
                 f"more than half of --tol {zm.tol:g}; the tolerance holds on the grid only",
                 file=sys.stderr,
             )

@@ -47,12 +47,6 @@ CHORD_RADIUS = geodesy.A + 10_000.0  # above the highest terrain: an upper bound
 LAYER = "layer.json"
 
 
-def tile_bounds(zoom: int, x: int, y: int) -> tuple[float, float, float, float]:
-    """(west, south, east, north) degrees of tile (zoom, x, y), y counted from the south."""
-    size = 180.0 / (1 << zoom)
-    return (-180.0 + x * size, -90.0 + y * size, -180.0 + (x + 1) * size, -90.0 + (y + 1) * size)
-
-
 @dataclass(frozen=True)
 class Source:
     """A geographic raster: its path, reading options, georeference and footprint."""
@@ -226,8 +220,8 @@ def tile_file(zoom: int, x: int, y: int) -> str:
 def grid_lonlat(zoom: int, x: int, y: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Longitudes of the grid's columns (west→east) and latitudes of its rows (north→south).
 
-    Each is −180 (or −90) plus an integer times a power-of-two fraction of 180, so both
-    neighbours of a border compute the very same numbers."""
+    Each is −180 (or −90) plus a global sample index times the zoom's step, the same
+    expression on the same integers from both sides of a border: the very same numbers."""
     step = 180.0 / (1 << zoom) / n
     lon = -180.0 + (x * n + np.arange(n + 1)) * step
     lat = -90.0 + ((y + 1) * n - np.arange(n + 1)) * step
@@ -318,11 +312,23 @@ class TileMesh:
     max_error: float
 
 
+def full_grid(z: np.ndarray) -> TileMesh:
+    """Every sample a vertex, two triangles a cell (blocks of one interval: nothing to fit)."""
+    n = z.shape[0] - 1
+    r, c = np.divmod(np.arange((n + 1) ** 2), n + 1)
+    cell = (np.arange(n)[:, None] * (n + 1) + np.arange(n)[None, :]).ravel()
+    sw, se, nw, ne = cell + n + 1, cell + n + 2, cell, cell + 1  # rows grow southwards
+    triangles = np.vstack([np.column_stack([sw, se, ne]), np.column_stack([sw, ne, nw])])
+    return TileMesh(np.column_stack([c, r]), triangles, z.ravel().copy(), 0.0)
+
+
 def fit_grid(z: np.ndarray, tol: float, block: int) -> TileMesh:
     """Fits an (n+1)² grid in block×block pieces, each seam-compatibly, merged into one mesh."""
     import tinfit
 
     n = z.shape[0] - 1
+    if block == 1:
+        return full_grid(z)
     grids, tris, worst, offset = [], [], 0.0, 0
     for i0 in range(0, n, block):
         for j0 in range(0, n, block):
@@ -408,7 +414,7 @@ def combine_border_sums(results: list[dict]) -> dict[tuple[int, int], tuple[np.n
     return out
 
 
-def vertex_normals(task: dict, mesh: TileMesh, lon, lat, points, keys) -> np.ndarray:
+def seamless_normals(task: dict, mesh: TileMesh, lon, lat, points, keys) -> np.ndarray:
     """Unit ECEF normals: own faces inside, the whole zoom's faces on the border."""
     sums = _normal_sums(mesh, points)
     border = _on_border(mesh, task["n"])
@@ -440,7 +446,7 @@ def write_tile(task: dict) -> dict:
         mesh = fit_tile(task)
         n = task["n"]
         lon, lat, metres, points, keys = _geometry(task, mesh)
-        normals = vertex_normals(task, mesh, lon, lat, points, keys) if task.get("normals") else None
+        normals = seamless_normals(task, mesh, lon, lat, points, keys) if task.get("normals") else None
         c, r = mesh.grid[:, 0], mesh.grid[:, 1]
         data = encode_tile(
             u=c * (MAX // n),  # exact: n divides 32767, so 0 and n are 0 and 32767

@@ -32,7 +32,6 @@ from tinfit.errors import TinfitError
 
 MAX = 32767  # the largest quantised coordinate
 OCT_VERTEX_NORMALS = 1  # extension id
-EDGE_NAMES = ("west", "south", "east", "north")
 
 
 def zigzag_deltas(values: np.ndarray) -> np.ndarray:
