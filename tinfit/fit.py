@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -44,7 +44,13 @@ class Tin:
     """A triangulated irregular network.
 
     ``vertices`` (N, 3) float64 world coordinates; ``triangles`` (M, 3) uint32,
-    counter-clockwise seen from +Z; ``grid`` (N, 2) the (column, row) sample of each vertex.
+    counter-clockwise seen from +Z; ``grid`` (N, 2) the (column, row) sample of each vertex;
+    ``shape`` the (H, W) of the heights it was fitted to.
+
+    Display attributes are absent (None) until asked for, and every writer that can carry them
+    writes them when present: ``normals`` (N, 3) unit vertex normals in world axes
+    (``with_normals``), ``uv`` (N, 2) texture coordinates in [0, 1], u eastwards and v
+    northwards — the OBJ/PLY convention, v = 0 on the image's bottom row (``with_uv``).
     """
 
     vertices: np.ndarray
@@ -54,6 +60,39 @@ class Tin:
     transform: Transform
     z_scale: float = 1.0
     extras: dict = field(default_factory=dict)
+    shape: tuple[int, int] | None = None
+    normals: np.ndarray | None = None
+    uv: np.ndarray | None = None
+
+    def with_normals(self, normals=None) -> "Tin":
+        """This TIN with vertex normals: area-weighted (``tinfit.normals``) unless given."""
+        from tinfit.normals import vertex_normals
+
+        n = vertex_normals(self.vertices, self.triangles) if normals is None else np.asarray(normals, dtype=np.float64)
+        if n.shape != (len(self.vertices), 3):
+            raise TinfitError(f"normals: expected shape ({len(self.vertices)}, 3), got {n.shape}")
+        return replace(self, normals=n)
+
+    def with_uv(self, span=None, *, offset=(0, 0)) -> "Tin":
+        """This TIN with texture coordinates from its vertices' samples.
+
+        A vertex at sample (r, c) of the full raster — its ``grid`` plus ``offset`` (row0, col0),
+        the position of the fitted window in the raster — gets u = (c − c0)/(c1 − c0) and
+        v = (r1 − r)/(r1 − r0), where ``span`` = (r0, r1, c0, c1) is the rectangle of samples
+        (inclusive) the [0, 1]² square covers: by default the whole raster fitted,
+        (0, H − 1, 0, W − 1), so u = c/(W − 1) and v = 1 − r/(H − 1).
+        """
+        if span is None:
+            if self.shape is None:
+                raise TinfitError("uv: this TIN does not know its raster's shape; give span=(r0, r1, c0, c1)")
+            span = (0, self.shape[0] - 1, 0, self.shape[1] - 1)
+        r0, r1, c0, c1 = (float(v) for v in span)
+        if not (r1 > r0 and c1 > c0):
+            raise TinfitError(f"uv: expected a span (r0, r1, c0, c1) with r1 > r0 and c1 > c0, got {span}")
+        col = np.asarray(self.grid[:, 0], dtype=np.float64) + offset[1]
+        row = np.asarray(self.grid[:, 1], dtype=np.float64) + offset[0]
+        uv = np.column_stack([(col - c0) / (c1 - c0), (r1 - row) / (r1 - r0)])
+        return replace(self, uv=uv)
 
     def sample(self, x, y) -> np.ndarray:
         """Heights of the TIN at world coordinates (x, y) by linear interpolation inside the
@@ -209,7 +248,7 @@ def fit(
         tol=tol,
         valid_samples=r["valid_samples"],
     )
-    return Tin(vertices=vertices, triangles=triangles, report=report, grid=grid, transform=tf, z_scale=z_scale)
+    return Tin(vertices=vertices, triangles=triangles, report=report, grid=grid, transform=tf, z_scale=z_scale, shape=z.shape)
 
 
 def _borders(z: np.ndarray, valid: np.ndarray):

@@ -3,6 +3,11 @@
 A face's cross product has length twice its area, so summing the raw cross products weights each
 face by its area; the sum is normalised once per vertex. Triangles are counter-clockwise seen
 from +Z (DESIGN §2), so normals point up.
+
+Across tiles, a vertex on a shared border has faces in every tile that holds it. Each tile
+publishes the partial sums of its own faces at its border vertices (``vertex_normal_sums``
+restricted to them); ``shared_sums`` adds the partial sums of all tiles holding a vertex in one
+agreed order, so every tile writes the bit-identical normal — the normal of the merged mesh.
 """
 
 from __future__ import annotations
@@ -42,7 +47,33 @@ def normalize(sums: np.ndarray) -> np.ndarray:
     return out
 
 
+def vertex_normal_sums(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(N, 3) unnormalised area-weighted sums of the incident faces' normals."""
+    return accumulate(len(vertices), triangles, face_cross(vertices, triangles))
+
+
 def vertex_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """(N, 3) float64 unit area-weighted vertex normals of a TIN in world coordinates."""
-    cross = face_cross(vertices, triangles)
-    return normalize(accumulate(len(vertices), triangles, cross))
+    return normalize(vertex_normal_sums(vertices, triangles))
+
+
+def _rows(keys: np.ndarray) -> np.ndarray:
+    """(k, 2) float64 keys as one structured value per row (for exact set operations)."""
+    k = np.ascontiguousarray(keys, dtype=np.float64).reshape(-1, 2)
+    return k.view([("a", np.float64), ("b", np.float64)]).ravel()
+
+
+def shared_sums(keys: np.ndarray, parts) -> np.ndarray:
+    """(k, 3) sums, per key, of the partial sums of every part holding that key.
+
+    ``keys`` (k, 2): distinct exact identifiers of shared vertices (grid or world coordinates).
+    ``parts``: (part_keys (n, 2), part_sums (n, 3)) pairs, one per tile, in an order every tile
+    agrees on; each key's sum is accumulated in that order, so it is the same bits in every
+    tile whatever tile computes it.
+    """
+    total = np.zeros((len(keys), 3))
+    mine = _rows(keys)
+    for part_keys, part_sums in parts:
+        _, i, j = np.intersect1d(mine, _rows(part_keys), assume_unique=True, return_indices=True)
+        total[i] += np.asarray(part_sums, dtype=np.float64)[j]
+    return total

@@ -1,14 +1,15 @@
 """Mesh writers, one module per format, merged into one registry keyed by file suffix.
 
 Every writer takes a ``Tin`` and a binary file object. ``export`` picks the writer by suffix and
-writes atomically (temporary file, then rename), so a failed run leaves nothing behind.
+writes atomically (temporary file, then rename), so a failed run leaves nothing behind. A
+textured OBJ is a set — STEM.obj, STEM.mtl, STEM.png — written and renamed together.
 """
 
 from __future__ import annotations
 
 import os
 
-from tinfit.atomic import atomic_write
+from tinfit.atomic import atomic_write, atomic_write_all
 from tinfit.errors import TinfitError
 from tinfit.exchange import glb, obj, ply, stl
 
@@ -24,7 +25,32 @@ def writer_for(path) -> callable:
         raise TinfitError(f"{path}: unknown output format {suffix or '(no suffix)'!r}; expected one of {known}") from None
 
 
-def export(tin, path) -> None:
+def export(tin, path, *, texture=None) -> list[str]:
+    """Writes ``tin`` (with the normals and UVs it carries) and, if given, its ``texture``
+    (a ``tinfit.texture.Texture``): beside an OBJ as STEM.mtl + STEM.png, inside a GLB.
+    Returns the paths written, the mesh first."""
+    from tinfit.display import Display
+
+    path = os.fspath(path)
     write = writer_for(path)
-    with atomic_write(path, "wb") as f:
-        write(tin, f)
+    suffix = os.path.splitext(path)[1].lower()
+    asked = Display(getattr(tin, "normals", None) is not None, getattr(tin, "uv", None) is not None, "image" if texture else None)
+    asked.check_output(suffix, path)
+    if texture is not None and getattr(tin, "uv", None) is None:
+        raise TinfitError(f"{path}: a texture needs UVs (Tin.with_uv)")
+    if texture is None:
+        with atomic_write(path, "wb") as f:
+            write(tin, f)
+        return [path]
+    if suffix == ".glb":
+        with atomic_write(path, "wb") as f:
+            write(tin, f, texture=texture)
+        return [path]
+    # An OBJ (check_output refused the formats that hold no image).
+    stem = os.path.splitext(path)[0]
+    paths = [path, stem + ".mtl", stem + ".png"]
+    with atomic_write_all(paths, "wb") as (f_obj, f_mtl, f_png):
+        write(tin, f_obj, material=os.path.basename(paths[1]))
+        obj.write_mtl(f_mtl, os.path.basename(paths[2]))
+        f_png.write(texture.png)
+    return paths

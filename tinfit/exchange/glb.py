@@ -1,6 +1,8 @@
 """Binary glTF (GLB) through trimesh: float32 positions relative to a local origin, placed by
 the node's translation (JSON numbers, full double precision). glTF is +Y up: the TIN's
-(X east, Y north, Z up) becomes glTF (X, Z, −Y)."""
+(X east, Y north, Z up) becomes glTF (X, Z, −Y), normals alike. UVs become TEXCOORD_0 in glTF's
+convention (v = 0 on the image's top row: trimesh flips OBJ's v), a texture the embedded
+base-colour image of a matte PBR material."""
 
 import numpy as np
 
@@ -14,17 +16,34 @@ def to_gltf_axes(v: np.ndarray) -> np.ndarray:
     return v @ Z_UP_TO_Y_UP
 
 
-def write_glb(tin, f) -> None:
+def write_glb(tin, f, texture=None) -> None:
+    """``texture``: a ``tinfit.texture.Texture`` to embed (needs ``tin.uv``), or None."""
     import trimesh
 
     o, rel = relative(tin.vertices)
     mesh = trimesh.Trimesh(vertices=to_gltf_axes(rel.astype(np.float64)).astype(np.float32), faces=tin.triangles, process=False)
+    uv = getattr(tin, "uv", None)
+    if uv is not None or texture is not None:
+        material = trimesh.visual.material.PBRMaterial(
+            name="terrain",
+            baseColorFactor=[255, 255, 255, 255],
+            baseColorTexture=texture.image() if texture is not None else None,
+            metallicFactor=0.0,
+            roughnessFactor=1.0,
+        )
+        mesh.visual = trimesh.visual.TextureVisuals(uv=uv, material=material)
+    normals = getattr(tin, "normals", None)
+    if normals is not None:
+        mesh.vertex_normals = to_gltf_axes(np.asarray(normals, dtype=np.float64))
     scene = trimesh.Scene()
     placement = np.eye(4)
     placement[:3, 3] = to_gltf_axes(o)
     scene.add_geometry(mesh, node_name="tin", geom_name="tin", transform=placement)
     scene.metadata["tinfit_origin"] = [float(v) for v in o]
-    f.write(trimesh.exchange.gltf.export_glb(scene))
+    report = getattr(tin, "report", None)
+    if report is not None:
+        scene.metadata["tinfit_tol"] = float(report.tol)
+    f.write(trimesh.exchange.gltf.export_glb(scene, include_normals=normals is not None))
 
 
 WRITERS = {".glb": write_glb}
