@@ -52,12 +52,18 @@ def _cmd_delaunay(args) -> int:
 
 
 FIT_KEYS = ("tol", "max_vertices", "max_triangles", "nodata", "channel", "z_scale", "pixel_size", "origin", "strict")
+# Display outputs (normals, UVs, a texture) and the output format a preset asks for.
+DISPLAY_KEYS = ("normals", "uv", "texture", "format")
+# What a preset may set for tinfit tiles / batch.
+TILE_KEYS = ("tol", "nodata", "channel", "z_scale", "tile_size", *DISPLAY_KEYS)
 
 
-def _load_config(path: str) -> dict:
-    """A TOML preset: keys = fit() keyword arguments = CLI flags (with - or _)."""
+def _load_config(path: str, known=FIT_KEYS + DISPLAY_KEYS) -> dict:
+    """A TOML preset: keys = fit() keyword arguments = CLI flags (with - or _). A texture file
+    is relative to the preset's folder."""
     import tomllib
 
+    from tinfit.display import KINDS
     from tinfit.errors import TinfitError
 
     try:
@@ -70,35 +76,23 @@ def _load_config(path: str) -> dict:
     out = {}
     for key, value in data.items():
         k = key.replace("-", "_")
-        if k not in FIT_KEYS:
-            raise TinfitError(f"{path}: unknown config key {key!r} (known: {', '.join(FIT_KEYS)})")
+        if k not in known:
+            raise TinfitError(f"{path}: unknown config key {key!r} (known: {', '.join(known)})")
         out[k] = value
+    texture = out.get("texture")
+    if isinstance(texture, str) and texture not in KINDS and not os.path.isabs(texture):
+        out["texture"] = os.path.join(os.path.dirname(os.path.abspath(path)), texture)
     return out
 
 
-def _cmd_fit(args) -> int:
-    import json
-
-    import tinfit
-    from tinfit.atomic import atomic_write
+def _transform(raster, opts: dict):
+    """The world transform: the file's georeference (or DESIGN §2's default), with
+    --pixel-size and --origin applied."""
     from tinfit.errors import TinfitError
-    from tinfit.exchange import export, writer_for
     from tinfit.raster import Transform
 
-    opts = _load_config(args.config) if args.config else {}
-    for k in FIT_KEYS:
-        v = getattr(args, k, None)
-        if v is not None and v is not False:
-            opts[k] = v
-    opts["tol"] = _check_tol(opts.get("tol"))
-    writer_for(args.output)  # an unknown suffix fails before any work
-    for target in filter(None, (args.output, args.report)):
-        folder = os.path.dirname(os.path.abspath(target))
-        if not os.path.isdir(folder):
-            raise TinfitError(f"{target}: output directory {folder} does not exist")
-    raster = tinfit.read(args.input, channel=opts.get("channel"), nodata=opts.get("nodata"))
-    tf = raster.transform or Transform.default(raster.shape[0])
-    if "pixel_size" in opts:
+    tf = raster.transform or Transform.default((raster.shape_full or raster.shape)[0])
+    if opts.get("pixel_size") is not None:
         ps = opts["pixel_size"]
         ps = [ps] if isinstance(ps, (int, float)) else list(ps)
         if len(ps) not in (1, 2):
@@ -107,23 +101,67 @@ def _cmd_fit(args) -> int:
         if not (dx > 0 and dy > 0):
             raise TinfitError(f"--pixel-size: expected positive sizes, got {ps}")
         tf = Transform(tf.x0, tf.y0, dx, dy)
-    if "origin" in opts:
+    if opts.get("origin") is not None:
         ox, oy = (float(v) for v in opts["origin"])
         tf = Transform(ox, oy, tf.dx, tf.dy)
+    return tf
+
+
+def _cmd_fit(args) -> int:
+    import json
+
+    import tinfit
+    from tinfit.atomic import atomic_write
+    from tinfit.display import Display, check_not_inputs, dress, filled, make_texture, sidecar_paths, valid_range
+    from tinfit.errors import TinfitError
+    from tinfit.exchange import export, writer_for
+    from tinfit.stats import mesh_stats
+    from tinfit.texture import pad_halo
+
+    opts = _load_config(args.config) if args.config else {}
+    for k in FIT_KEYS + DISPLAY_KEYS:
+        v = getattr(args, k, None)
+        if v is not None and v is not False:
+            opts[k] = v
+    opts["tol"] = _check_tol(opts.get("tol"))
+    writer_for(args.output)  # an unknown suffix fails before any work
+    suffix = os.path.splitext(args.output)[1].lower()
+    if "format" in opts and "." + str(opts["format"]).lower() != suffix:
+        raise TinfitError(f"{args.output}: the preset writes .{opts['format']}; name the output accordingly")
+    display = Display.parse(normals=opts.get("normals", False), uv=opts.get("uv", False), texture=opts.get("texture"))
+    display.check_output(suffix, args.output)
+    outputs = [args.output, *sidecar_paths(args.output, display)]
+    for target in filter(None, (*outputs, args.report)):
+        folder = os.path.dirname(os.path.abspath(target))
+        if not os.path.isdir(folder):
+            raise TinfitError(f"{target}: output directory {folder} does not exist")
+    check_not_inputs(outputs + ([args.report] if args.report else []), [args.input])
+    raster = tinfit.read(args.input, channel=opts.get("channel"), nodata=opts.get("nodata"))
+    tf = _transform(raster, opts)
+    z_scale = opts.get("z_scale", 1.0)
     tin = tinfit.fit(
         raster,
         tol=opts["tol"],
         max_vertices=opts.get("max_vertices"),
         max_triangles=opts.get("max_triangles"),
-        z_scale=opts.get("z_scale", 1.0),
+        z_scale=z_scale,
         transform=tf,
         strict=bool(opts.get("strict", False)),
         progress=not args.quiet and sys.stderr.isatty(),
     )
-    export(tin, args.output)
+    h, w = raster.shape
+    texture = span = None
+    if display.texture is not None:
+        halo = None if display.texture_file else pad_halo(filled(raster.z, raster.nodata))
+        whole = (0, h - 1, 0, w - 1)
+        texture, span = make_texture(display, halo, whole, (h, w), transform=tf, z_scale=z_scale, elevation_range=valid_range(raster.z, raster.nodata))
+    tin = dress(tin, display, full_shape=(h, w), span=span)
+    export(tin, args.output, texture=texture)
     r = tin.report
     if args.report:
         doc = {"input": args.input, "output": args.output, "options": opts, **r.as_dict()}
+        doc["display"] = display.record()
+        doc["stats"] = mesh_stats(tin.vertices, tin.triangles)
         with atomic_write(args.report, "wb") as f:
             f.write(json.dumps(doc, indent=2).encode())
     if not args.quiet:
@@ -139,7 +177,7 @@ def build_fit_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="tinfit",
         description="Fit a TIN to a heightfield with a guaranteed vertical error. "
-        "Other commands: tinfit tiles, tinfit batch, tinfit delaunay (each with --help).",
+        "Other commands: tinfit tiles, tinfit batch, tinfit stats, tinfit preview, tinfit delaunay (each with --help).",
     )
     p.add_argument("--version", action="version", version=_version())
     p.add_argument("input", help="heightfield: .exr .tif .png .hgt .asc .npy")
@@ -152,8 +190,9 @@ def build_fit_parser() -> argparse.ArgumentParser:
     p.add_argument("--z-scale", dest="z_scale", type=float)
     p.add_argument("--pixel-size", dest="pixel_size", type=float, nargs="+", metavar="D")
     p.add_argument("--origin", type=float, nargs=2, metavar=("X", "Y"), help="world position of the top-left sample")
-    p.add_argument("--config", help="TOML preset (keys as these flags)")
-    p.add_argument("--report", help="write the fit report as JSON")
+    _add_display_options(p)
+    p.add_argument("--config", help="TOML preset (keys as these flags), e.g. configs/flightsim-glb.toml")
+    p.add_argument("--report", help="write the fit report (with mesh statistics) as JSON")
     p.add_argument("--strict", action="store_true", default=None, help="run the invariant checker")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--debug", action="store_true", help="show Python tracebacks")
@@ -178,26 +217,90 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(run=_cmd_delaunay)
     t = sub.add_parser("tiles", help="cut a raster into watertight, independently fitted tiles")
     t.add_argument("input", help="heightfield file")
-    t.add_argument("--tile-size", dest="tile_size", type=int, required=True, help="samples per tile side (tiles share a row/column)")
+    t.add_argument("--tile-size", dest="tile_size", type=int, help="samples per tile side (tiles share a row/column)")
     _add_batch_options(t)
     t.set_defaults(run=_cmd_tiles)
     b = sub.add_parser("batch", help="fit many DEMs (or a TOML job file) with matching shared borders")
     b.add_argument("inputs", nargs="+", help="heightfield files, or one job.toml")
     _add_batch_options(b)
     b.set_defaults(run=_cmd_batch)
+    st = sub.add_parser("stats", help="counts and triangle angles of a mesh, beside Miles' Poisson–Delaunay density")
+    st.add_argument("mesh", help="mesh: .obj .ply .stl .glb")
+    st.add_argument("--json", action="store_true", help="print the statistics as JSON")
+    st.add_argument("--debug", action="store_true", help="show Python tracebacks")
+    st.set_defaults(run=_cmd_stats)
+    pv = sub.add_parser("preview", help="picture of a mesh over its DEM: hillshade with edges, error map, angles")
+    pv.add_argument("mesh", help="mesh: .obj .ply .stl .glb (a tile, or a whole fit)")
+    pv.add_argument("--dem", required=True, help="the heightfield the mesh was fitted to (a tile's whole raster)")
+    pv.add_argument("-o", "--output", required=True, help="preview image, .png (1800×600)")
+    pv.add_argument("--tol", type=float, help="tolerance to mark (default: the one the mesh file records)")
+    pv.add_argument("--nodata", type=float)
+    pv.add_argument("--channel")
+    pv.add_argument("--z-scale", dest="z_scale", type=float, help="as used for the fit")
+    pv.add_argument("--pixel-size", dest="pixel_size", type=float, nargs="+", metavar="D", help="as used for the fit")
+    pv.add_argument("--origin", type=float, nargs=2, metavar=("X", "Y"), help="as used for the fit")
+    pv.add_argument("--quiet", action="store_true")
+    pv.add_argument("--debug", action="store_true", help="show Python tracebacks")
+    pv.set_defaults(run=_cmd_preview)
     return p
 
 
-SUBCOMMANDS = ("delaunay", "tiles", "batch")
+SUBCOMMANDS = ("delaunay", "tiles", "batch", "stats", "preview")
+
+
+def _cmd_stats(args) -> int:
+    import json
+
+    from tinfit.exchange.read import read_mesh
+    from tinfit.stats import format_stats, mesh_stats
+
+    mesh = read_mesh(args.mesh)
+    stats = mesh_stats(mesh.vertices, mesh.triangles)
+    print(json.dumps({"mesh": args.mesh, **stats}, indent=2) if args.json else format_stats(stats, args.mesh))
+    return 0
+
+
+def _cmd_preview(args) -> int:
+    from tinfit.preview import preview
+
+    if args.tol is not None:
+        _check_tol(args.tol)
+    opts = {"pixel_size": args.pixel_size, "origin": args.origin}
+    done = preview(
+        args.mesh,
+        args.dem,
+        args.output,
+        tol=args.tol,
+        make_transform=lambda raster: _transform(raster, opts),
+        z_scale=_finite_z_scale(args.z_scale),
+        channel=args.channel,
+        nodata=args.nodata,
+    )
+    if not args.quiet:
+        r0, r1, c0, c1 = done["window"]
+        print(f"{args.output}: {args.mesh} over {args.dem} rows {r0}–{r1}, columns {c0}–{c1} (tol {done['tol']:g})", file=sys.stderr)
+    return 0
+
+
+def _finite_z_scale(v) -> float:
+    import math
+
+    from tinfit.errors import TinfitError
+
+    if v is None:
+        return 1.0
+    if not (math.isfinite(v) and v != 0):
+        raise TinfitError(f"--z-scale: expected a finite non-zero number, got {v!r}")
+    return float(v)
 
 
 def _tile_progress(quiet: bool):
     if quiet or not sys.stderr.isatty():
         return None
 
-    def show(done: int, total: int) -> None:
+    def show(done: int, total: int, label: str = "tiles") -> None:
         bar = "#" * int(30 * done / max(total, 1))
-        sys.stderr.write(f"\rtiles [{bar:<30}] {done}/{total}")
+        sys.stderr.write(f"\r{label:<7} [{bar:<30}] {done}/{total}")
         if done == total:
             sys.stderr.write("\n")
         sys.stderr.flush()
@@ -210,8 +313,8 @@ def _run_batch(args, tasks, options) -> int:
     from tinfit.tiling import prepare_outdir, run_tasks
 
     prepare_outdir(args.output)
-    executor = make_executor(args.workers, args.scheduler)
-    entries = run_tasks(tasks, options, args.output, executor, _tile_progress(args.quiet))
+    with make_executor(args.workers, args.scheduler) as executor:
+        entries = run_tasks(tasks, options, args.output, executor, _tile_progress(args.quiet))
     failed = [e for e in entries if e.get("status") != "ok"]
     for e in failed:
         print(f"tinfit: {e['file']}: {e.get('error')}", file=sys.stderr)
@@ -226,23 +329,43 @@ def _run_batch(args, tasks, options) -> int:
     return USAGE_ERROR if failed else 0
 
 
+def _batch_opts(args, known=TILE_KEYS) -> dict:
+    """The options of tinfit tiles / batch: a --config preset, overridden by the flags."""
+    opts = _load_config(args.config, known) if args.config else {}
+    for k in known:
+        v = getattr(args, k, None)
+        if v is not None and v is not False:
+            opts[k] = v
+    opts.setdefault("format", "obj")
+    return opts
+
+
+def _display_kw(opts: dict) -> dict:
+    return {k: opts.get(k) for k in ("channel", "nodata", "z_scale", "normals", "uv", "texture")}
+
+
 def _cmd_tiles(args) -> int:
+    from tinfit.errors import TinfitError
     from tinfit.tiling import tile_tasks
 
-    tol = _check_tol(args.tol)
-    tasks, options = tile_tasks(args.input, args.output, tol, args.tile_size, args.format, channel=args.channel, nodata=args.nodata, z_scale=args.z_scale)
+    opts = _batch_opts(args)
+    tol = _check_tol(opts.get("tol"))
+    if opts.get("tile_size") is None:
+        raise TinfitError("--tile-size: samples per tile side are required (e.g. --tile-size 1024)")
+    tasks, options = tile_tasks(args.input, args.output, tol, opts["tile_size"], opts["format"], **_display_kw(opts))
     return _run_batch(args, tasks, options)
 
 
 def _cmd_batch(args) -> int:
     from tinfit.tiling import batch_tasks
 
-    inputs, tol = list(args.inputs), args.tol
+    opts = _batch_opts(args, tuple(k for k in TILE_KEYS if k != "tile_size"))
+    inputs, tol = list(args.inputs), opts.get("tol")
     if len(inputs) == 1 and inputs[0].endswith(".toml"):
         job = _load_job(inputs[0])
         inputs, tol = job["inputs"], job.get("tol", tol)
     tol = _check_tol(tol)
-    tasks, options = batch_tasks(inputs, args.output, tol, args.format, channel=args.channel, nodata=args.nodata, z_scale=args.z_scale)
+    tasks, options = batch_tasks(inputs, args.output, tol, opts["format"], **_display_kw(opts))
     return _run_batch(args, tasks, options)
 
 
@@ -279,14 +402,24 @@ def _check_tol(tol):
 def _add_batch_options(p) -> None:
     p.add_argument("-o", "--output", required=True, help="output directory")
     p.add_argument("--tol", type=float, help="maximum vertical error")
-    p.add_argument("--format", default="obj", help="obj, ply, stl or glb (default obj)")
+    p.add_argument("--format", help="obj, ply, stl or glb (default obj)")
     p.add_argument("--workers", type=int, help="local worker processes (default: the number of cores)")
     p.add_argument("--scheduler", help="run on a Dask cluster: tcp://HOST:PORT")
     p.add_argument("--nodata", type=float)
     p.add_argument("--channel")
     p.add_argument("--z-scale", dest="z_scale", type=float)
+    _add_display_options(p)
+    p.add_argument("--config", help="TOML preset (keys as these flags), e.g. configs/flightsim-glb.toml")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--debug", action="store_true", help="show Python tracebacks")
+
+
+def _add_display_options(p) -> None:
+    p.add_argument("--normals", action="store_true", default=None, help="area-weighted vertex normals (seamless across tiles)")
+    p.add_argument("--uv", action="store_true", default=None, help="texture coordinates, 0–1 across the whole raster")
+    p.add_argument(
+        "--texture", metavar="KIND", help="hillshade, elevation, or FILE.png covering the raster (implies --uv; .obj or .glb)"
+    )
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,6 +1,7 @@
 """Where batch tasks run: a local process pool by default, a Dask cluster on request.
 
-Both expose ``map_unordered(fn, items)``, yielding each result as it completes. Results do not
+Both expose ``map_unordered(fn, items)``, yielding each result as it completes (as often as a
+run needs: a two-phase run maps twice), and ``close()`` (or use them as context managers). Results do not
 depend on the executor: every task is deterministic, so tiles are byte-identical whatever the
 worker count or cluster.
 """
@@ -17,6 +18,7 @@ class LocalExecutor:
         if workers is not None and (not isinstance(workers, int) or workers < 1):
             raise TinfitError(f"--workers: expected a positive integer, got {workers!r}")
         self.workers = workers or os.cpu_count() or 1
+        self._pool = None
 
     def map_unordered(self, fn, items):
         items = list(items)
@@ -24,15 +26,32 @@ class LocalExecutor:
             for it in items:
                 yield fn(it)
             return
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from concurrent.futures import as_completed
 
-        # spawn: workers start clean (no inherited threads or locks from the parent).
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=min(self.workers, len(items)), mp_context=ctx) as pool:
-            futures = [pool.submit(fn, it) for it in items]
-            for f in as_completed(futures):
-                yield f.result()
+        futures = [self._get_pool().submit(fn, it) for it in items]
+        for f in as_completed(futures):
+            yield f.result()
+
+    def _get_pool(self):
+        """One pool for every map of a run (a two-phase run maps twice)."""
+        if self._pool is None:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            # spawn: workers start clean (no inherited threads or locks from the parent).
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"))
+        return self._pool
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
 
 class DaskExecutor:
@@ -51,13 +70,18 @@ class DaskExecutor:
     def map_unordered(self, fn, items):
         from distributed import as_completed
 
-        items = list(items)
-        try:
-            futures = self.client.map(fn, items, pure=False)
-            for f in as_completed(futures):
-                yield f.result()
-        finally:
-            self.client.close()
+        futures = self.client.map(fn, list(items), pure=False)
+        for f in as_completed(futures):
+            yield f.result()
+
+    def close(self) -> None:
+        self.client.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
 
 def make_executor(workers=None, scheduler=None):

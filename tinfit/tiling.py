@@ -67,40 +67,73 @@ def sha256(path: str) -> str:
     return h.hexdigest()
 
 
+def fit_window(task: dict):
+    """Reads a task's window and fits it seam-compatibly: (raster, tin, window, full shape),
+    the window inclusive (r0, r1, c0, c1) in the full raster."""
+    import tinfit
+    from tinfit.raster import Transform
+
+    win = task.get("window")
+    read_window = None if win is None else (win[0], win[1] + 1, win[2], win[3] + 1)
+    raster = tinfit.read(task["input"], window=read_window, channel=task.get("channel"), nodata=task.get("nodata"))
+    full = tuple(raster.shape_full or raster.shape)
+    tf = raster.transform
+    if tf is None:  # no georeference: the whole raster's default, shifted to the window
+        tf = Transform.default(full[0]).window(win[0] if win else 0, win[2] if win else 0)
+    # One thread per task: the parallelism is across tasks (and threads never change a TIN).
+    tin = tinfit.fit(raster, tol=task["tol"], z_scale=task.get("z_scale", 1.0), transform=tf, fixed_border=True, threads=1)
+    window = tuple(win) if win is not None else (0, raster.shape[0] - 1, 0, raster.shape[1] - 1)
+    return raster, tin, window, full
+
+
+def write_display(task: dict, tin, window, full_shape, *, halo=None, normals=None, elevation_range=None) -> list[str]:
+    """Gives the TIN what the task's display options ask for and writes it (with its texture
+    and sidecars); returns the paths written, the mesh first."""
+    from tinfit.display import Display, dress, heights_with_halo, make_texture
+    from tinfit.exchange import export
+
+    display = Display.parse(normals=task.get("normals", False), uv=task.get("uv", False), texture=task.get("texture"))
+    texture = span = None
+    if display.texture is not None:
+        if display.texture_file is None and halo is None:
+            halo = heights_with_halo(task["input"], window, full_shape, channel=task.get("channel"), nodata=task.get("nodata"))
+        texture, span = make_texture(
+            display, halo, window, full_shape, transform=tin.transform, z_scale=task.get("z_scale", 1.0), elevation_range=elevation_range
+        )
+    tin = dress(tin, display, full_shape=full_shape, offset=(window[0], window[2]), span=span, normals=normals)
+    return export(tin, os.path.join(task["outdir"], task["file"]), texture=texture)
+
+
+def finished_entry(entry: dict, tin, paths: list[str]) -> dict:
+    """The manifest entry of a written tile: bounds, counts, errors, and size and SHA-256 of
+    the mesh and of each sidecar."""
+    v = tin.vertices
+    out = paths[0]
+    entry.update(
+        status="ok",
+        bounds=[float(v[:, 0].min()), float(v[:, 1].min()), float(v[:, 0].max()), float(v[:, 1].max())],
+        vertices=tin.report.vertices,
+        triangles=tin.report.triangles,
+        max_error=tin.report.max_error,
+        rms_error=tin.report.rms_error,
+        bytes=os.path.getsize(out),
+        sha256=sha256(out),
+    )
+    if len(paths) > 1:
+        entry["sidecars"] = [{"file": os.path.basename(p), "bytes": os.path.getsize(p), "sha256": sha256(p)} for p in paths[1:]]
+    return entry
+
+
 def fit_to_file(task: dict) -> dict:
     """One task: read a window, fit it seam-compatibly, write the mesh, return its manifest entry.
 
     Runs in a worker process (local pool or Dask): everything it needs is in ``task``. A user
     error (a corrupt block, say) comes back as an entry with ``status: "failed"``.
     """
-    import tinfit
-    from tinfit.exchange import export
-    from tinfit.raster import Transform
-
     entry = {k: task[k] for k in ("file", "row", "col", "window") if k in task}
     try:
-        win = task.get("window")
-        read_window = None if win is None else (win[0], win[1] + 1, win[2], win[3] + 1)
-        raster = tinfit.read(task["input"], window=read_window, channel=task.get("channel"), nodata=task.get("nodata"))
-        tf = raster.transform
-        if tf is None:  # no georeference: the whole raster's default, shifted to the window
-            full_h = (raster.shape_full or raster.shape)[0]
-            tf = Transform.default(full_h).window(win[0] if win else 0, win[2] if win else 0)
-        # One thread per task: the parallelism is across tasks (and threads never change a TIN).
-        tin = tinfit.fit(raster, tol=task["tol"], z_scale=task.get("z_scale", 1.0), transform=tf, fixed_border=True, threads=1)
-        out = os.path.join(task["outdir"], task["file"])
-        export(tin, out)
-        v = tin.vertices
-        entry.update(
-            status="ok",
-            bounds=[float(v[:, 0].min()), float(v[:, 1].min()), float(v[:, 0].max()), float(v[:, 1].max())],
-            vertices=tin.report.vertices,
-            triangles=tin.report.triangles,
-            max_error=tin.report.max_error,
-            rms_error=tin.report.rms_error,
-            bytes=os.path.getsize(out),
-            sha256=sha256(out),
-        )
+        raster, tin, window, full = fit_window(task)
+        finished_entry(entry, tin, write_display(task, tin, window, full))
     except TinfitError as exc:
         entry.update(status="failed", error=str(exc))
     return entry
@@ -118,13 +151,13 @@ def load_manifest(outdir: str) -> dict | None:
 
 
 def is_complete(outdir: str, entry: dict) -> bool:
-    path = os.path.join(outdir, entry.get("file", ""))
-    return (
-        entry.get("status") == "ok"
-        and os.path.isfile(path)
-        and os.path.getsize(path) == entry.get("bytes")
-        and sha256(path) == entry.get("sha256")
-    )
+    """An ok entry whose mesh and sidecars are all on disk with their recorded size and hash."""
+
+    def intact(e: dict) -> bool:
+        path = os.path.join(outdir, e.get("file", ""))
+        return os.path.isfile(path) and os.path.getsize(path) == e.get("bytes") and sha256(path) == e.get("sha256")
+
+    return entry.get("status") == "ok" and intact(entry) and all(intact(s) for s in entry.get("sidecars", []))
 
 
 def write_manifest(outdir: str, options: dict, entries: list[dict]) -> None:
@@ -151,6 +184,10 @@ def run_tasks(tasks: list[dict], options: dict, outdir: str, executor, progress=
         for e in previous.get("tiles", []):
             if is_complete(outdir, e):
                 done[e["file"]] = e
+    if needs_neighbours(options):
+        from tinfit.seams import run_seamed
+
+        return run_seamed(tasks, options, outdir, executor, done, progress)
     todo = [t for t in tasks if t["file"] not in done]
     entries = dict(done)
     if progress:
@@ -164,11 +201,21 @@ def run_tasks(tasks: list[dict], options: dict, outdir: str, executor, progress=
     return sorted(entries.values(), key=lambda e: (e.get("row", 0), e.get("col", 0), e["file"]))
 
 
+def needs_neighbours(options: dict) -> bool:
+    """Whether a run writes tiles only once all are fitted (seam normals, one elevation range)."""
+    return bool(options.get("normals")) or options.get("texture") == "elevation"
+
+
 def _common_options(fmt: str, opts: dict) -> dict:
-    """Checks the format; keeps the options that are set (they go into every task)."""
+    """Checks the format and the display options; keeps the options that are set (they go
+    into every task). A texture file is recorded by absolute path and content hash."""
+    from tinfit.display import Display
+
     if fmt not in FORMATS:
         raise TinfitError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
-    return {k: v for k, v in opts.items() if v is not None}
+    display = Display.parse(normals=opts.pop("normals", False), uv=opts.pop("uv", False), texture=opts.pop("texture", None))
+    display.check_output("." + fmt, f"--format {fmt}")
+    return {**{k: v for k, v in opts.items() if v is not None}, **display.record()}
 
 
 def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **opts) -> tuple[list[dict], dict]:
@@ -194,6 +241,7 @@ def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **
                 **opts,
             }
         )
+    _spare_inputs(tasks, [input_path])
     return tasks, options
 
 
@@ -212,4 +260,14 @@ def batch_tasks(inputs: list[str], outdir: str, tol: float, fmt: str, **opts) ->
         {"input": os.path.abspath(p), "outdir": os.path.abspath(outdir), "file": n, "window": None, "tol": tol, **opts}
         for p, n in zip(inputs, names)
     ]
+    _spare_inputs(tasks, inputs)
     return tasks, options
+
+
+def _spare_inputs(tasks: list[dict], inputs: list[str]) -> None:
+    """No output (a mesh, or an OBJ's .mtl and .png) may land on an input file."""
+    from tinfit.display import Display, check_not_inputs, sidecar_paths
+
+    for t in tasks:
+        out = os.path.join(t["outdir"], t["file"])
+        check_not_inputs([out, *sidecar_paths(out, Display(texture=t.get("texture")))], inputs)

@@ -1,0 +1,110 @@
+"""Reading meshes back (for ``tinfit stats`` and ``tinfit preview``): world coordinates in
+float64, whatever format tinfit wrote.
+
+OBJ is parsed here, so its shortest round-trip coordinates come back exactly; PLY, STL and
+GLB go through trimesh (``process=False``), with the local origin each records (PLY comment,
+STL header, GLB node translation) added back and GLB's Y-up axes turned back to Z-up. STL
+stores each triangle's corners apart; equal corners are merged into one vertex.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from tinfit.errors import TinfitError
+
+_ORIGIN = re.compile(r"tinfit_origin (\S+) (\S+) (\S+)")
+_TOL = re.compile(r"tinfit_tol (\S+)")
+
+
+@dataclass(frozen=True)
+class Mesh:
+    vertices: np.ndarray  # (N, 3) float64 world coordinates
+    triangles: np.ndarray  # (M, 3) int64
+    tol: float | None = None  # the tolerance the file records (tinfit writes it), if any
+    z_rounding: float = 0.0  # bound on the file's own rounding of heights (float32 formats)
+
+
+def read_mesh(path) -> Mesh:
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise TinfitError(f"{path}: no such file")
+    suffix = os.path.splitext(path)[1].lower()
+    readers = {".obj": _read_obj, ".ply": _read_ply, ".stl": _read_stl, ".glb": _read_glb}
+    if suffix not in readers:
+        raise TinfitError(f"{path}: unknown mesh format {suffix or '(no suffix)'!r}; expected one of {', '.join(sorted(readers))}")
+    try:
+        mesh = readers[suffix](path)
+    except TinfitError:
+        raise
+    except Exception as exc:  # trimesh and parsers raise many types on a damaged file
+        raise TinfitError(f"{path}: cannot read mesh ({type(exc).__name__}: {' '.join(str(exc).split())})") from None
+    if len(mesh.triangles) == 0:
+        raise TinfitError(f"{path}: the mesh has no triangles")
+    if suffix != ".obj" and len(mesh.vertices):
+        # float32 relative to a centred origin: |stored z| ≤ the height range; half an ulp each.
+        z = mesh.vertices[:, 2]
+        mesh = Mesh(mesh.vertices, mesh.triangles, mesh.tol, float(z.max() - z.min()) * 2.0**-24)
+    return mesh
+
+
+def _read_obj(path: str) -> Mesh:
+    vertices, faces, tol = [], [], None
+    with open(path, "r", encoding="utf-8", errors="replace") as f:
+        for line in f:
+            if line.startswith("v "):
+                vertices.append([float(t) for t in line.split()[1:4]])
+            elif line.startswith("f "):
+                idx = [int(tok.split("/")[0]) for tok in line.split()[1:]]
+                idx = [i - 1 if i > 0 else len(vertices) + i for i in idx]
+                faces.extend([idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1))
+            elif line.startswith("#") and tol is None:
+                m = _TOL.search(line)
+                tol = float(m.group(1)) if m else None
+    v = np.array(vertices, dtype=np.float64).reshape(-1, 3)
+    t = np.array(faces, dtype=np.int64).reshape(-1, 3)
+    if len(t) and (t.min() < 0 or t.max() >= len(v)):
+        raise TinfitError(f"{path}: a face refers to a vertex that does not exist")
+    return Mesh(v, t, tol)
+
+
+def _origin(text: str) -> np.ndarray:
+    m = _ORIGIN.search(text)
+    return np.array([float(g) for g in m.groups()]) if m else np.zeros(3)
+
+
+def _read_ply(path: str) -> Mesh:
+    import trimesh
+
+    with open(path, "rb") as f:
+        head = f.read(4096).split(b"end_header")[0].decode("ascii", errors="replace")
+    m = trimesh.load(path, process=False, force="mesh")
+    tol = _TOL.search(head)
+    return Mesh(np.asarray(m.vertices, dtype=np.float64) + _origin(head), np.asarray(m.faces, dtype=np.int64), float(tol.group(1)) if tol else None)
+
+
+def _read_stl(path: str) -> Mesh:
+    import trimesh
+
+    with open(path, "rb") as f:
+        head = f.read(80).decode("ascii", errors="replace")
+    m = trimesh.load(path, process=False, force="mesh")
+    corners = np.asarray(m.vertices, dtype=np.float64)[np.asarray(m.faces)].reshape(-1, 3)
+    unique, inverse = np.unique(corners, axis=0, return_inverse=True)
+    return Mesh(unique + _origin(head), inverse.reshape(-1, 3).astype(np.int64), None)
+
+
+def _read_glb(path: str) -> Mesh:
+    import trimesh
+
+    from tinfit.exchange.glb import Z_UP_TO_Y_UP
+
+    scene = trimesh.load(path, process=False, force="scene")
+    m = scene.to_geometry()
+    vertices = np.asarray(m.vertices, dtype=np.float64) @ Z_UP_TO_Y_UP.T
+    tol = scene.metadata.get("tinfit_tol")
+    return Mesh(vertices, np.asarray(m.faces, dtype=np.int64), float(tol) if tol is not None else None)

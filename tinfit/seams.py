@@ -1,0 +1,259 @@
+"""Tiles that need their neighbours: seam-exact vertex normals and one elevation colour range.
+
+A vertex on a shared border has faces in every tile that holds it; each tile alone would
+normalise only its own side, and adjacent tiles would light the seam differently. So such a
+run has two phases, both plain tasks on the same executor:
+
+1. fit every tile and keep its compact TIN in ``OUTDIR/.fitted/FILE.npz`` (written atomically,
+   deterministic bytes) with the partial normal sums of its own faces at its border vertices,
+   each keyed exactly: by its (row, column) in the full raster for tiles, by its world (X, Y)
+   for batch files (whose shared borders have identical coordinates);
+2. write each tile: its border vertices' sums are the sums of the partial sums of every tile
+   holding them (itself and its up to eight neighbours), added in file-name order — so both
+   sides of a seam write the bit-identical normal, the normal of the merged mesh.
+
+The manifest entry of each tile records what it was written with (``context``: the neighbours
+whose faces it includes, the elevation range); a resumed run rewrites exactly the tiles whose
+context changed (a neighbour that failed before and now succeeds, say) besides the missing ones.
+The work directory is removed once every tile is done.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import shutil
+import zipfile
+
+import numpy as np
+
+from tinfit.atomic import atomic_write
+from tinfit.errors import TinfitError
+
+WORK_DIR = ".fitted"
+
+
+def fingerprint(options: dict) -> str:
+    """Identifies the run options a fitted TIN belongs to (a stale one is refitted)."""
+    return hashlib.sha256(json.dumps(options, sort_keys=True).encode()).hexdigest()
+
+
+def work_path(outdir: str, file: str) -> str:
+    return os.path.join(outdir, WORK_DIR, file + ".npz")
+
+
+def _save(path: str, arrays: dict) -> None:
+    """An .npz numpy reads, with fixed zip timestamps so that the bytes are deterministic."""
+    with atomic_write(path, "wb") as f, zipfile.ZipFile(f, "w", compression=zipfile.ZIP_STORED) as z:
+        for name, a in arrays.items():
+            buf = io.BytesIO()
+            np.save(buf, np.asarray(a), allow_pickle=False)
+            z.writestr(zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0)), buf.getvalue())
+
+
+def _load(outdir: str, file: str, fp: str, names=None) -> dict | None:
+    """The arrays of a fitted tile, or None if absent, damaged or from other options."""
+    try:
+        with np.load(work_path(outdir, file), allow_pickle=False) as z:
+            if str(z["fingerprint"]) != fp:
+                return None
+            return {k: z[k] for k in (names or z.files)}
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile):
+        return None
+
+
+def border_keys(tin, window, full_shape, by_world: bool):
+    """Indices of the TIN's vertices on its window's border, and their exact keys."""
+    h, w = window[1] - window[0] + 1, window[3] - window[2] + 1
+    col, row = tin.grid[:, 0].astype(np.int64), tin.grid[:, 1].astype(np.int64)
+    idx = np.flatnonzero((col == 0) | (col == w - 1) | (row == 0) | (row == h - 1))
+    if by_world:
+        keys = tin.vertices[idx, :2]
+    else:
+        keys = np.column_stack([row[idx] + window[0], col[idx] + window[2]]).astype(np.float64)
+    return idx, np.ascontiguousarray(keys)
+
+
+def fit_to_work(task: dict) -> dict:
+    """Phase 1: fit a tile and keep it, with its border partial sums, in the work directory."""
+    from tinfit.display import valid_range
+    from tinfit.normals import vertex_normal_sums
+    from tinfit.tiling import fit_window
+
+    summary = {k: task[k] for k in ("file", "row", "col", "window") if k in task}
+    try:
+        raster, tin, window, full = fit_window(task)
+        idx, keys = border_keys(tin, window, full, by_world=task.get("window") is None)
+        sums = vertex_normal_sums(tin.vertices, tin.triangles)[idx]
+        tf = tin.transform
+        h, w = raster.shape
+        extent = [tf.x0, tf.y0 - (h - 1) * tf.dy, tf.x0 + (w - 1) * tf.dx, tf.y0]
+        z_range = valid_range(raster.z, raster.nodata)
+        _save(
+            work_path(task["outdir"], task["file"]),
+            {
+                "fingerprint": np.array(task["fingerprint"]),
+                "vertices": tin.vertices,
+                "triangles": tin.triangles,
+                "grid": tin.grid,
+                "report": np.array(json.dumps(tin.report.as_dict(), sort_keys=True)),
+                "transform": np.array([tf.x0, tf.y0, tf.dx, tf.dy]),
+                "z_scale": np.array(tin.z_scale),
+                "shape": np.array(raster.shape),
+                "full_shape": np.array(full),
+                "window": np.array(window),
+                "seam_index": idx,
+                "seam_keys": keys,
+                "seam_sums": sums,
+            },
+        )
+        summary.update(status="ok", extent=extent, z_range=list(z_range))
+    except TinfitError as exc:
+        summary.update(status="failed", error=str(exc))
+    return summary
+
+
+def _tin(a: dict):
+    from tinfit.fit import Report, Tin
+    from tinfit.raster import Transform
+
+    return Tin(
+        vertices=a["vertices"],
+        triangles=a["triangles"],
+        report=Report(**json.loads(str(a["report"]))),
+        grid=a["grid"],
+        transform=Transform(*a["transform"].tolist()),
+        z_scale=float(a["z_scale"]),
+        shape=tuple(int(v) for v in a["shape"]),
+    )
+
+
+def write_from_work(task: dict) -> dict:
+    """Phase 2: write a fitted tile, its border normals summed over the neighbours' faces."""
+    from tinfit.normals import normalize, shared_sums, vertex_normal_sums
+    from tinfit.tiling import finished_entry, write_display
+
+    entry = {k: task[k] for k in ("file", "row", "col", "window") if k in task}
+    fp, outdir = task["fingerprint"], task["outdir"]
+    try:
+        own = _load(outdir, task["file"], fp)
+        if own is None:
+            raise TinfitError(f"{task['file']}: its fitted TIN is missing from {WORK_DIR}/ (rerun to refit it)")
+        tin = _tin(own)
+        context, normals = {}, None
+        if task.get("normals"):
+            sums = vertex_normal_sums(tin.vertices, tin.triangles)
+            parts, used = [], []
+            for name in sorted([task["file"], *task["neighbours"]]):
+                part = own if name == task["file"] else _load(outdir, name, fp, ("seam_keys", "seam_sums"))
+                if part is not None:
+                    parts.append((part["seam_keys"], part["seam_sums"]))
+                    used += [name] if name != task["file"] else []
+            sums[own["seam_index"]] = shared_sums(own["seam_keys"], parts)
+            normals = normalize(sums)
+            context["normals_from"] = used
+        if task.get("texture") == "elevation":
+            context["elevation_range"] = list(task["elevation_range"])
+        window = tuple(int(v) for v in own["window"])
+        full = tuple(int(v) for v in own["full_shape"])
+        paths = write_display(task, tin, window, full, normals=normals, elevation_range=task.get("elevation_range"))
+        finished_entry(entry, tin, paths)
+        entry.update(context=context, extent=task["extent"], z_range=task["z_range"])
+    except TinfitError as exc:
+        entry.update(status="failed", error=str(exc))
+    return entry
+
+
+def _touch(a, b) -> bool:
+    """Closed rectangles [xmin, ymin, xmax, ymax] that meet along an edge or at a corner
+    without overlapping (files of one mosaic; two unrelated rasters at the same place overlap)."""
+    ix = min(a[2], b[2]) - max(a[0], b[0])
+    iy = min(a[3], b[3]) - max(a[1], b[1])
+    return ix >= 0 and iy >= 0 and (ix == 0 or iy == 0)
+
+
+def neighbours(tasks: list[dict], info: dict, ok: set) -> dict:
+    """For each ok file, the ok files that may share border vertices with it, sorted: the
+    eight around a tile, the batch files whose extents touch its own."""
+    files = sorted(ok)
+    out = {f: [] for f in files}
+    by_file = {t["file"]: t for t in tasks}
+    if all("row" in by_file[f] for f in files):
+        at = {(by_file[f]["row"], by_file[f]["col"]): f for f in files}
+        for f in files:
+            r, c = by_file[f]["row"], by_file[f]["col"]
+            out[f] = sorted(at[(r + i, c + j)] for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0) and (r + i, c + j) in at)
+        return out
+    for i, f in enumerate(files):
+        for g in files[i + 1 :]:
+            if _touch(info[f]["extent"], info[g]["extent"]):
+                out[f].append(g)
+                out[g].append(f)
+    return {f: sorted(v) for f, v in out.items()}
+
+
+def run_seamed(tasks: list[dict], options: dict, outdir: str, executor, done: dict, progress=None) -> list[dict]:
+    """Fits what is missing, then writes every tile that is missing or whose context changed."""
+    from tinfit.tiling import write_manifest
+
+    fp = fingerprint(options)
+    by_file = {t["file"]: t for t in tasks}
+    entries = dict(done)
+    write_manifest(outdir, options, list(entries.values()))  # the work directory belongs to these options
+    info = {f: {"extent": e.get("extent"), "z_range": e.get("z_range")} for f, e in done.items()}
+    failed: dict[str, dict] = {}
+
+    def ensure(files) -> None:
+        """Fits the files that have no usable TIN in the work directory."""
+        todo = [dict(by_file[f], fingerprint=fp) for f in sorted(files) if _load(outdir, f, fp, ("fingerprint",)) is None]
+        for k, s in enumerate(executor.map_unordered(fit_to_work, todo), 1):
+            if s["status"] == "ok":
+                info[s["file"]] = s
+            else:
+                failed[s["file"]] = s
+            if progress:
+                progress(k, len(todo), "fitting")
+
+    os.makedirs(os.path.join(outdir, WORK_DIR), exist_ok=True)
+    missing = [f for f in by_file if f not in done]
+    ensure(missing)
+    ok = set(info) - set(failed)
+    near = neighbours(tasks, info, ok)
+    elevation = None
+    if options.get("texture") == "elevation" and ok:
+        elevation = [min(info[f]["z_range"][0] for f in ok), max(info[f]["z_range"][1] for f in ok)]
+
+    def context(f: str) -> dict:
+        c = {}
+        if options.get("normals"):
+            c["normals_from"] = near[f]
+        if elevation is not None:
+            c["elevation_range"] = elevation
+        return c
+
+    stale = [f for f in sorted(done) if f in ok and done[f].get("context") != context(f)]
+    rewrite = sorted({f for f in missing if f in ok} | set(stale))
+    needed = set(rewrite)
+    if options.get("normals"):
+        needed |= {n for f in rewrite for n in near[f]}
+    ensure(needed)
+    for f, s in failed.items():
+        if f not in done:
+            entries[f] = {k: v for k, v in s.items() if k not in ("extent", "z_range")}
+    write_manifest(outdir, options, list(entries.values()))
+    jobs = [
+        dict(by_file[f], fingerprint=fp, neighbours=near[f], elevation_range=elevation, extent=info[f]["extent"], z_range=info[f]["z_range"])
+        for f in rewrite
+        if f not in failed
+    ]
+    for k, entry in enumerate(executor.map_unordered(write_from_work, jobs), 1):
+        entries[entry["file"]] = entry
+        write_manifest(outdir, options, list(entries.values()))
+        if progress:
+            progress(k, len(jobs), "writing")
+    write_manifest(outdir, options, list(entries.values()))
+    if all(entries.get(f, {}).get("status") == "ok" for f in by_file):
+        shutil.rmtree(os.path.join(outdir, WORK_DIR), ignore_errors=True)
+    return sorted(entries.values(), key=lambda e: (e.get("row", 0), e.get("col", 0), e["file"]))
