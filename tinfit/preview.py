@@ -83,7 +83,6 @@ def render(mesh, z, valid, transform, *, z_scale: float, tol: float, title: str)
     """The preview as PNG bytes. ``z``, ``valid``: the DEM window under the mesh, whose
     top-left sample is at ``transform``'s origin."""
     Figure, FigureCanvas = _matplotlib()
-    from matplotlib.collections import LineCollection
     from matplotlib.colors import ListedColormap
 
     from tinfit.fit import fill_nodata
@@ -121,7 +120,10 @@ def render(mesh, z, valid, transform, *, z_scale: float, tol: float, title: str)
         mean_edge_px = math.sqrt(2.0 * w * h / max(len(t), 1)) * pixels_per_sample
         width = float(np.clip(mean_edge_px / 14.0, 0.06, 0.8))
         alpha = float(np.clip(mean_edge_px / 8.0, 0.3, 0.9))
-        ax_dem.add_collection(LineCollection(mesh.vertices[:, :2][edges], colors="#ff7f0e", linewidths=width, alpha=alpha))
+        # One polyline broken by NaNs draws fast (a collection of 10^5 paths does not).
+        xy = np.full((len(edges), 3, 2), np.nan)
+        xy[:, :2] = mesh.vertices[:, :2][edges]
+        ax_dem.plot(xy[:, :, 0].ravel(), xy[:, :, 1].ravel(), color="#ff7f0e", linewidth=width, alpha=alpha)
         edge_note = f"{len(edges):,} edges"
     else:
         edge_note = f"{len(edges):,} edges: too many to draw"
@@ -190,12 +192,12 @@ def preview(mesh_path: str, dem_path: str, out_path: str, *, tol=None, make_tran
 
     if os.path.splitext(out_path)[1].lower() != ".png":
         raise TinfitError(f"{out_path}: the preview is a PNG; name it .png")
-    _matplotlib()
     mesh = read_mesh(mesh_path)
     tol = tol if tol is not None else mesh.tol
     if tol is None:
         raise TinfitError(f"{mesh_path}: the file records no tolerance; give --tol")
     head = tinfit.read(dem_path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
+    _matplotlib()
     full = head.shape_full or head.shape
     tf = make_transform(head) if make_transform else (head.transform or Transform.default(full[0]))
     r0, r1, c0, c1 = dem_window(mesh.vertices, tf, full, mesh_path, dem_path)

@@ -19,6 +19,7 @@ from tinfit.errors import TinfitError
 
 _ORIGIN = re.compile(r"tinfit_origin (\S+) (\S+) (\S+)")
 _TOL = re.compile(r"tinfit_tol (\S+)")
+_SLASHES = re.compile(r"/\S*")  # "a/b/c" -> "a": the vertex index of a face corner
 
 
 @dataclass(frozen=True)
@@ -53,22 +54,22 @@ def read_mesh(path) -> Mesh:
 
 
 def _read_obj(path: str) -> Mesh:
-    vertices, faces, tol = [], [], None
     with open(path, "r", encoding="utf-8", errors="replace") as f:
-        for line in f:
-            if line.startswith("v "):
-                vertices.append([float(t) for t in line.split()[1:4]])
-            elif line.startswith("f "):
-                idx = [int(tok.split("/")[0]) for tok in line.split()[1:]]
-                idx = [i - 1 if i > 0 else len(vertices) + i for i in idx]
-                faces.extend([idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1))
-            elif line.startswith("#") and tol is None:
-                m = _TOL.search(line)
-                tol = float(m.group(1)) if m else None
-    v = np.array(vertices, dtype=np.float64).reshape(-1, 3)
-    t = np.array(faces, dtype=np.int64).reshape(-1, 3)
+        lines = f.read().splitlines()
+    v_lines = [ln[2:] for ln in lines if ln.startswith("v ")]
+    f_lines = [_SLASHES.sub("", ln[2:]).split() for ln in lines if ln.startswith("f ")]
+    v = np.array(" ".join(v_lines).split(), dtype=np.float64)
+    if v.size != 3 * len(v_lines):  # "v x y z w" or colours: take x, y, z line by line
+        v = np.array([ln.split()[:3] for ln in v_lines], dtype=np.float64)
+    v = v.reshape(-1, 3)
+    if all(len(p) == 3 for p in f_lines):
+        t = np.array(f_lines, dtype=np.int64).reshape(-1, 3)
+    else:  # polygons: fans
+        t = np.array([[p[0], p[k], p[k + 1]] for p in f_lines for k in range(1, len(p) - 1)], dtype=np.int64).reshape(-1, 3)
+    t = np.where(t > 0, t - 1, len(v) + t)  # OBJ indices are 1-based; negative ones count back
     if len(t) and (t.min() < 0 or t.max() >= len(v)):
         raise TinfitError(f"{path}: a face refers to a vertex that does not exist")
+    tol = next((float(m.group(1)) for ln in lines if ln.startswith("#") for m in [_TOL.search(ln)] if m), None)
     return Mesh(v, t, tol)
 
 
