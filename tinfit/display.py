@@ -66,9 +66,10 @@ class Display:
         missing = [k for k in self.wanted if k not in carries]
         if not missing:
             return
-        if suffix.lower() == ".stl":
-            raise TinfitError(f"{what}: STL stores neither vertex normals nor texture coordinates (--{missing[0]} needs .obj, .ply or .glb)")
-        raise TinfitError(f"{what}: --texture needs .obj or .glb ({suffix.lstrip('.').upper()} has no material to hold an image)")
+        fmt = suffix.lstrip(".").upper()
+        if "texture" not in missing:  # (a texture implies UVs: name what was asked for)
+            raise TinfitError(f"{what}: {fmt} stores neither vertex normals nor texture coordinates (--{missing[0]} needs .obj, .ply or .glb)")
+        raise TinfitError(f"{what}: --texture needs .obj or .glb ({fmt} has no material to hold an image)")
 
     def record(self) -> dict:
         """The options as a manifest or report records them (a PNG by path and content)."""
