@@ -179,6 +179,37 @@ def test_seam_normals_resume_rewrites_only_what_changed(dem65, tmp_path):
     assert not (out / ".fitted").exists()
 
 
+@pytest.mark.parametrize("normals", [True, False], ids=["seamed", "one-phase"])
+def test_tiles_beside_a_failed_one_are_rewritten_once_it_succeeds(tmp_path, normals):
+    import tifffile
+
+    z = hf.fbm(97, seed=8)
+    src = tmp_path / "c.tif"
+    tifffile.imwrite(src, z, tile=(32, 32), compression="zlib")
+    good = src.read_bytes()
+    with tifffile.TiffFile(src) as t:
+        off, cnt = t.pages[0].dataoffsets[4], t.pages[0].databytecounts[4]  # block row 1, col 0
+    bad = bytearray(good)
+    bad[off + 10 : off + cnt - 10] = bytes((b * 7 + 3) % 256 for b in bad[off + 10 : off + cnt - 10])
+    src.write_bytes(bytes(bad))
+    # Their normals need the failed tile's faces; their hillshade its samples (the halo).
+    args = ("--tol", 5, "--tile-size", 32, "--texture", "hillshade", "--format", "glb", "--workers", 1) + (("--normals",) if normals else ())
+    r = cli("tiles", src, *args, "-o", tmp_path / "t")
+    assert r.returncode == 2 and "corrupt" in r.stderr
+    m = json.loads((tmp_path / "t" / "manifest.json").read_text())
+    assert 0 < sum(e["status"] != "ok" for e in m["tiles"]) < len(m["tiles"])
+    assert any(e.get("texture_halo") == "replicated" for e in m["tiles"])
+    assert (tmp_path / "t" / ".fitted").is_dir() == normals
+    src.write_bytes(good)  # repaired: the failed tiles succeed, their neighbours get their faces
+    assert cli("tiles", src, *args, "-o", tmp_path / "t").returncode == 0
+    assert cli("tiles", src, *args, "-o", tmp_path / "fresh").returncode == 0
+    names = sorted(os.listdir(tmp_path / "fresh"))
+    assert sorted(os.listdir(tmp_path / "t")) == names
+    for n in names:
+        if n != "manifest.json":
+            assert (tmp_path / "t" / n).read_bytes() == (tmp_path / "fresh" / n).read_bytes(), n
+
+
 def test_dask_cluster_gives_identical_seamed_tiles(dem65, tmp_path):
     import logging
 

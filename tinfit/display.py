@@ -82,19 +82,28 @@ class Display:
         return out
 
 
-def heights_with_halo(path: str, window, full_shape, *, channel=None, nodata=None) -> np.ndarray:
+def heights_with_halo(path: str, window, full_shape, *, channel=None, nodata=None, halo: bool = True):
     """The heights of an inclusive window (r0, r1, c0, c1) with a one-sample halo: read from the
-    file where the raster extends beyond the window, the edge replicated where it does not;
-    nodata filled from the nearest valid sample (as the fit does)."""
+    file where the raster extends beyond the window (if ``halo``), the edge replicated where it
+    does not; nodata filled from the nearest valid sample (as the fit does). A halo that cannot
+    be read (a corrupt block beyond the window, whose tile fails anyway) is replicated too.
+    Returns (heights, whether the halo is as asked)."""
     import tinfit
     from tinfit.texture import pad_halo
 
     r0, r1, c0, c1 = window
     H, W = full_shape
-    have = (r0 > 0, r1 < H - 1, c0 > 0, c1 < W - 1)
+    have = (r0 > 0, r1 < H - 1, c0 > 0, c1 < W - 1) if halo else (False,) * 4
     read = (r0 - have[0], r1 + 1 + have[1], c0 - have[2], c1 + 1 + have[3])
-    raster = tinfit.read(path, window=read, channel=channel, nodata=nodata)
-    return pad_halo(filled(raster.z, raster.nodata), have)
+    try:
+        raster = tinfit.read(path, window=read, channel=channel, nodata=nodata)
+        complete = True
+    except TinfitError:
+        if not any(have):
+            raise
+        have, complete = (False,) * 4, False
+        raster = tinfit.read(path, window=(r0, r1 + 1, c0, c1 + 1), channel=channel, nodata=nodata)
+    return pad_halo(filled(raster.z, raster.nodata), have), complete
 
 
 def filled(z: np.ndarray, nodata=None) -> np.ndarray:

@@ -91,6 +91,7 @@ def fit_to_work(task: dict) -> dict:
         h, w = raster.shape
         extent = [tf.x0, tf.y0 - (h - 1) * tf.dy, tf.x0 + (w - 1) * tf.dx, tf.y0]
         z_range = valid_range(raster.z, raster.nodata)
+        summary.update(status="ok", extent=extent, z_range=list(z_range))
         _save(
             work_path(task["outdir"], task["file"]),
             {
@@ -107,9 +108,9 @@ def fit_to_work(task: dict) -> dict:
                 "seam_index": idx,
                 "seam_keys": keys,
                 "seam_sums": sums,
+                "summary": np.array(json.dumps(summary, sort_keys=True)),
             },
         )
-        summary.update(status="ok", extent=extent, z_range=list(z_range))
     except TinfitError as exc:
         summary.update(status="failed", error=str(exc))
     return summary
@@ -158,9 +159,9 @@ def write_from_work(task: dict) -> dict:
             context["elevation_range"] = list(task["elevation_range"])
         window = tuple(int(v) for v in own["window"])
         full = tuple(int(v) for v in own["full_shape"])
-        paths = write_display(task, tin, window, full, normals=normals, elevation_range=task.get("elevation_range"))
+        paths, notes = write_display(task, tin, window, full, normals=normals, elevation_range=task.get("elevation_range"))
         finished_entry(entry, tin, paths)
-        entry.update(context=context, extent=task["extent"], z_range=task["z_range"])
+        entry.update(context=context, extent=task["extent"], z_range=task["z_range"], **notes)
     except TinfitError as exc:
         entry.update(status="failed", error=str(exc))
     return entry
@@ -206,8 +207,15 @@ def run_seamed(tasks: list[dict], options: dict, outdir: str, executor, done: di
     failed: dict[str, dict] = {}
 
     def ensure(files) -> None:
-        """Fits the files that have no usable TIN in the work directory."""
-        todo = [dict(by_file[f], fingerprint=fp) for f in sorted(files) if _load(outdir, f, fp, ("fingerprint",)) is None]
+        """Fits the files that have no usable TIN in the work directory (those that have one,
+        from a run that stopped before writing them, say, are taken as they are)."""
+        todo = []
+        for f in sorted(files):
+            kept = _load(outdir, f, fp, ("summary",))
+            if kept is None:
+                todo.append(dict(by_file[f], fingerprint=fp))
+            else:
+                info[f] = json.loads(str(kept["summary"]))
         for k, s in enumerate(executor.map_unordered(fit_to_work, todo), 1):
             if s["status"] == "ok":
                 info[s["file"]] = s

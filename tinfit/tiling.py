@@ -86,22 +86,28 @@ def fit_window(task: dict):
     return raster, tin, window, full
 
 
-def write_display(task: dict, tin, window, full_shape, *, halo=None, normals=None, elevation_range=None) -> list[str]:
+def write_display(task: dict, tin, window, full_shape, *, normals=None, elevation_range=None) -> tuple[list[str], dict]:
     """Gives the TIN what the task's display options ask for and writes it (with its texture
-    and sidecars); returns the paths written, the mesh first."""
+    and sidecars); returns the paths written, the mesh first, and what the manifest entry must
+    note (a hillshade whose halo had to be replicated, to be redone on resume)."""
     from tinfit.display import Display, dress, heights_with_halo, make_texture
     from tinfit.exchange import export
 
     display = Display.parse(normals=task.get("normals", False), uv=task.get("uv", False), texture=task.get("texture"))
-    texture = span = None
+    texture = span = halo = None
+    notes = {}
     if display.texture is not None:
-        if display.texture_file is None and halo is None:
-            halo = heights_with_halo(task["input"], window, full_shape, channel=task.get("channel"), nodata=task.get("nodata"))
+        if display.texture_file is None:
+            halo, complete = heights_with_halo(
+                task["input"], window, full_shape, channel=task.get("channel"), nodata=task.get("nodata"), halo=display.texture == "hillshade"
+            )
+            if not complete:
+                notes["texture_halo"] = "replicated"
         texture, span = make_texture(
             display, halo, window, full_shape, transform=tin.transform, z_scale=task.get("z_scale", 1.0), elevation_range=elevation_range
         )
     tin = dress(tin, display, full_shape=full_shape, offset=(window[0], window[2]), span=span, normals=normals)
-    return export(tin, os.path.join(task["outdir"], task["file"]), texture=texture)
+    return export(tin, os.path.join(task["outdir"], task["file"]), texture=texture), notes
 
 
 def finished_entry(entry: dict, tin, paths: list[str]) -> dict:
@@ -133,7 +139,8 @@ def fit_to_file(task: dict) -> dict:
     entry = {k: task[k] for k in ("file", "row", "col", "window") if k in task}
     try:
         raster, tin, window, full = fit_window(task)
-        finished_entry(entry, tin, write_display(task, tin, window, full))
+        paths, notes = write_display(task, tin, window, full)
+        finished_entry(entry, tin, paths).update(notes)
     except TinfitError as exc:
         entry.update(status="failed", error=str(exc))
     return entry
@@ -151,13 +158,15 @@ def load_manifest(outdir: str) -> dict | None:
 
 
 def is_complete(outdir: str, entry: dict) -> bool:
-    """An ok entry whose mesh and sidecars are all on disk with their recorded size and hash."""
+    """An ok entry whose mesh and sidecars are all on disk with their recorded size and hash
+    (and whose texture did not have to make do without its neighbours' samples)."""
 
     def intact(e: dict) -> bool:
         path = os.path.join(outdir, e.get("file", ""))
         return os.path.isfile(path) and os.path.getsize(path) == e.get("bytes") and sha256(path) == e.get("sha256")
 
-    return entry.get("status") == "ok" and intact(entry) and all(intact(s) for s in entry.get("sidecars", []))
+    sidecars = entry.get("sidecars", [])
+    return entry.get("status") == "ok" and "texture_halo" not in entry and intact(entry) and all(intact(s) for s in sidecars)
 
 
 def write_manifest(outdir: str, options: dict, entries: list[dict]) -> None:
