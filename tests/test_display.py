@@ -524,6 +524,12 @@ def test_preview_fails_cleanly(tmp_path):
     ]:
         one_line_error(cli(*args), message)
         assert not out.exists() and not (tmp_path / "p.jpg").exists()
+    # Without matplotlib (an optional dependency): one line naming the extra, nothing written.
+    code = "import sys; sys.modules['matplotlib'] = None; from tinfit.cli import main; sys.exit(main(sys.argv[1:]))"
+    args = ["preview", tmp_path / "m.obj", "--dem", tmp_path / "dem.npy", "-o", out]
+    r = subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True)
+    one_line_error(r, "tinfit[preview]")
+    assert not out.exists()
     assert not [p for p in os.listdir(tmp_path) if p.startswith(".tinfit-")]
 
 

@@ -86,6 +86,8 @@ class Tin:
             if self.shape is None:
                 raise TinfitError("uv: this TIN does not know its raster's shape; give span=(r0, r1, c0, c1)")
             span = (0, self.shape[0] - 1, 0, self.shape[1] - 1)
+        if self.grid is None:
+            raise TinfitError("uv: this TIN has no sample grid (Tin.grid) to take texture coordinates from")
         r0, r1, c0, c1 = (float(v) for v in span)
         if not (r1 > r0 and c1 > c0):
             raise TinfitError(f"uv: expected a span (r0, r1, c0, c1) with r1 > r0 and c1 > c0, got {span}")

@@ -28,7 +28,6 @@ MAX_EDGES = 600_000  # more would be a solid smear at this size anyway
 
 def _matplotlib():
     try:
-        import matplotlib  # noqa: F401
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
     except ImportError:
