@@ -27,6 +27,14 @@ fn fail(detail: String) -> Error {
 }
 
 pub fn check<K: Kernel>(m: &Mesh, k: &K) -> Result<Counts> {
+    check_constrained(m, k, &[])
+}
+
+/// [`check`] for a constrained triangulation: the half-edges flagged in `fixed` (both halves of
+/// a constrained edge; empty for none) are exempt from the local Delaunay test, and must not
+/// border a ghost triangle's ghost edges.
+pub fn check_constrained<K: Kernel>(m: &Mesh, k: &K, fixed: &[bool]) -> Result<Counts> {
+    let is_fixed = |e: u32| fixed.get(e as usize).copied().unwrap_or(false);
     let n_half = m.verts.len();
     if !n_half.is_multiple_of(3) || m.twins.len() != n_half {
         return Err(fail(format!("{n_half} half-edges and {} twins", m.twins.len())));
@@ -61,6 +69,9 @@ pub fn check<K: Kernel>(m: &Mesh, k: &K) -> Result<Counts> {
         if m.vert(f) != m.vert(next(e)) || m.vert(next(f)) != m.vert(e) {
             return Err(fail(format!("half-edges {e} and {f} do not join the same vertices")));
         }
+        if is_fixed(e) != is_fixed(f) {
+            return Err(fail(format!("half-edges {e} and {f} disagree on being constrained")));
+        }
         if e > f {
             continue;
         }
@@ -73,6 +84,9 @@ pub fn check<K: Kernel>(m: &Mesh, k: &K) -> Result<Counts> {
         if c == GHOST || d == GHOST {
             hull += 1;
             continue;
+        }
+        if is_fixed(e) {
+            continue; // a constraint: exempt from the empty-circle test
         }
         if k.incircle(a, b, c, d) > 0 || k.incircle(b, a, d, c) > 0 {
             return Err(fail(format!("edge {a}-{b} is not locally Delaunay (apexes {c}, {d})")));

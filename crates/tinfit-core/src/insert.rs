@@ -35,13 +35,34 @@ pub struct Inserter<K: Kernel> {
     pub touched: Vec<u32>,
     /// Swaps made by legalize (reported by the refinement).
     pub swaps: u64,
+    /// Per half-edge: whether it is (half of) a constrained edge, which no swap may remove and
+    /// whose splits stay constrained. Empty while there are no constraints (see
+    /// [`crate::constrain`]).
+    pub fixed: Vec<bool>,
     stack: Vec<u32>,
 }
 
 impl<K: Kernel> Inserter<K> {
     pub fn new(kernel: K, mesh: Mesh) -> Self {
         let last = (0..mesh.len() as u32).find(|&t| !mesh.is_ghost(t)).unwrap_or(0);
-        Inserter { kernel, mesh, last, touched: Vec::new(), swaps: 0, stack: Vec::with_capacity(64) }
+        Inserter { kernel, mesh, last, touched: Vec::new(), swaps: 0, fixed: Vec::new(), stack: Vec::with_capacity(64) }
+    }
+
+    /// Whether half-edge `e` is constrained.
+    #[inline(always)]
+    pub fn is_fixed(&self, e: u32) -> bool {
+        !self.fixed.is_empty() && self.fixed.get(e as usize).copied().unwrap_or(false)
+    }
+
+    /// Sets the constraint flag of half-edge `e` (the flags are sized to the mesh first).
+    #[inline(always)]
+    fn set_fixed(&mut self, e: u32, on: bool) {
+        if !self.fixed.is_empty() {
+            if self.fixed.len() < self.mesh.verts.len() {
+                self.fixed.resize(self.mesh.verts.len(), false);
+            }
+            self.fixed[e as usize] = on;
+        }
     }
 
     /// TRIFIND: walks from the last triangle towards `p`, crossing any edge that has `p`
@@ -167,8 +188,9 @@ impl<K: Kernel> Inserter<K> {
 
     /// Splits triangle t = (a, b, c) into (a, b, p), (b, c, p), (c, a, p).
     fn split_triangle(&mut self, p: u32, t: u32) -> u32 {
-        let m = &mut self.mesh;
         let e0 = 3 * t;
+        let (fixed1, fixed2) = (self.is_fixed(e0 + 1), self.is_fixed(e0 + 2));
+        let m = &mut self.mesh;
         let [a, b, c] = m.corners(t);
         let (t1, t2) = (m.twin(e0 + 1), m.twin(e0 + 2));
         m.verts[e0 as usize + 2] = p;
@@ -181,16 +203,26 @@ impl<K: Kernel> Inserter<K> {
         m.link(n2 + 2, n1 + 1);
         self.touched.extend_from_slice(&[t, triangle(n1), triangle(n2)]);
         self.stack.extend_from_slice(&[e0, n1, n2]);
+        if !self.fixed.is_empty() {
+            // The outer edges b→c and c→a moved to n1 and n2; the spokes to p are new.
+            for (e, on) in [(n1, fixed1), (n2, fixed2), (e0 + 1, false), (e0 + 2, false)] {
+                self.set_fixed(e, on);
+            }
+            for e in [n1 + 1, n1 + 2, n2 + 1, n2 + 2] {
+                self.set_fixed(e, false);
+            }
+        }
         e0 + 2
     }
 
     /// Splits edge e = a→b, shared by t = (a, b, c) and u = (b, a, d), at p into
     /// (a, p, c), (p, b, c), (b, p, d), (p, a, d).
     fn split_edge(&mut self, p: u32, e: u32) -> u32 {
-        let m = &mut self.mesh;
-        let f = m.twin(e);
+        let f = self.mesh.twin(e);
         let (e1, e2) = (next(e), prev(e));
         let (f1, f2) = (next(f), prev(f));
+        let (fixed_e, fixed_e1, fixed_f1) = (self.is_fixed(e), self.is_fixed(e1), self.is_fixed(f1));
+        let m = &mut self.mesh;
         let (a, b, c, d) = (m.vert(e), m.vert(f), m.vert(e2), m.vert(f2));
         let (te1, tf1) = (m.twin(e1), m.twin(f1));
         m.verts[e1 as usize] = p;
@@ -205,6 +237,16 @@ impl<K: Kernel> Inserter<K> {
         m.link(f, n1);
         self.touched.extend_from_slice(&[triangle(e), triangle(f), triangle(n1), triangle(n2)]);
         self.stack.extend_from_slice(&[e2, n1 + 1, f2, n2 + 1]);
+        if !self.fixed.is_empty() {
+            // Both halves of a split constraint stay constrained; b→c and a→d moved to n1 + 1
+            // and n2 + 1; the edges to c and d through p are new.
+            for (h, on) in [(e, fixed_e), (f, fixed_e), (n1, fixed_e), (n2, fixed_e), (n1 + 1, fixed_e1), (n2 + 1, fixed_f1)] {
+                self.set_fixed(h, on);
+            }
+            for h in [e1, f1, n1 + 2, n2 + 2] {
+                self.set_fixed(h, false);
+            }
+        }
         e1
     }
 
@@ -212,7 +254,10 @@ impl<K: Kernel> Inserter<K> {
     /// apex p1 across it lies strictly inside the circle of (pr, pl, p0). Ghost triangles use
     /// their half-plane; an edge of the hull itself (p1 = ghost) is never swapped.
     #[inline(always)]
-    fn must_swap(&self, a: u32) -> bool {
+    pub(crate) fn must_swap(&self, a: u32) -> bool {
+        if self.is_fixed(a) {
+            return false;
+        }
         let m = &self.mesh;
         let b = m.twin(a);
         let (p0, pr, pl, p1) = (m.vert(prev(a)), m.vert(a), m.vert(next(a)), m.vert(prev(b)));
@@ -261,21 +306,36 @@ impl<K: Kernel> Inserter<K> {
                 self.stack.clear();
                 return Err(Error::Internal { function: "legalize", detail: format!("more than {bound} swaps") });
             }
-            let m = &mut self.mesh;
-            let b = m.twin(a);
-            let (ar, bl, br) = (prev(a), prev(b), next(b));
-            let (p0, p1) = (m.vert(ar), m.vert(bl));
-            let (hbl, har) = (m.twin(bl), m.twin(ar));
-            m.verts[a as usize] = p1;
-            m.verts[b as usize] = p0;
-            m.link(a, hbl);
-            m.link(b, har);
-            m.link(ar, bl);
-            self.touched.push(triangle(a));
-            self.touched.push(triangle(b));
+            let br = next(self.mesh.twin(a));
+            self.flip(a);
             self.stack.push(a);
             self.stack.push(br);
         }
         Ok(())
+    }
+
+    /// Swaps the diagonal of the quadrilateral around half-edge `a` (see [`Self::legalize`]'s
+    /// diagram): afterwards `a` and its old twin `b` hold the outer edges p1→pl and p0→pr, and
+    /// ar–bl is the new diagonal p0–p1. Constraint flags move with their edges.
+    pub(crate) fn flip(&mut self, a: u32) {
+        let m = &mut self.mesh;
+        let b = m.twin(a);
+        let (ar, bl) = (prev(a), prev(b));
+        let (p0, p1) = (m.vert(ar), m.vert(bl));
+        let (hbl, har) = (m.twin(bl), m.twin(ar));
+        m.verts[a as usize] = p1;
+        m.verts[b as usize] = p0;
+        m.link(a, hbl);
+        m.link(b, har);
+        m.link(ar, bl);
+        if !self.fixed.is_empty() {
+            let (fixed_bl, fixed_ar) = (self.is_fixed(bl), self.is_fixed(ar));
+            self.set_fixed(a, fixed_bl);
+            self.set_fixed(b, fixed_ar);
+            self.set_fixed(ar, false);
+            self.set_fixed(bl, false);
+        }
+        self.touched.push(triangle(a));
+        self.touched.push(triangle(b));
     }
 }

@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! predicates → mesh → insert (locate, split, legalize) → tribuild, divide_conquer → api
-//!                  ↘ check (invariants)
+//!                  ↘ check (invariants)        ↘ constrain (segments kept as edges)
 //! raster (heightfield, triangle scan) → queue → refine (greedy insertion on `insert`)
 //! ```
 //!
@@ -13,6 +13,7 @@
 pub mod api;
 pub mod border;
 pub mod check;
+pub mod constrain;
 pub mod divide_conquer;
 pub mod error;
 pub mod exact;

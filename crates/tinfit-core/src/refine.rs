@@ -14,7 +14,7 @@
 use crate::check;
 use crate::error::{Error, Result};
 use crate::insert::{Inserter, Location};
-use crate::mesh::{triangle, Mesh, GHOST};
+use crate::mesh::{next, triangle, Mesh, GHOST};
 use crate::predicates::{IntKernel, Kernel};
 use crate::queue::Queue;
 use crate::raster::{doubled_area, extent, for_each_sample, scan, scan_rows, Height, Raster, Test, Worst};
@@ -29,6 +29,9 @@ pub struct Params {
     pub lock_border: bool,
     /// Grid vertices inserted before refinement (e.g. a tile's border vertices).
     pub seeds: Vec<[u32; 2]>,
+    /// Segments between seeds (pairs of indices into `seeds`) that the TIN keeps as chains of
+    /// its edges (Section 4.4's ridge lines). They must not cross one another.
+    pub segments: Vec<[u32; 2]>,
     /// Run the invariant checker at the end.
     pub strict: bool,
     /// Live counters for a progress display (read from another thread).
@@ -59,6 +62,7 @@ impl Params {
             max_triangles: None,
             lock_border: false,
             seeds: Vec::new(),
+            segments: Vec::new(),
             strict: false,
             progress: None,
             threads: None,
@@ -102,6 +106,9 @@ pub struct Report {
 pub struct Fit {
     pub points: Vec<[u32; 2]>,
     pub triangles: Vec<[u32; 3]>,
+    /// The constrained edges (pairs of indices into `points`): the segments, split where
+    /// vertices fell on them.
+    pub constrained: Vec<[u32; 2]>,
     pub report: Report,
 }
 
@@ -188,12 +195,18 @@ impl<'r, Z: Height> Refiner<'r, Z> {
 
     /// Inserts grid point (x, y), starting TRIFIND at `near`; returns whether it was new.
     fn insert(&mut self, x: i64, y: i64, near: u32) -> Result<bool> {
+        let before = self.ins.kernel.len();
+        Ok(self.insert_vertex(x, y, near)? as usize >= before)
+    }
+
+    /// Inserts grid point (x, y) unless it is a vertex already; returns its vertex either way.
+    fn insert_vertex(&mut self, x: i64, y: i64, near: u32) -> Result<u32> {
         let p = self.ins.kernel.push(x, y);
         self.ins.last = near;
         match self.ins.locate(p)? {
-            Location::Vertex(_) => {
+            Location::Vertex(e) => {
                 self.ins.kernel.pop();
-                Ok(false)
+                Ok(self.ins.mesh.vert(e))
             }
             loc => {
                 // A split of a boundary edge (its twin a ghost) adds a vertex to the hull.
@@ -201,7 +214,7 @@ impl<'r, Z: Height> Refiner<'r, Z> {
                     self.hull += self.ins.mesh.is_ghost(triangle(self.ins.mesh.twin(e))) as usize;
                 }
                 self.ins.insert_at(p, loc)?;
-                Ok(true)
+                Ok(p)
             }
         }
     }
@@ -321,12 +334,20 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         batch: Vec::new(),
         hull: 4,
     };
+    let mut seed_vertex = Vec::with_capacity(params.seeds.len());
     for &[x, y] in &params.seeds {
         if x as i64 >= w || y as i64 >= h {
             return Err(Error::Parameter(format!("seed vertex ({x}, {y}) lies outside the {h}×{w} raster")));
         }
         let near = r.ins.last;
-        r.insert(x as i64, y as i64, near)?;
+        seed_vertex.push(r.insert_vertex(x as i64, y as i64, near)?);
+    }
+    // Segments go in after every seed (see `constrain`: TRIFIND wants a Delaunay mesh).
+    for &[i, j] in &params.segments {
+        let (Some(&a), Some(&b)) = (seed_vertex.get(i as usize), seed_vertex.get(j as usize)) else {
+            return Err(Error::Parameter(format!("segment ({i}, {j}): expected indices below {} (the seeds)", seed_vertex.len())));
+        };
+        r.ins.insert_segment(a, b)?;
     }
     for t in 0..r.ins.mesh.len() as u32 {
         r.rescan(t);
@@ -361,7 +382,7 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
     };
 
     if params.strict {
-        check::check(&r.ins.mesh, &r.ins.kernel)?;
+        check::check_constrained(&r.ins.mesh, &r.ins.kernel, &r.ins.fixed)?;
     }
     Ok(finish(r, stop, valid_samples))
 }
@@ -372,6 +393,14 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
 fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
     let Refiner { raster, ins, parallel, .. } = r;
     let (swaps, kernel) = (ins.swaps, ins.kernel);
+    // Constrained edges as vertex pairs (each once), before the corner array is compacted.
+    let fixed_pairs: Vec<[u32; 2]> = ins
+        .fixed
+        .iter()
+        .enumerate()
+        .filter(|&(e, &on)| on && (e as u32) < ins.mesh.twin(e as u32))
+        .map(|(e, _)| [ins.mesh.vert(e as u32), ins.mesh.vert(next(e as u32))])
+        .collect();
     // Only the corners are needed from here: free the twins, and compact the kept triangles
     // into the front of the corner array itself (write position ≤ read position).
     let Mesh { verts: mut corners, twins } = ins.mesh;
@@ -436,6 +465,12 @@ fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
             *v = index[*v as usize];
         }
     }
+    // (An edge whose triangles were all dropped over nodata has no vertices left to join.)
+    let constrained = fixed_pairs
+        .iter()
+        .map(|&[a, b]| [index[a as usize], index[b as usize]])
+        .filter(|&[a, b]| a != u32::MAX && b != u32::MAX)
+        .collect();
     let report = Report {
         vertices: points.len(),
         triangles: triangles.len(),
@@ -445,5 +480,5 @@ fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
         stop,
         swaps,
     };
-    Fit { points, triangles, report }
+    Fit { points, triangles, constrained, report }
 }

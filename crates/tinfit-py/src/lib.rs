@@ -109,7 +109,7 @@ fn run_refine<Z: Height + numpy::Element>(
 /// Greedy TIN refinement of a C-contiguous (H, W) float32 or float64 heightfield whose nodata
 /// samples are 0 in `valid` and already filled with finite stand-in heights.
 #[pyfunction]
-#[pyo3(signature = (heights, *, tol, valid=None, max_vertices=None, max_triangles=None, lock_border=false, seeds=None, strict=false, progress=None, threads=None))]
+#[pyo3(signature = (heights, *, tol, valid=None, max_vertices=None, max_triangles=None, lock_border=false, seeds=None, segments=None, strict=false, progress=None, threads=None))]
 #[allow(clippy::too_many_arguments)]
 fn refine_grid<'py>(
     py: Python<'py>,
@@ -120,20 +120,26 @@ fn refine_grid<'py>(
     max_triangles: Option<usize>,
     lock_border: bool,
     seeds: Option<PyReadonlyArray2<'py, u32>>,
+    segments: Option<PyReadonlyArray2<'py, u32>>,
     strict: bool,
     progress: Option<&FitProgress>,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let seeds: Vec<[u32; 2]> = match seeds {
-        Some(s) => s.as_array().rows().into_iter().map(|r| [r[0], r[1]]).collect(),
-        None => Vec::new(),
+    let pairs = |a: Option<PyReadonlyArray2<'py, u32>>, name: &str| -> PyResult<Vec<[u32; 2]>> {
+        match a {
+            Some(a) if a.as_array().ncols() != 2 => Err(TinfitError::new_err(format!("{name}: expected an (N, 2) array"))),
+            Some(a) => Ok(a.as_array().rows().into_iter().map(|r| [r[0], r[1]]).collect()),
+            None => Ok(Vec::new()),
+        }
     };
+    let (seeds, segments) = (pairs(seeds, "seeds")?, pairs(segments, "segments")?);
     let params = Params {
         tol,
         max_vertices,
         max_triangles,
         lock_border,
         seeds,
+        segments,
         strict,
         progress: progress.map(|p| p.inner.clone()),
         threads,
@@ -148,6 +154,7 @@ fn refine_grid<'py>(
     let d = PyDict::new(py);
     d.set_item("points", rows(py, fit.points)?)?;
     d.set_item("triangles", rows(py, fit.triangles)?)?;
+    d.set_item("constrained", rows(py, fit.constrained)?)?;
     let r = fit.report;
     let report = PyDict::new(py);
     report.set_item("vertices", r.vertices)?;
