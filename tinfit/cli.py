@@ -51,7 +51,7 @@ def _cmd_delaunay(args) -> int:
     return 0
 
 
-FIT_KEYS = ("tol", "max_vertices", "max_triangles", "nodata", "channel", "z_scale", "pixel_size", "origin", "strict")
+FIT_KEYS = ("tol", "max_vertices", "max_triangles", "nodata", "channel", "z_scale", "pixel_size", "origin", "strict", "features")
 # Display outputs (normals, UVs, a texture) and the output format a preset asks for.
 DISPLAY_KEYS = ("normals", "uv", "texture", "format")
 # What a preset may set for tinfit tiles / batch.
@@ -148,6 +148,7 @@ def _cmd_fit(args) -> int:
         transform=tf,
         strict=bool(opts.get("strict", False)),
         progress=not args.quiet and sys.stderr.isatty(),
+        features=opts.get("features") or "none",
     )
     h, w = raster.shape
     texture = span = None
@@ -190,6 +191,11 @@ def build_fit_parser() -> argparse.ArgumentParser:
     p.add_argument("--z-scale", dest="z_scale", type=float)
     p.add_argument("--pixel-size", dest="pixel_size", type=float, nargs="+", metavar="D")
     p.add_argument("--origin", type=float, nargs=2, metavar=("X", "Y"), help="world position of the top-left sample")
+    p.add_argument(
+        "--features",
+        choices=("none", "extrema", "ridges"),
+        help="Section 4.4 seeding: peaks and pits as vertices (extrema), and ridge/valley segments kept as TIN edges (ridges); default none",
+    )
     _add_display_options(p)
     p.add_argument("--config", help="TOML preset (keys as these flags), e.g. configs/flightsim-glb.toml")
     p.add_argument("--report", help="write the fit report (with mesh statistics) as JSON")

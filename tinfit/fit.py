@@ -173,6 +173,8 @@ def fit(
     progress: bool = False,
     fixed_border: bool = False,
     threads: int | None = None,
+    features: str = "none",
+    feature_options: dict | None = None,
 ) -> Tin:
     """Fits a TIN to a heightfield so that every valid sample is within ``tol`` of it.
 
@@ -187,6 +189,12 @@ def fit(
     rasters that share a row or column of samples then meet with identical vertices and edges.
     ``threads``: threads for scanning big triangles (default: all cores); the TIN is the same
     for any value.
+    ``features``: Section 4.4's feature seeding. ``"extrema"``: the peaks and pits
+    (``tinfit.features``) are vertices; ``"ridges"``: also every ridge and valley segment, with
+    the Section 4.4 projections, is a chain of TIN edges (constrained: no later insertion swaps
+    it away). ``feature_options``: keywords of ``tinfit.features``. The constrained edges are in
+    ``tin.extras["constrained"]`` (vertex index pairs). With ``fixed_border``, features on the
+    outer rows and columns are left out (the border is decided by the seam rule alone).
     """
     raster_transform = None
     if isinstance(heights, Raster):
@@ -212,18 +220,22 @@ def fit(
     n_valid = int(valid.sum())
     if n_valid == 0:
         raise TinfitError("heights: every sample is nodata")
+    feature_seeds, segments = _feature_seeding(z, nodata, features, feature_options, fixed_border)
     mask = None
     if n_valid < valid.size:
         z = fill_nodata(z, valid)
         if fixed_border:
             fill_border_nodata(z, valid)
         mask = np.ascontiguousarray(valid, dtype=np.uint8)
-    seeds = border_seeds(z, valid, tol) if fixed_border else None
+    seeds = border_seeds(z, valid, tol) if fixed_border else np.zeros((0, 2), dtype=np.uint32)
+    if len(feature_seeds):
+        segments = segments + len(seeds)  # feature seeds follow the border's
+        seeds = np.ascontiguousarray(np.vstack([seeds, feature_seeds]), dtype=np.uint32)
 
     t0 = time.perf_counter()
     if threads is not None and (not isinstance(threads, (int, np.integer)) or threads < 1):
         raise TinfitError(f"threads: expected a positive integer, got {threads!r}")
-    out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds, threads)
+    out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds, threads, segments=segments, lock_border=fixed_border)
     seconds = time.perf_counter() - t0
 
     grid = out.pop("points")  # (N, 2) uint32 (column, row)
@@ -250,7 +262,38 @@ def fit(
         tol=tol,
         valid_samples=r["valid_samples"],
     )
-    return Tin(vertices=vertices, triangles=triangles, report=report, grid=grid, transform=tf, z_scale=z_scale, shape=z.shape)
+    extras = {"constrained": out["constrained"]} if len(segments) else {}
+    return Tin(vertices=vertices, triangles=triangles, report=report, grid=grid, transform=tf, z_scale=z_scale, shape=z.shape, extras=extras)
+
+
+FEATURE_MODES = ("none", "extrema", "ridges")
+
+
+def _feature_seeding(z, nodata, mode, options, fixed_border):
+    """The seeds (N, 2) uint32 and segments (S, 2) uint32 (indices into the seeds) of
+    ``features=mode``: nothing, the extrema, or Section 4.4's seeding of extrema and ridges."""
+    none = np.zeros((0, 2), dtype=np.uint32)
+    if mode not in FEATURE_MODES:
+        raise TinfitError(f"features: expected one of {', '.join(FEATURE_MODES)}, got {mode!r}")
+    if mode == "none":
+        return none, none
+    from tinfit.features import extract, section44
+
+    found = extract(z, nodata=nodata, lines=mode == "ridges", **(options or {}))
+    if mode == "extrema":
+        seeds = np.vstack([found.peaks, found.pits]).reshape(-1, 2)
+        segments = np.zeros((0, 2), dtype=np.int64)
+    else:
+        seeds, segments = section44(found)
+    seeds = np.asarray(seeds, dtype=np.int64).reshape(-1, 2)
+    segments = np.asarray(segments, dtype=np.int64).reshape(-1, 2)
+    if fixed_border and len(seeds):
+        h, w = z.shape
+        inner = (seeds[:, 0] > 0) & (seeds[:, 1] > 0) & (seeds[:, 0] < w - 1) & (seeds[:, 1] < h - 1)
+        new_index = np.cumsum(inner) - 1
+        segments = segments[inner[segments].all(axis=1)]
+        seeds, segments = seeds[inner], new_index[segments]
+    return np.ascontiguousarray(seeds, dtype=np.uint32), np.ascontiguousarray(segments, dtype=np.uint32).reshape(-1, 2)
 
 
 def _borders(z: np.ndarray, valid: np.ndarray):
@@ -288,10 +331,13 @@ def fill_border_nodata(z: np.ndarray, valid: np.ndarray) -> None:
         zb[~vb] = zb[nearest[~vb]]  # zb is a view into z
 
 
-def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None, threads=None):
+def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None, threads=None, segments=None, lock_border=False):
     kw = dict(tol=tol, valid=mask, max_vertices=max_vertices, max_triangles=max_triangles, strict=strict, threads=threads)
-    if seeds is not None:
-        kw.update(seeds=seeds, lock_border=True)
+    if seeds is not None and len(seeds):
+        kw.update(seeds=seeds)
+    if segments is not None and len(segments):
+        kw.update(segments=segments)
+    kw.update(lock_border=lock_border)
     if not progress:
         return _core.refine_grid(z, **kw)
     import sys
