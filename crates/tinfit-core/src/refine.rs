@@ -313,11 +313,19 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
             raster.height, raster.width
         )));
     }
-    let valid_samples = (0..raster.z.len()).filter(|&i| raster.is_valid(i)).count();
+    let valid_samples = raster.valid.map_or(raster.z.len(), |v| v.iter().filter(|&&m| m != 0).count());
     if valid_samples == 0 {
         return Err(Error::Raster("every sample is nodata".into()));
     }
-    let zmax = raster.z.iter().map(|v| v.to_f64().abs()).fold(0.0, f64::max);
+    // (Heights are finite: Raster::new checked. A plain compare, unlike f64::max, vectorises.)
+    let zmax = raster.z.iter().fold(0.0f64, |m, v| {
+        let a = v.to_f64().abs();
+        if a > m {
+            a
+        } else {
+            m
+        }
+    });
 
     let mut kernel = IntKernel::with_capacity(1024);
     for [x, y] in [[0, 0], [w - 1, 0], [w - 1, h - 1], [0, h - 1]] {
