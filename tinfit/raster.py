@@ -58,6 +58,12 @@ class Transform:
             raise TinfitError(f"transform: expected finite (x0, y0, dx, dy) with dx, dy > 0, got {value!r}")
         return Transform(*v)
 
+    def to_world(self, col, row) -> tuple[np.ndarray, np.ndarray]:
+        """World (X, Y) of grid points (column, row), as float64: X = x0 + c·dx, Y = y0 − r·dy."""
+        c = np.asarray(col, dtype=np.float64)
+        r = np.asarray(row, dtype=np.float64)
+        return c * self.dx + self.x0, r * -self.dy + self.y0
+
     def window(self, row0: int, col0: int) -> "Transform":
         """The transform of a window starting at (row0, col0)."""
         return Transform(self.x0 + col0 * self.dx, self.y0 - row0 * self.dy, self.dx, self.dy)

@@ -1,0 +1,244 @@
+"""Terrain features for Section 4.4: peaks, pits, ridge and valley lines of a heightfield.
+
+``extract(heights, ...)`` (also ``tinfit.features``) returns a ``Features``; ``section44(features)``
+turns them into the seeds and segments of a feature-fitted TIN; ``write_geojson`` saves them.
+
+The method, step by step (modules in brackets):
+
+1. Filter [surface]: Gaussian (normalised convolution: nodata carries no weight) or Wiener
+   (``scipy.signal.wiener``, as in the paper), the raster's edge padded by odd reflection so that
+   planes stay planes. The white noise σ of the input is estimated (Immerkær's robust estimate).
+2. Steepest-ascent forest of the filtered surface [flow]: each sample points to its steepest
+   higher neighbour — D8 flow on the inverted surface; on the negated surface it is the drainage
+   tree. Its roots are the local maxima; it gives each sample's basin and contributing area.
+3. Peaks [extrema]: roots of prominence at least ``prominence`` (exact topographic prominence from
+   the basins' saddles), not on the data's edge, at least ``separation`` apart, each put back on the
+   highest original sample of its basin nearby — so a known apex is returned exactly.
+4. Ridges [lines]: forest edges where climbing paths have merged (accumulation at least
+   ``min_accumulation``) on ground that stands at least ``ridge_strength`` above its Gaussian
+   mean at 3·sigma (ridge-ness). That set is one sample wide already (it is part of a tree), so
+   it needs no thinning; it is cut into chains at junctions and summits, spurs shorter than
+   ``min_length`` are pruned, and each chain is simplified by Douglas–Peucker (vertices stay
+   samples) within ``segment_tol``. Pits and valleys: the same on the negated surface.
+
+Why this ridge detector. Tried on data_synth's pyramid, cone, ridged and fBm terrains and on
+matplotlib's jacksboro and topobathy DEMs: (a) curvature (the Hessian's most negative eigenvalue,
+non-maximum suppression across it) marks crests as broken, often two-sample-wide fragments that
+need thinning and gap-bridging, and marks the cone's axes and diagonals; (b) Peucker–Douglas
+(never the lowest of a 2×2 window) is all ties on the pyramid's axis-aligned faces and a dense
+mesh on noise; (c) D8 accumulation on the inverted surface gives connected networks that end at
+the summits and are one sample wide by construction, but alone also marks parallel flow on planes
+and D8's convergence lines on divergent slopes (the cone shows eight such spokes). (c) gated by
+ridge-ness — zero on planes — keeps its connectivity and drops those; on the cone only short
+spokes near the apex remain, which ``min_length`` removes.
+
+Noise. Defaults are derived from the data: ``prominence`` is the larger of 1 % of the valid
+height range and 12 σ of the filtered noise (σ_noise times the filter's measured gain on white
+noise; the filtered noise of a 10⁶-sample raster spans about ±5 σ, so no noise peak reaches
+12 σ); ``ridge_strength`` the larger of 4 σ of the noise's ridge-ness and a quarter of the
+ridge-ness a V-shaped crest between two typical slopes (the median gradient) would have — a
+unit-free, scale-free criterion, so a pyramid has its crests at any size.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tinfit.errors import TinfitError
+from tinfit.features import extrema as _extrema
+from tinfit.features import flow as _flow
+from tinfit.features import lines as _lines
+from tinfit.features import surface as _surface
+from tinfit.features.geojson import dumps as _dumps
+from tinfit.features.geojson import to_geojson as _to_geojson
+from tinfit.features.geojson import write_geojson
+from tinfit.features.section44 import Seeding, section44
+from tinfit.raster import Raster, Transform, valid_mask
+
+__all__ = ["Features", "Seeding", "extract", "section44", "write_geojson"]
+
+SIGMA = 1.5  # samples
+SEPARATION = 5.0  # samples
+SEGMENT_TOL = 1.0  # samples
+MIN_LENGTH = 10.0  # samples
+PROMINENCE_RANGE = 0.01  # of the valid height range
+PROMINENCE_NOISE = 12.0  # σ of the filtered noise
+RIDGE_NOISE = 4.0  # σ of the noise's ridge-ness
+RIDGE_SLOPE = 0.25  # of a V crest between two median slopes
+MIN_ACCUMULATION = 2.0  # × min_length
+
+
+@dataclass(frozen=True, eq=False)
+class Features:
+    """Peaks, pits, ridges and valleys of a raster, in grid samples (column, row).
+
+    ``peaks``/``pits``: (P, 2) int64 samples of the original raster. ``ridges``/``valleys``: lists
+    of (K, 2) int64 polylines (K ≥ 2; consecutive vertices joined by straight segments).
+    ``transform``: the raster's georeference (None: the default, Y = H − 1 − row). ``shape``: (H, W).
+    ``*_heights``: the original heights at those samples; ``*_prominence``: each extremum's
+    prominence (pits: depth) on the filtered surface; ``options``: the resolved extraction options.
+    """
+
+    peaks: np.ndarray
+    pits: np.ndarray
+    ridges: list
+    valleys: list
+    transform: Transform | None
+    shape: tuple
+    peak_heights: np.ndarray | None = None
+    pit_heights: np.ndarray | None = None
+    ridge_heights: list | None = None
+    valley_heights: list | None = None
+    peak_prominence: np.ndarray | None = None
+    pit_prominence: np.ndarray | None = None
+    options: dict = field(default_factory=dict)
+
+    def to_geojson(self, *, z_scale: float = 1.0) -> dict:
+        """A GeoJSON FeatureCollection in world coordinates (see ``tinfit.features.geojson``)."""
+        return _to_geojson(self, z_scale=z_scale)
+
+    def geojson_bytes(self, *, z_scale: float = 1.0) -> bytes:
+        """The GeoJSON text, compact and byte-for-byte deterministic."""
+        return _dumps(self, z_scale=z_scale)
+
+    def counts(self) -> dict:
+        return {"peaks": len(self.peaks), "pits": len(self.pits), "ridges": len(self.ridges), "valleys": len(self.valleys)}
+
+
+def _nonnegative(name: str, v) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise TinfitError(f"{name}: expected a number, got {v!r}") from None
+    if not (math.isfinite(f) and f >= 0):
+        raise TinfitError(f"{name}: expected a finite number ≥ 0, got {v!r}")
+    return f
+
+
+def extract(
+    heights,
+    *,
+    nodata=None,
+    transform=None,
+    filter: str = "gaussian",
+    sigma: float = SIGMA,
+    prominence: float | None = None,
+    separation: float = SEPARATION,
+    segment_tol: float = SEGMENT_TOL,
+    min_length: float = MIN_LENGTH,
+    ridge_strength: float | None = None,
+    min_accumulation: float | None = None,
+    lines: bool = True,
+) -> Features:
+    """Peaks, pits, ridges and valleys of a heightfield (see the module docstring for the method).
+
+    ``heights``: a 2-D array (row 0 at the top) or a ``tinfit.Raster``, as ``tinfit.fit`` takes it;
+    NaN and ``nodata`` samples are nodata and never hold a feature. ``filter``: "gaussian",
+    "wiener" or "none"; ``sigma``: the feature scale in samples (the Gaussian's σ; the Wiener
+    window √(12σ²+1); ridge-ness at 3σ). ``prominence``: minimum prominence of a peak (depth of a
+    pit), in height units (default: from the data). ``separation``: minimum distance between two
+    peaks (two pits), in samples. ``segment_tol``: Douglas–Peucker tolerance of the polylines, in
+    samples. ``min_length``: shortest ridge or valley kept, in samples. ``ridge_strength``:
+    minimum ridge-ness, in height units (default: from the data). ``min_accumulation``: samples
+    that must climb through a ridge sample (default 2 × min_length). ``lines=False``: extrema only.
+    """
+    from tinfit.fit import _as_heights, positive
+
+    raster_transform = None
+    if isinstance(heights, Raster):
+        raster_transform = heights.transform
+        if nodata is None:
+            nodata = heights.nodata
+        heights = heights.z
+    z = _as_heights(heights)
+    tf = Transform.parse(transform) if transform is not None else raster_transform
+    if filter not in _surface.FILTERS:
+        raise TinfitError(f"filter: expected one of {', '.join(_surface.FILTERS)}, got {filter!r}")
+    sigma = positive("sigma", sigma)
+    separation = _nonnegative("separation", separation)
+    segment_tol = _nonnegative("segment_tol", segment_tol)
+    min_length = _nonnegative("min_length", min_length)
+    if prominence is not None:
+        prominence = _nonnegative("prominence", prominence)
+    if ridge_strength is not None:
+        ridge_strength = _nonnegative("ridge_strength", ridge_strength)
+    if min_accumulation is not None:
+        min_accumulation = _nonnegative("min_accumulation", min_accumulation)
+
+    valid = valid_mask(z, nodata)
+    if not valid.any():
+        raise TinfitError("heights: every sample is nodata")
+    z64 = np.where(valid, z.astype(np.float64), np.nan)
+    noise = _surface.noise_sigma(np.where(valid, z64, 0.0), valid)
+    f = _surface.smooth(z64, valid, filter, sigma, noise)
+    gain_f, gain_t = _surface.noise_gain(filter, sigma)
+    zv = z64[valid]
+    span = float(zv.max() - zv.min())
+    if prominence is None:
+        prominence = max(PROMINENCE_RANGE * span, PROMINENCE_NOISE * gain_f * noise)
+    options = {"filter": filter, "sigma": sigma, "noise": noise, "prominence": prominence, "separation": separation}
+    snap = max(1, math.ceil(sigma))
+
+    trees = []
+    for sign in (1.0, -1.0):  # peaks and ridges, then pits and valleys
+        parent = _flow.ascent_tree(sign * f, valid)
+        root = _flow.roots(parent)
+        summits = _flow.summits(sign * f, valid, parent, root)
+        points, pz, pp = _extrema.select(sign * z64, valid, root, summits, prominence=prominence, separation=separation, snap=snap)
+        trees.append((parent, summits, points, sign * pz, pp))
+    (up, up_summits, peaks, peak_z, peak_p), (down, down_summits, pits, pit_z, pit_p) = trees
+
+    ridges, valleys = [], []
+    if lines:
+        t = _surface.ridge_ness(f, valid, sigma)
+        if ridge_strength is None:
+            gy, gx = np.gradient(np.where(valid, f, 0.0))
+            inner = _extrema.interior(valid)
+            slope = float(np.mean(np.hypot(gx, gy)[inner])) if inner.any() else 0.0
+            # A V crest between slopes ±s has ridge-ness ≈ s·scale·√(2/π) at scale 3σ.
+            v_crest = slope * _surface.RIDGE_SCALE * sigma * math.sqrt(2.0 / math.pi)
+            ridge_strength = max(RIDGE_NOISE * gain_t * noise, RIDGE_SLOPE * v_crest)
+        if min_accumulation is None:
+            min_accumulation = MIN_ACCUMULATION * min_length
+        # Ridge-ness must beat float rounding too: a flat raster's is ±1 ulp, not a crest.
+        floor = 1e-9 * max(float(np.abs(zv).max()), span)
+        eligible = _eligible(valid, sigma, segment_tol)
+        options.update(ridge_strength=ridge_strength, min_accumulation=min_accumulation, min_length=min_length, segment_tol=segment_tol)
+        for parent, summits, sign, out in ((up, up_summits, 1.0, ridges), (down, down_summits, -1.0, valleys)):
+            parent = _flow.breach(parent, summits, prominence)
+            acc = _flow.accumulation(parent, valid)
+            child = _lines.network(parent, eligible, sign * t, acc, threshold=max(ridge_strength, floor), min_accumulation=min_accumulation)
+            out.extend(_lines.polylines(parent, child, sign * f, min_length=min_length, segment_tol=segment_tol))
+
+    def heights_of(cr):
+        return z64[cr[:, 1], cr[:, 0]]
+
+    return Features(
+        peaks=peaks,
+        pits=pits,
+        ridges=ridges,
+        valleys=valleys,
+        transform=tf,
+        shape=tuple(int(v) for v in z.shape),
+        peak_heights=peak_z,
+        pit_heights=pit_z,
+        ridge_heights=[heights_of(p) for p in ridges],
+        valley_heights=[heights_of(p) for p in valleys],
+        peak_prominence=peak_p,
+        pit_prominence=pit_p,
+        options=options,
+    )
+
+
+def _eligible(valid: np.ndarray, sigma: float, segment_tol: float) -> np.ndarray:
+    """Valid samples far enough from nodata for ridge-ness to be trusted (the filters see few
+    valid samples on one side near a hole) and for a simplified segment to stay over valid data."""
+    if valid.all():
+        return valid
+    from scipy import ndimage
+
+    margin = max(2.0 * _surface.RIDGE_SCALE * sigma, segment_tol + 1.5)
+    return ndimage.distance_transform_edt(valid) > margin
