@@ -3,6 +3,8 @@
 from tinfit._core import __version__, build_profile
 from tinfit.delaunay import Triangulation, Voronoi, delaunay, voronoi
 from tinfit.errors import InternalError, TinfitError
+from tinfit.features import Features, section44
+from tinfit.features import extract as features
 from tinfit.fit import Report, Tin, fit
 from tinfit.raster import Raster, Transform, read
 
@@ -16,6 +18,9 @@ __all__ = [
     "TinfitError",
     "InternalError",
     "fit",
+    "features",
+    "Features",
+    "section44",
     "Tin",
     "Report",
     "read",

@@ -139,7 +139,7 @@ def build_fit_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="tinfit",
         description="Fit a TIN to a heightfield with a guaranteed vertical error. "
-        "Other commands: tinfit tiles, tinfit batch, tinfit delaunay (each with --help).",
+        "Other commands: tinfit tiles, tinfit batch, tinfit delaunay, tinfit features (each with --help).",
     )
     p.add_argument("--version", action="version", version=_version())
     p.add_argument("input", help="heightfield: .exr .tif .png .hgt .asc .npy")
@@ -159,6 +159,69 @@ def build_fit_parser() -> argparse.ArgumentParser:
     p.add_argument("--debug", action="store_true", help="show Python tracebacks")
     p.set_defaults(run=_cmd_fit)
     return p
+
+
+def _cmd_features(args) -> int:
+    import tinfit
+    from tinfit.errors import TinfitError
+    from tinfit.features import write_geojson
+    from tinfit.raster import Transform
+
+    if os.path.splitext(args.output)[1].lower() not in (".geojson", ".json"):
+        raise TinfitError(f"{args.output}: features are written as GeoJSON: use a .geojson (or .json) output")
+    folder = os.path.dirname(os.path.abspath(args.output))
+    if not os.path.isdir(folder):
+        raise TinfitError(f"{args.output}: output directory {folder} does not exist")
+    raster = tinfit.read(args.input, channel=args.channel, nodata=args.nodata)
+    tf = raster.transform or Transform.default(raster.shape[0])
+    if args.pixel_size is not None:
+        if len(args.pixel_size) not in (1, 2) or not all(v > 0 for v in args.pixel_size):
+            raise TinfitError(f"--pixel-size: expected DX or DX DY, both positive, got {args.pixel_size}")
+        tf = Transform(tf.x0, tf.y0, args.pixel_size[0], args.pixel_size[-1])
+    if args.origin is not None:
+        tf = Transform(args.origin[0], args.origin[1], tf.dx, tf.dy)
+    z_scale = 1.0 if args.z_scale is None else args.z_scale
+    from tinfit.fit import _finite
+
+    z_scale = _finite("z_scale", z_scale)
+    options = {k: getattr(args, k) for k in FEATURE_KEYS if getattr(args, k) is not None}
+    t0 = time.perf_counter()
+    features = tinfit.features(raster, transform=tf, **options)
+    write_geojson(features, args.output, z_scale=z_scale)
+    if not args.quiet:
+        c = features.counts()
+        segments = sum(len(p) - 1 for p in features.ridges + features.valleys)
+        print(
+            f"{args.output}: {c['peaks']} peaks, {c['pits']} pits, {c['ridges']} ridges, {c['valleys']} valleys, "
+            f"{segments} segments; {time.perf_counter() - t0:.2f} s",
+            file=sys.stderr,
+        )
+    return 0
+
+
+FEATURE_KEYS = ("filter", "sigma", "prominence", "separation", "segment_tol", "min_length", "ridge_strength", "min_accumulation")
+
+
+def _add_features_parser(sub) -> None:
+    f = sub.add_parser("features", help="peaks, pits, ridge and valley lines of a heightfield, as GeoJSON")
+    f.add_argument("input", help="heightfield: .exr .tif .png .hgt .asc .npy")
+    f.add_argument("-o", "--output", required=True, help="GeoJSON file (.geojson)")
+    f.add_argument("--nodata", type=float, help="nodata sentinel (NaN is always nodata)")
+    f.add_argument("--channel", help="image channel holding the heights (default Z, Y, R or the first)")
+    f.add_argument("--pixel-size", dest="pixel_size", type=float, nargs="+", metavar="D")
+    f.add_argument("--origin", type=float, nargs=2, metavar=("X", "Y"), help="world position of the top-left sample")
+    f.add_argument("--z-scale", dest="z_scale", type=float, help="factor on the heights written as Z")
+    f.add_argument("--filter", choices=["gaussian", "wiener", "none"], help="smoothing before extraction (default gaussian)")
+    f.add_argument("--sigma", type=float, help="feature scale in samples (default 1.5)")
+    f.add_argument("--prominence", type=float, help="minimum prominence of a peak / depth of a pit (default: from the data)")
+    f.add_argument("--separation", type=float, help="minimum distance between two peaks or two pits, in samples (default 5)")
+    f.add_argument("--segment-tol", dest="segment_tol", type=float, help="polyline simplification tolerance, in samples (default 1)")
+    f.add_argument("--min-length", dest="min_length", type=float, help="shortest ridge or valley, in samples (default 10)")
+    f.add_argument("--ridge-strength", dest="ridge_strength", type=float, help="minimum ridge-ness, in height units (default: from the data)")
+    f.add_argument("--min-accumulation", dest="min_accumulation", type=float, help="samples that must climb through a ridge sample")
+    f.add_argument("--quiet", action="store_true")
+    f.add_argument("--debug", action="store_true", help="show Python tracebacks")
+    f.set_defaults(run=_cmd_features)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -185,10 +248,11 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("inputs", nargs="+", help="heightfield files, or one job.toml")
     _add_batch_options(b)
     b.set_defaults(run=_cmd_batch)
+    _add_features_parser(sub)
     return p
 
 
-SUBCOMMANDS = ("delaunay", "tiles", "batch")
+SUBCOMMANDS = ("delaunay", "tiles", "batch", "features")
 
 
 def _tile_progress(quiet: bool):

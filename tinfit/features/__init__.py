@@ -173,18 +173,23 @@ def extract(
         raise TinfitError("heights: every sample is nodata")
     z64 = np.where(valid, z.astype(np.float64), np.nan)
     noise = _surface.noise_sigma(np.where(valid, z64, 0.0), valid)
-    f = _surface.smooth(z64, valid, filter, sigma, noise)
-    gain_f, gain_t = _surface.noise_gain(filter, sigma)
     zv = z64[valid]
     span = float(zv.max() - zv.min())
+    f = _surface.smooth(z64, valid, filter, sigma, noise)
+    # Filters leave rounding noise on flat ground; below 1e-9 of the relief heights are equal,
+    # so a flat stays a plateau (one root, prominence 0) instead of a field of tiny extrema.
+    quantum = 1e-9 * span
+    if quantum > 0:
+        f = np.round(f / quantum) * quantum
+    gain_f, gain_t = _surface.noise_gain(filter, sigma)
     if prominence is None:
         prominence = max(PROMINENCE_RANGE * span, PROMINENCE_NOISE * gain_f * noise)
     options = {"filter": filter, "sigma": sigma, "noise": noise, "prominence": prominence, "separation": separation}
     snap = max(1, math.ceil(sigma))
 
     trees = []
-    for sign in (1.0, -1.0):  # peaks and ridges, then pits and valleys
-        parent = _flow.ascent_tree(sign * f, valid)
+    forests = _flow.trees(f, valid)
+    for sign, parent in zip((1.0, -1.0), forests):  # peaks and ridges, then pits and valleys
         root = _flow.roots(parent)
         summits = _flow.summits(sign * f, valid, parent, root)
         points, pz, pp = _extrema.select(sign * z64, valid, root, summits, prominence=prominence, separation=separation, snap=snap)

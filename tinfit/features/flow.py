@@ -24,23 +24,35 @@ import numpy as np
 OFFSETS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 
 
-def ascent_tree(f: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Flat index of each sample's steepest higher valid neighbour (itself for roots and nodata)."""
+def trees(f: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The steepest-ascent forest of ``f`` and that of ``−f`` (steepest descent): flat index of
+    each sample's steepest higher (lower) valid neighbour, itself for roots and nodata."""
     h, w = f.shape
     idx = np.arange(h * w, dtype=np.int64).reshape(h, w)
     fp = np.pad(np.where(valid, f, np.nan), 1, constant_values=np.nan)
-    slopes = np.empty((len(OFFSETS), h, w))
+    up = np.empty((len(OFFSETS), h, w))
+    down = np.empty((len(OFFSETS), h, w))
     for k, (dr, dc) in enumerate(OFFSETS):
         nb = fp[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w]
-        # Offsets before the centre in flat order win ties of height (they are "higher").
-        higher = (nb >= f) if (dr, dc) < (0, 0) else (nb > f)  # NaN compares False: nodata never
-        np.multiply(nb - f, 1.0 / np.hypot(dr, dc), out=slopes[k])
-        slopes[k][~higher] = -1.0
-    k = np.argmax(slopes, axis=0)  # the first of equal slopes
+        np.multiply(nb - f, 1.0 / np.hypot(dr, dc), out=up[k])
+        np.negative(up[k], out=down[k])
+        # Ties of height: a neighbour earlier in flat order counts as higher (on f and on −f).
+        # NaN compares False, so nodata is never a parent.
+        before = (dr, dc) < (0, 0)
+        up[k][~((nb >= f) if before else (nb > f))] = -1.0
+        down[k][~((nb <= f) if before else (nb < f))] = -1.0
     steps = np.array([dr * w + dc for dr, dc in OFFSETS], dtype=np.int64)
-    up = np.take_along_axis(slopes, k[None], axis=0)[0] >= 0
-    parent = np.where(up & valid, idx + steps[k], idx).ravel()
-    return parent
+    out = []
+    for slopes in (up, down):
+        k = np.argmax(slopes, axis=0)  # the first of equal slopes
+        has = np.take_along_axis(slopes, k[None], axis=0)[0] >= 0
+        out.append(np.where(has & valid, idx + steps[k], idx).ravel())
+    return out[0], out[1]
+
+
+def ascent_tree(f: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """The steepest-ascent forest alone (see ``trees``)."""
+    return trees(f, valid)[0]
 
 
 def roots(parent: np.ndarray) -> np.ndarray:
@@ -88,13 +100,16 @@ def _basin_saddles(f: np.ndarray, valid: np.ndarray, root: np.ndarray):
     h, w = f.shape
     fl = f.ravel()
     vl = valid.ravel()
-    idx = np.arange(h * w, dtype=np.int64).reshape(h, w)
+    rg = root.reshape(h, w)
+    ok2 = valid
     ra, rb, sa, sb = [], [], [], []
     for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        a = idx[: h - dr, max(0, -dc) : w - max(0, dc)].ravel()
+        c0, c1 = max(0, -dc), w - max(0, dc)
+        ra_, rb_ = rg[: h - dr, c0:c1], rg[dr:, c0 + dc : c1 + dc]
+        cross = (ra_ != rb_) & ok2[: h - dr, c0:c1] & ok2[dr:, c0 + dc : c1 + dc]
+        r, c = np.nonzero(cross)
+        a = r * w + (c + c0)
         b = a + (dr * w + dc)
-        ok = vl[a] & vl[b] & (root[a] != root[b])
-        a, b = a[ok], b[ok]
         swap = root[a] > root[b]
         a, b = np.where(swap, b, a), np.where(swap, a, b)
         ra.append(root[a])
@@ -162,6 +177,7 @@ def summits(f: np.ndarray, valid: np.ndarray, parent: np.ndarray, root: np.ndarr
     # Kruskal from the highest saddle down: where two regions meet, the lower top ends.
     height = fl[peaks]
     top = list(range(peaks.size))  # union-find; the representative of a set is its highest root
+    merged = np.zeros(peaks.size, bool)
 
     def find(i):
         while top[i] != i:
@@ -180,12 +196,16 @@ def summits(f: np.ndarray, valid: np.ndarray, parent: np.ndarray, root: np.ndarr
             lo_side, hi_side = hi_side, lo_side
         prom[j] = height[j] - sad[k]
         top[j] = i
+        merged[j] = True
         merges.append((int(peaks[j]), lo_side, hi_side))
     # The top of each connected region of valid samples: its height above the region's bottom.
-    labels, n = ndimage.label(valid, structure=np.ones((3, 3), bool))
-    lowest = np.asarray(ndimage.minimum(np.where(valid, f, np.inf), labels, np.arange(1, n + 1)))
-    tops = np.array([i for i in range(peaks.size) if find(i) == i], dtype=np.int64)
-    prom[tops] = height[tops] - lowest[labels.ravel()[peaks[tops]] - 1]
+    tops = np.flatnonzero(~merged)
+    if tops.size == 1:  # one region of valid samples
+        prom[tops] = height[tops] - float(np.min(fl[vl]))
+    else:
+        labels, n = ndimage.label(valid, structure=np.ones((3, 3), bool))
+        lowest = np.asarray(ndimage.minimum(np.where(valid, f, np.inf), labels, np.arange(1, n + 1)))
+        prom[tops] = height[tops] - lowest[labels.ravel()[peaks[tops]] - 1]
     return Summits(peaks, prom, merges)
 
 
@@ -196,15 +216,16 @@ def breach(parent: np.ndarray, s: Summits, threshold: float) -> np.ndarray:
     (on the negated surface: the drainage flows through minor pits, as depression breaching does).
     Merges come highest saddle first, so a lower root's own minor roots were rerouted into it."""
     minor = set(s.roots[(s.prominence < threshold) | (s.prominence <= 0)].tolist())
-    up = parent.tolist()  # Python lists: the walks below are scalar work
-    for low_root, near, across in s.merges:
-        if low_root not in minor:
-            continue
+    todo = [m for m in s.merges if m[0] in minor]
+    # The walks are scalar work: a Python list beats numpy indexing once there are many.
+    many = len(todo) > parent.size // 1000
+    up = parent.tolist() if many else parent.copy()
+    for _, near, across in todo:
         prev, v = across, near
         while True:  # reverse the path near → … → root, then near points across
-            nxt = up[v]
+            nxt = int(up[v])
             up[v] = prev
             if nxt == v:
                 break
             prev, v = v, nxt
-    return np.asarray(up, dtype=np.int64)
+    return np.asarray(up, dtype=np.int64) if many else up
