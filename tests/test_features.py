@@ -418,9 +418,7 @@ def test_geojson_is_in_world_coordinates_and_round_trips(tmp_path):
     tf = tinfit.Transform(500000.0, 4100000.0, 30.0, 25.0)
     f = tinfit.features(z, transform=tf)
     path = tmp_path / "f.geojson"
-    from tinfit.features import write_geojson
-
-    write_geojson(f, path, z_scale=0.5)
+    f.write_geojson(path, z_scale=0.5)
     doc = json.loads(path.read_text())
     assert doc["type"] == "FeatureCollection" and doc["shape"] == [120, 150]
     kinds = [g["properties"]["kind"] for g in doc["features"]]

@@ -162,9 +162,11 @@ def build_fit_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_features(args) -> int:
+    import math
+
     import tinfit
     from tinfit.errors import TinfitError
-    from tinfit.features import write_geojson
+    from tinfit.fit import _finite
     from tinfit.raster import Transform
 
     if os.path.splitext(args.output)[1].lower() not in (".geojson", ".json"):
@@ -172,22 +174,22 @@ def _cmd_features(args) -> int:
     folder = os.path.dirname(os.path.abspath(args.output))
     if not os.path.isdir(folder):
         raise TinfitError(f"{args.output}: output directory {folder} does not exist")
+    z_scale = _finite("z_scale", 1.0 if args.z_scale is None else args.z_scale)
     raster = tinfit.read(args.input, channel=args.channel, nodata=args.nodata)
     tf = raster.transform or Transform.default(raster.shape[0])
+    x0, y0, dx, dy = tf.x0, tf.y0, tf.dx, tf.dy
     if args.pixel_size is not None:
-        if len(args.pixel_size) not in (1, 2) or not all(v > 0 for v in args.pixel_size):
-            raise TinfitError(f"--pixel-size: expected DX or DX DY, both positive, got {args.pixel_size}")
-        tf = Transform(tf.x0, tf.y0, args.pixel_size[0], args.pixel_size[-1])
+        if len(args.pixel_size) not in (1, 2) or not all(math.isfinite(v) and v > 0 for v in args.pixel_size):
+            raise TinfitError(f"--pixel-size: expected DX or DX DY, finite and positive, got {args.pixel_size}")
+        dx, dy = args.pixel_size[0], args.pixel_size[-1]
     if args.origin is not None:
-        tf = Transform(args.origin[0], args.origin[1], tf.dx, tf.dy)
-    z_scale = 1.0 if args.z_scale is None else args.z_scale
-    from tinfit.fit import _finite
-
-    z_scale = _finite("z_scale", z_scale)
+        if not all(math.isfinite(v) for v in args.origin):
+            raise TinfitError(f"--origin: expected finite X Y, got {args.origin}")
+        x0, y0 = args.origin
     options = {k: getattr(args, k) for k in FEATURE_KEYS if getattr(args, k) is not None}
     t0 = time.perf_counter()
-    features = tinfit.features(raster, transform=tf, **options)
-    write_geojson(features, args.output, z_scale=z_scale)
+    features = tinfit.features(raster, transform=Transform(x0, y0, dx, dy), **options)
+    features.write_geojson(args.output, z_scale=z_scale)
     if not args.quiet:
         c = features.counts()
         segments = sum(len(p) - 1 for p in features.ridges + features.valleys)

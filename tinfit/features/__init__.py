@@ -6,38 +6,44 @@ turns them into the seeds and segments of a feature-fitted TIN; ``write_geojson`
 The method, step by step (modules in brackets):
 
 1. Filter [surface]: Gaussian (normalised convolution: nodata carries no weight) or Wiener
-   (``scipy.signal.wiener``, as in the paper), the raster's edge padded by odd reflection so that
-   planes stay planes. The white noise σ of the input is estimated (Immerkær's robust estimate).
+   (``scipy.signal.wiener``, as in the paper, after filling nodata with the nearest valid height),
+   the raster's edge padded by odd reflection so that planes stay planes. The white noise σ of
+   the input is estimated (Immerkær's robust estimate).
 2. Steepest-ascent forest of the filtered surface [flow]: each sample points to its steepest
    higher neighbour — D8 flow on the inverted surface; on the negated surface it is the drainage
-   tree. Its roots are the local maxima; it gives each sample's basin and contributing area.
-3. Peaks [extrema]: roots of prominence at least ``prominence`` (exact topographic prominence from
-   the basins' saddles), not on the data's edge, at least ``separation`` apart, each put back on the
-   highest original sample of its basin nearby — so a known apex is returned exactly.
-4. Ridges [lines]: forest edges where climbing paths have merged (accumulation at least
-   ``min_accumulation``) on ground that stands at least ``ridge_strength`` above its Gaussian
-   mean at 3·sigma (ridge-ness). That set is one sample wide already (it is part of a tree), so
-   it needs no thinning; it is cut into chains at junctions and summits, spurs shorter than
-   ``min_length`` are pruned, and each chain is simplified by Douglas–Peucker (vertices stay
-   samples) within ``segment_tol``. Pits and valleys: the same on the negated surface.
+   tree. Its roots are the local maxima; it gives each sample's basin and, with the saddles
+   between basins, each root's exact topographic prominence.
+3. Peaks [extrema]: roots of prominence at least ``prominence``, not on the data's edge, at least
+   ``separation`` apart, each put back on the highest original sample of its basin nearby — so a
+   known apex is returned exactly.
+4. Ridges [lines, skeleton]: roots below ``prominence`` are breached (rerouted over their key
+   saddle), so crests run on over minor bumps to their summit. Forest edges where climbing paths
+   have merged (accumulation at least ``min_accumulation``) on ground at least ``ridge_strength``
+   above its Gaussian mean at 3·sigma (ridge-ness) are ridge edges. Beside rounded or diagonal
+   crests several climbing paths run side by side, so their samples are thinned to one-sample
+   curves, cut into chains at junctions and summits, pruned of spurs and pieces shorter than
+   ``min_length``, and simplified by Douglas–Peucker (vertices stay samples) within
+   ``segment_tol``. Pits and valleys: the same on the negated surface.
 
 Why this ridge detector. Tried on data_synth's pyramid, cone, ridged and fBm terrains and on
 matplotlib's jacksboro and topobathy DEMs: (a) curvature (the Hessian's most negative eigenvalue,
-non-maximum suppression across it) marks crests as broken, often two-sample-wide fragments that
-need thinning and gap-bridging, and marks the cone's axes and diagonals; (b) Peucker–Douglas
-(never the lowest of a 2×2 window) is all ties on the pyramid's axis-aligned faces and a dense
-mesh on noise; (c) D8 accumulation on the inverted surface gives connected networks that end at
-the summits and are one sample wide by construction, but alone also marks parallel flow on planes
-and D8's convergence lines on divergent slopes (the cone shows eight such spokes). (c) gated by
-ridge-ness — zero on planes — keeps its connectivity and drops those; on the cone only short
-spokes near the apex remain, which ``min_length`` removes.
+non-maximum suppression across it) gives crests as broken, often two-sample-wide fragments that
+need gap-bridging, and marks the cone's axes and diagonals as crests; (b) Peucker–Douglas (never
+the lowest of a 2×2 window) is all ties on the pyramid's axis-aligned faces and a dense mesh on
+noise; (c) D8 accumulation on the inverted surface gives connected networks that run up to the
+summits, but alone it also marks parallel flow on planes, the combs of parallel paths at the foot
+of cliffs (stairs), three parallel paths along the pyramid's smoothed crests and D8's convergence
+spokes on divergent slopes (eight on the cone). (c) gated by ridge-ness (zero on planes), with
+breaching and thinning, keeps the connectivity and drops all of those: the pyramid gives exactly
+its four crests from apex to corners at 129² … 1025², the cone no ridge (its foot, a concave
+break, gives valleys), stairs one line per terrace edge.
 
 Noise. Defaults are derived from the data: ``prominence`` is the larger of 1 % of the valid
 height range and 12 σ of the filtered noise (σ_noise times the filter's measured gain on white
 noise; the filtered noise of a 10⁶-sample raster spans about ±5 σ, so no noise peak reaches
 12 σ); ``ridge_strength`` the larger of 4 σ of the noise's ridge-ness and a quarter of the
-ridge-ness a V-shaped crest between two typical slopes (the median gradient) would have — a
-unit-free, scale-free criterion, so a pyramid has its crests at any size.
+ridge-ness of a V-shaped crest between two typical slopes (the mean gradient) — unit-free and
+scale-free, so a pyramid has its crests at any size. White noise gives no feature at all.
 """
 
 from __future__ import annotations
@@ -103,6 +109,10 @@ class Features:
     def geojson_bytes(self, *, z_scale: float = 1.0) -> bytes:
         """The GeoJSON text, compact and byte-for-byte deterministic."""
         return _dumps(self, z_scale=z_scale)
+
+    def write_geojson(self, path, *, z_scale: float = 1.0) -> None:
+        """Writes the GeoJSON to ``path`` atomically (no partial file, a good one never replaced)."""
+        write_geojson(self, path, z_scale=z_scale)
 
     def counts(self) -> dict:
         return {"peaks": len(self.peaks), "pits": len(self.pits), "ridges": len(self.ridges), "valleys": len(self.valleys)}

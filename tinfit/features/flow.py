@@ -30,11 +30,12 @@ def trees(f: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     h, w = f.shape
     idx = np.arange(h * w, dtype=np.int64).reshape(h, w)
     fp = np.pad(np.where(valid, f, np.nan), 1, constant_values=np.nan)
-    up = np.empty((len(OFFSETS), h, w))
-    down = np.empty((len(OFFSETS), h, w))
+    # Slopes only rank the neighbours that are higher (decided in float64): float32 will do.
+    up = np.empty((len(OFFSETS), h, w), dtype=np.float32)
+    down = np.empty((len(OFFSETS), h, w), dtype=np.float32)
     for k, (dr, dc) in enumerate(OFFSETS):
         nb = fp[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w]
-        np.multiply(nb - f, 1.0 / np.hypot(dr, dc), out=up[k])
+        np.multiply(nb - f, 1.0 / np.hypot(dr, dc), out=up[k], casting="same_kind")
         np.negative(up[k], out=down[k])
         # Ties of height: a neighbour earlier in flat order counts as higher (on f and on −f).
         # NaN compares False, so nodata is never a parent.
