@@ -190,6 +190,29 @@ def _brute_prominence(f, valid, p):
     return fl[p] - fl[lab.ravel() == lab.ravel()[p]].min()
 
 
+def test_steepest_ascent_and_descent_forests_match_a_scalar_reference():
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        h, w = (int(v) for v in rng.integers(2, 10, 2))
+        f = rng.integers(0, 4, (h, w)).astype(float)
+        valid = rng.random((h, w)) > 0.2
+        up, down = flow.trees(f, valid)
+        for sign, tree in ((1.0, up), (-1.0, down)):
+            g = sign * f
+            for i in range(h * w):
+                r, c = divmod(i, w)
+                best, parent = -1.0, i
+                for dr, dc in flow.OFFSETS:
+                    rr, cc = r + dr, c + dc
+                    j = rr * w + cc
+                    if valid[r, c] and 0 <= rr < h and 0 <= cc < w and valid[rr, cc]:
+                        if g[rr, cc] > g[r, c] or (g[rr, cc] == g[r, c] and j < i):  # higher
+                            slope = (g[rr, cc] - g[r, c]) / np.hypot(dr, dc)
+                            if slope > best:
+                                best, parent = slope, j
+                assert tree[i] == parent
+
+
 def test_prominence_accumulation_and_breaching_against_brute_force():
     rng = np.random.default_rng(7)
     for trial in range(60):
@@ -351,6 +374,14 @@ def check_section44(features, seeding):
         if a in set(pts) and b in set(pts) and all(s in out for s in zip(stops[:-1], stops[1:])):
             kept.append((a, b, [lattice.index(s) for s in stops], g))
     assert len(originals) - len(kept) == seeding.dropped
+    # ... and the output is exactly those pieces: every P lies on its segment.
+    pieces = set()
+    for a, b, ks, g in kept:
+        step = ((b[0] - a[0]) // g, (b[1] - a[1]) // g)
+        at = [(a[0] + k * step[0], a[1] + k * step[1]) for k in ks]
+        pieces |= {tuple(sorted(s, key=lambda q: (q[1], q[0]))) for s in zip(at[:-1], at[1:])}
+    assert pieces == {tuple(sorted((pts[i], pts[j]), key=lambda q: (q[1], q[0]))) for i, j in segs}
+    assert set(pts) == extrema | {q for s in pieces for q in s}  # L ∪ E ∪ P, nothing else
     e = extrema | {a for a, _, _, _ in kept} | {b for _, b, _, _ in kept}
     projections = 0
     for a, b, ks, g in kept:

@@ -226,7 +226,7 @@ def extract(
             parent = _flow.breach(parent, summits, prominence)
             acc = _flow.accumulation(parent, valid)
             child = _lines.network(parent, eligible, sign * t, acc, threshold=max(ridge_strength, floor), min_accumulation=min_accumulation)
-            out.extend(_lines.polylines(parent, child, sign * f, min_length=min_length, segment_tol=segment_tol))
+            out.extend(_lines.polylines(parent, child, sign * f, eligible, min_length=min_length, segment_tol=segment_tol))
 
     def heights_of(cr):
         return z64[cr[:, 1], cr[:, 0]]

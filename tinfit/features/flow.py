@@ -28,26 +28,30 @@ def trees(f: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The steepest-ascent forest of ``f`` and that of ``−f`` (steepest descent): flat index of
     each sample's steepest higher (lower) valid neighbour, itself for roots and nodata."""
     h, w = f.shape
-    idx = np.arange(h * w, dtype=np.int64).reshape(h, w)
     fp = np.pad(np.where(valid, f, np.nan), 1, constant_values=np.nan)
-    # Slopes only rank the neighbours that are higher (decided in float64): float32 will do.
-    up = np.empty((len(OFFSETS), h, w), dtype=np.float32)
-    down = np.empty((len(OFFSETS), h, w), dtype=np.float32)
+    best_up = np.full((h, w), -1.0)
+    best_down = np.full((h, w), -1.0)
+    k_up = np.full((h, w), -1, dtype=np.int8)
+    k_down = np.full((h, w), -1, dtype=np.int8)
     for k, (dr, dc) in enumerate(OFFSETS):
         nb = fp[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w]
-        np.multiply(nb - f, 1.0 / np.hypot(dr, dc), out=up[k], casting="same_kind")
-        np.negative(up[k], out=down[k])
-        # Ties of height: a neighbour earlier in flat order counts as higher (on f and on −f).
-        # NaN compares False, so nodata is never a parent.
+        slope = (nb - f) * (1.0 / np.hypot(dr, dc))
+        # Ties of height: a neighbour earlier in flat order counts as higher (on f and on −f);
+        # ties of slope: the first offset. NaN compares False, so nodata is never a parent.
         before = (dr, dc) < (0, 0)
-        up[k][~((nb >= f) if before else (nb > f))] = -1.0
-        down[k][~((nb <= f) if before else (nb < f))] = -1.0
-    steps = np.array([dr * w + dc for dr, dc in OFFSETS], dtype=np.int64)
+        take = ((nb >= f) if before else (nb > f)) & (slope > best_up)
+        best_up[take] = slope[take]
+        k_up[take] = k
+        np.negative(slope, out=slope)
+        take = ((nb <= f) if before else (nb < f)) & (slope > best_down)
+        best_down[take] = slope[take]
+        k_down[take] = k
+    steps = np.array([dr * w + dc for dr, dc in OFFSETS] + [0], dtype=np.int64)  # k = −1: itself
+    idx = np.arange(h * w, dtype=np.int64)
     out = []
-    for slopes in (up, down):
-        k = np.argmax(slopes, axis=0)  # the first of equal slopes
-        has = np.take_along_axis(slopes, k[None], axis=0)[0] >= 0
-        out.append(np.where(has & valid, idx + steps[k], idx).ravel())
+    for kk in (k_up, k_down):
+        kk = np.where(valid, kk, -1).ravel()
+        out.append(idx + steps[kk])
     return out[0], out[1]
 
 

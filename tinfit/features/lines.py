@@ -136,16 +136,17 @@ def douglas_peucker(xy: np.ndarray, starts: np.ndarray, tol: float) -> np.ndarra
         i, j = np.r_[i[split], m], np.r_[m, j[split]]
 
 
-def polylines(parent, child, height, *, min_length: float, segment_tol: float) -> list[np.ndarray]:
+def polylines(parent, child, height, eligible, *, min_length: float, segment_tol: float) -> list[np.ndarray]:
     """Simplified (K, 2) int64 (column, row) polylines of the ridge edges, in a fixed order.
-    ``height``: the (filtered) surface; a junction is met at its highest sample."""
+    ``height``: the (filtered) surface; a junction is met at its highest sample. ``eligible``:
+    where a line may run."""
     h, w = height.shape
     mask = np.zeros(h * w, bool)
     mask[child] = True
     mask[parent[child]] = True
     # Gaps between paths running side by side are holes to thinning (it would keep each as a
-    # loop): fill the small ones first.
-    mask = skeleton.fill_holes(mask.reshape(h, w), max_area=min_length * min_length / 4)
+    # loop): fill the small ones first, over eligible samples only.
+    mask = skeleton.fill_holes(mask.reshape(h, w), max_area=min_length * min_length / 4) & (eligible | mask.reshape(h, w))
     # A piece of fewer than min_length/√2 + 1 samples cannot hold a chain of min_length.
     skel = skeleton.drop_small(skeleton.thin(mask), int(min_length / math.sqrt(2.0)) + 1)
     # Summits (forest roots) end chains: two crests meeting at a summit are two ridges.

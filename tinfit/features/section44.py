@@ -6,7 +6,7 @@
     set. Now, let the points in L ∪ E ∪ P seed a Delaunay triangulation."
 
 Here L = peaks ∪ pits, the segments are the straight pieces of every ridge and valley polyline,
-E their end points. TIN vertices must be raster samples (their heights are exact samples, which
+E the end points of the segments kept (see below). TIN vertices must be raster samples (their heights are exact samples, which
 the error guarantee rests on), so a projection is snapped along the segment to the nearest
 lattice point lying exactly on it, a + k·(b − a)/g with g = gcd(|dx|, |dy|); an end point adds
 nothing, any other splits the segment there. Everything is decided in exact integer arithmetic
