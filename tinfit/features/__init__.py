@@ -73,7 +73,7 @@ MIN_LENGTH = 10.0  # samples
 PROMINENCE_RANGE = 0.01  # of the valid height range
 PROMINENCE_NOISE = 12.0  # σ of the filtered noise
 RIDGE_NOISE = 4.0  # σ of the noise's ridge-ness
-RIDGE_SLOPE = 0.25  # of a V crest between two median slopes
+RIDGE_SLOPE = 0.25  # of the ridge-ness of a V crest between two mean slopes
 MIN_ACCUMULATION = 2.0  # × min_length
 
 
@@ -81,7 +81,8 @@ MIN_ACCUMULATION = 2.0  # × min_length
 class Features:
     """Peaks, pits, ridges and valleys of a raster, in grid samples (column, row).
 
-    ``peaks``/``pits``: (P, 2) int64 samples of the original raster. ``ridges``/``valleys``: lists
+    ``peaks``/``pits``: (P, 2) int64 samples of the original raster, most prominent first
+    (ties: by row, then column). ``ridges``/``valleys``: lists
     of (K, 2) int64 polylines (K ≥ 2; consecutive vertices joined by straight segments).
     ``transform``: the raster's georeference (None: the default, Y = H − 1 − row). ``shape``: (H, W).
     ``*_heights``: the original heights at those samples; ``*_prominence``: each extremum's
@@ -154,33 +155,22 @@ def extract(
     samples. ``min_length``: shortest ridge or valley kept, in samples. ``ridge_strength``:
     minimum ridge-ness, in height units (default: from the data). ``min_accumulation``: samples
     that must climb through a ridge sample (default 2 × min_length). ``lines=False``: extrema only.
+    Lines keep 6·sigma samples away from nodata, where the filters see one side only.
     """
-    from tinfit.fit import _as_heights, positive
+    from tinfit.fit import positive
 
-    raster_transform = None
-    if isinstance(heights, Raster):
-        raster_transform = heights.transform
-        if nodata is None:
-            nodata = heights.nodata
-        heights = heights.z
-    z = _as_heights(heights)
-    tf = Transform.parse(transform) if transform is not None else raster_transform
+    z, valid, tf = _heights(heights, nodata, transform)
     if filter not in _surface.FILTERS:
         raise TinfitError(f"filter: expected one of {', '.join(_surface.FILTERS)}, got {filter!r}")
     sigma = positive("sigma", sigma)
     separation = _nonnegative("separation", separation)
     segment_tol = _nonnegative("segment_tol", segment_tol)
     min_length = _nonnegative("min_length", min_length)
-    if prominence is not None:
-        prominence = _nonnegative("prominence", prominence)
-    if ridge_strength is not None:
-        ridge_strength = _nonnegative("ridge_strength", ridge_strength)
-    if min_accumulation is not None:
-        min_accumulation = _nonnegative("min_accumulation", min_accumulation)
+    prominence, ridge_strength, min_accumulation = (
+        None if v is None else _nonnegative(name, v)
+        for name, v in (("prominence", prominence), ("ridge_strength", ridge_strength), ("min_accumulation", min_accumulation))
+    )
 
-    valid = valid_mask(z, nodata)
-    if not valid.any():
-        raise TinfitError("heights: every sample is nodata")
     z64 = np.where(valid, z.astype(np.float64), np.nan)
     noise = _surface.noise_sigma(np.where(valid, z64, 0.0), valid)
     zv = z64[valid]
@@ -195,16 +185,15 @@ def extract(
     if prominence is None:
         prominence = max(PROMINENCE_RANGE * span, PROMINENCE_NOISE * gain_f * noise)
     options = {"filter": filter, "sigma": sigma, "noise": noise, "prominence": prominence, "separation": separation}
-    snap = max(1, math.ceil(sigma))
 
-    trees = []
-    forests = _flow.trees(f, valid)
-    for sign, parent in zip((1.0, -1.0), forests):  # peaks and ridges, then pits and valleys
+    found = {}
+    for sign, parent, kind in zip((1.0, -1.0), _flow.trees(f, valid), ("peak", "pit")):
         root = _flow.roots(parent)
         summits = _flow.summits(sign * f, valid, parent, root)
-        points, pz, pp = _extrema.select(sign * z64, valid, root, summits, prominence=prominence, separation=separation, snap=snap)
-        trees.append((parent, summits, points, sign * pz, pp))
-    (up, up_summits, peaks, peak_z, peak_p), (down, down_summits, pits, pit_z, pit_p) = trees
+        at, height, prom = _extrema.select(
+            sign * z64, valid, root, summits, prominence=prominence, separation=separation, snap=max(1, math.ceil(sigma))
+        )
+        found[kind] = (parent, summits, at, sign * height, prom)
 
     ridges, valleys = [], []
     if lines:
@@ -218,19 +207,18 @@ def extract(
             ridge_strength = max(RIDGE_NOISE * gain_t * noise, RIDGE_SLOPE * v_crest)
         if min_accumulation is None:
             min_accumulation = MIN_ACCUMULATION * min_length
-        # Ridge-ness must beat float rounding too: a flat raster's is ±1 ulp, not a crest.
-        floor = 1e-9 * max(float(np.abs(zv).max()), span)
-        eligible = _eligible(valid, sigma, segment_tol)
         options.update(ridge_strength=ridge_strength, min_accumulation=min_accumulation, min_length=min_length, segment_tol=segment_tol)
-        for parent, summits, sign, out in ((up, up_summits, 1.0, ridges), (down, down_summits, -1.0, valleys)):
+        # Ridge-ness must beat float rounding too: a flat raster's is ±1 ulp, not a crest.
+        threshold = max(ridge_strength, 1e-9 * max(float(np.abs(zv).max()), span))
+        eligible = _eligible(valid, sigma, segment_tol)
+        for (parent, summits, *_), sign, out in ((found["peak"], 1.0, ridges), (found["pit"], -1.0, valleys)):
             parent = _flow.breach(parent, summits, prominence)
             acc = _flow.accumulation(parent, valid)
-            child = _lines.network(parent, eligible, sign * t, acc, threshold=max(ridge_strength, floor), min_accumulation=min_accumulation)
+            child = _lines.network(parent, eligible, sign * t, acc, threshold=threshold, min_accumulation=min_accumulation)
             out.extend(_lines.polylines(parent, child, sign * f, eligible, min_length=min_length, segment_tol=segment_tol))
 
-    def heights_of(cr):
-        return z64[cr[:, 1], cr[:, 0]]
-
+    _, _, peaks, peak_z, peak_p = found["peak"]
+    _, _, pits, pit_z, pit_p = found["pit"]
     return Features(
         peaks=peaks,
         pits=pits,
@@ -240,12 +228,30 @@ def extract(
         shape=tuple(int(v) for v in z.shape),
         peak_heights=peak_z,
         pit_heights=pit_z,
-        ridge_heights=[heights_of(p) for p in ridges],
-        valley_heights=[heights_of(p) for p in valleys],
+        ridge_heights=[z64[p[:, 1], p[:, 0]] for p in ridges],
+        valley_heights=[z64[p[:, 1], p[:, 0]] for p in valleys],
         peak_prominence=peak_p,
         pit_prominence=pit_p,
         options=options,
     )
+
+
+def _heights(heights, nodata, transform):
+    """(heights, valid mask, Transform or None), normalised as ``tinfit.fit`` does."""
+    from tinfit.fit import _as_heights
+
+    raster_transform = None
+    if isinstance(heights, Raster):
+        raster_transform = heights.transform
+        if nodata is None:
+            nodata = heights.nodata
+        heights = heights.z
+    z = _as_heights(heights)
+    tf = Transform.parse(transform) if transform is not None else raster_transform
+    valid = valid_mask(z, nodata)
+    if not valid.any():
+        raise TinfitError("heights: every sample is nodata")
+    return z, valid, tf
 
 
 def _eligible(valid: np.ndarray, sigma: float, segment_tol: float) -> np.ndarray:

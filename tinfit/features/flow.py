@@ -3,6 +3,7 @@
 It is D8 flow on the inverted surface: paths climb, merge on crests and end at local maxima
 (the roots). On −f it is the ordinary drainage tree, whose roots are the pits. From it:
 
+- ``trees``: the steepest-ascent and steepest-descent forests, in one pass over the 8 offsets;
 - ``roots``: the local maximum every sample climbs to (its ascending basin), by pointer jumping;
 - ``accumulation``: how many samples climb through each sample (contributing area) — crests
   collect both flanks, so it grows along them;
@@ -10,8 +11,8 @@ It is D8 flow on the inverted surface: paths climb, merge on crests and end at l
   saddles where the roots merge; ``breach`` reroutes the minor roots over them.
 
 "Higher" is a strict total order, (height, −flat index), so plateaus have no ties: a plateau
-drains to one of its samples and any extra maxima on it have prominence 0. All of it is
-vectorised: the Python loops run over depths and basins, never over samples.
+drains to one of its samples and any extra maxima on it have prominence 0. The work over the
+raster is vectorised; Python loops run over depths, basin merges and breached paths only.
 """
 
 from __future__ import annotations
@@ -53,11 +54,6 @@ def trees(f: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         kk = np.where(valid, kk, -1).ravel()
         out.append(idx + steps[kk])
     return out[0], out[1]
-
-
-def ascent_tree(f: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """The steepest-ascent forest alone (see ``trees``)."""
-    return trees(f, valid)[0]
 
 
 def roots(parent: np.ndarray) -> np.ndarray:

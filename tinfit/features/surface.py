@@ -114,7 +114,7 @@ def noise_sigma(z: np.ndarray, valid: np.ndarray) -> float:
 def noise_gain(filter: str, sigma: float) -> tuple[float, float]:
     """(σ of the filtered surface, σ of its ridge-ness) per unit of white noise in the input."""
     rng = np.random.default_rng(20240604)
-    n = max(96, int(24 * RIDGE_SCALE * sigma))
+    n = min(max(96, int(24 * RIDGE_SCALE * sigma)), 512)
     z = rng.standard_normal((n, n))
     valid = np.ones(z.shape, bool)
     f = smooth(z, valid, filter, sigma, 1.0)
