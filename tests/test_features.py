@@ -130,7 +130,9 @@ def test_white_noise_gives_a_bounded_number_of_features(filter):
 
 
 def test_degenerate_rasters():
-    for z in (hf.flat(65), hf.plane(65), np.zeros((2, 2)), hf.strip(50), hf.strip(50, vertical=True)):
+    holed_flat, holed_plane = hf.flat(65), hf.plane(65)
+    holed_flat[20:30, 20:35] = holed_plane[20:30, 20:35] = np.nan  # the filter's rounding makes no extrema
+    for z in (hf.flat(65), holed_flat, hf.plane(65), holed_plane, np.zeros((2, 2)), hf.strip(50), hf.strip(50, vertical=True)):
         assert sum(tinfit.features(z).counts().values()) == 0
     assert tinfit.features(hf.spike(33)).peaks.tolist() == [[22, 11]]
     with pytest.raises(tinfit.TinfitError, match="every sample is nodata"):

@@ -176,9 +176,9 @@ def extract(
     zv = z64[valid]
     span = float(zv.max() - zv.min())
     f = _surface.smooth(z64, valid, filter, sigma, noise)
-    # Filters leave rounding noise on flat ground; below 1e-9 of the relief heights are equal,
-    # so a flat stays a plateau (one root, prominence 0) instead of a field of tiny extrema.
-    quantum = 1e-9 * span
+    # Filters leave rounding noise on flat ground; below 1e-9 of the heights' scale they are
+    # equal, so a flat stays a plateau (one root, prominence 0) instead of a field of tiny extrema.
+    quantum = 1e-9 * max(span, float(np.abs(zv).max()))
     if quantum > 0:
         f = np.round(f / quantum) * quantum
     gain_f, gain_t = _surface.noise_gain(filter, sigma)
