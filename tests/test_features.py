@@ -429,6 +429,25 @@ def test_section44_on_hand_made_cases():
         tinfit.section44(_hand(ridges=[[(1, 1)]]))
 
 
+def test_section44_invariants_on_random_tangles():
+    """Random polylines on a small grid: crossings, overlaps, T-junctions, points on segments."""
+    rng = np.random.default_rng(5)
+    dropped = 0
+    for _ in range(40):
+        def polyline():
+            return [tuple(int(v) for v in rng.integers(0, 24, 2)) for _ in range(int(rng.integers(2, 5)))]
+
+        f = _hand(
+            peaks=[tuple(int(v) for v in rng.integers(0, 24, 2)) for _ in range(int(rng.integers(0, 6)))],
+            ridges=[polyline() for _ in range(int(rng.integers(1, 6)))],
+            valleys=[polyline() for _ in range(int(rng.integers(0, 6)))],
+        )
+        s = tinfit.section44(f)
+        check_section44(f, s)
+        dropped += s.dropped
+    assert dropped > 20  # the tangles do cross
+
+
 @pytest.mark.parametrize("case", ["fbm", "jacksboro", "stairs", "segment_tol_3"])
 def test_section44_invariants_on_extracted_features(case):
     z, kw = {
