@@ -24,8 +24,6 @@ ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT.parent))
 sys.path.insert(0, str(ROOT))
 
-import numpy as np  # noqa: E402
-
 import tinfit  # noqa: E402
 from fit import load_case  # noqa: E402
 from timing import cpu_model, time_once  # noqa: E402

@@ -100,14 +100,12 @@ def _basin_saddles(f: np.ndarray, valid: np.ndarray, root: np.ndarray):
     8-neighbour sample pairs that straddle their boundary — and that pair (sample in a, in b)."""
     h, w = f.shape
     fl = f.ravel()
-    vl = valid.ravel()
     rg = root.reshape(h, w)
-    ok2 = valid
     ra, rb, sa, sb = [], [], [], []
     for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
         c0, c1 = max(0, -dc), w - max(0, dc)
-        ra_, rb_ = rg[: h - dr, c0:c1], rg[dr:, c0 + dc : c1 + dc]
-        cross = (ra_ != rb_) & ok2[: h - dr, c0:c1] & ok2[dr:, c0 + dc : c1 + dc]
+        here, there = (slice(0, h - dr), slice(c0, c1)), (slice(dr, h), slice(c0 + dc, c1 + dc))
+        cross = (rg[here] != rg[there]) & valid[here] & valid[there]
         r, c = np.nonzero(cross)
         a = r * w + (c + c0)
         b = a + (dr * w + dc)
