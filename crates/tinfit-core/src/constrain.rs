@@ -37,6 +37,13 @@ impl Inserter<IntKernel> {
     pub fn enable_constraints(&mut self) {
         if self.fixed.is_empty() {
             self.fixed = vec![false; self.mesh.verts.len().max(1)];
+            self.out_edge = vec![u32::MAX; self.kernel.len()];
+            for e in 0..self.mesh.verts.len() as u32 {
+                let v = self.mesh.vert(e);
+                if v != GHOST {
+                    self.out_edge[v as usize] = e;
+                }
+            }
         }
     }
 
@@ -154,7 +161,8 @@ impl Inserter<IntKernel> {
 
     /// Some half-edge that starts at vertex `u`.
     fn edge_from(&self, u: u32) -> Option<u32> {
-        (0..self.mesh.verts.len() as u32).find(|&e| self.mesh.vert(e) == u)
+        let e = *self.out_edge.get(u as usize)?;
+        (e != u32::MAX && self.mesh.vert(e) == u).then_some(e)
     }
 
     /// The edges the segment from vertex `from` towards `b` crosses, in order, up to the first

@@ -39,19 +39,40 @@ pub struct Inserter<K: Kernel> {
     /// whose splits stay constrained. Empty while there are no constraints (see
     /// [`crate::constrain`]).
     pub fixed: Vec<bool>,
+    /// With constraints: for each vertex, some half-edge starting at it (kept current by every
+    /// split and swap), so that segments find their way around a vertex without a search.
+    pub out_edge: Vec<u32>,
     stack: Vec<u32>,
 }
 
 impl<K: Kernel> Inserter<K> {
     pub fn new(kernel: K, mesh: Mesh) -> Self {
         let last = (0..mesh.len() as u32).find(|&t| !mesh.is_ghost(t)).unwrap_or(0);
-        Inserter { kernel, mesh, last, touched: Vec::new(), swaps: 0, fixed: Vec::new(), stack: Vec::with_capacity(64) }
+        Inserter { kernel, mesh, last, touched: Vec::new(), swaps: 0, fixed: Vec::new(), out_edge: Vec::new(), stack: Vec::with_capacity(64) }
     }
 
     /// Whether half-edge `e` is constrained.
     #[inline(always)]
     pub fn is_fixed(&self, e: u32) -> bool {
         !self.fixed.is_empty() && self.fixed.get(e as usize).copied().unwrap_or(false)
+    }
+
+    /// Records that half-edge `e` starts at vertex `v` (with constraints on).
+    #[inline(always)]
+    fn set_out_edge(&mut self, v: u32, e: u32) {
+        let i = v as usize;
+        if i >= self.out_edge.len() {
+            self.out_edge.resize(i + 1, u32::MAX);
+        }
+        self.out_edge[i] = e;
+    }
+
+    /// After half-edge `e` stopped starting at vertex `v`, points `v`'s entry at `instead`.
+    #[inline(always)]
+    fn moved_out_edge(&mut self, v: u32, e: u32, instead: u32) {
+        if self.out_edge.get(v as usize) == Some(&e) {
+            self.out_edge[v as usize] = instead;
+        }
     }
 
     /// Sets the constraint flag of half-edge `e` (the flags are sized to the mesh first).
@@ -211,6 +232,10 @@ impl<K: Kernel> Inserter<K> {
             for e in [n1 + 1, n1 + 2, n2 + 1, n2 + 2] {
                 self.set_fixed(e, false);
             }
+            // e0 + 2 now starts at p instead of c; n1 + 1 = c→p.
+            let c = self.mesh.vert(n1 + 1);
+            self.moved_out_edge(c, e0 + 2, n1 + 1);
+            self.set_out_edge(p, e0 + 2);
         }
         e0 + 2
     }
@@ -246,6 +271,11 @@ impl<K: Kernel> Inserter<K> {
             for h in [e1, f1, n1 + 2, n2 + 2] {
                 self.set_fixed(h, false);
             }
+            // e1 now starts at p instead of b, f1 at p instead of a; n1 + 1 = b→c, n2 + 1 = a→d.
+            let (b, a) = (self.mesh.vert(n1 + 1), self.mesh.vert(n2 + 1));
+            self.moved_out_edge(b, e1, n1 + 1);
+            self.moved_out_edge(a, f1, n2 + 1);
+            self.set_out_edge(p, e1);
         }
         e1
     }
@@ -322,6 +352,7 @@ impl<K: Kernel> Inserter<K> {
         let b = m.twin(a);
         let (ar, bl) = (prev(a), prev(b));
         let (p0, p1) = (m.vert(ar), m.vert(bl));
+        let (pr, pl) = (m.vert(a), m.vert(b));
         let (hbl, har) = (m.twin(bl), m.twin(ar));
         m.verts[a as usize] = p1;
         m.verts[b as usize] = p0;
@@ -334,6 +365,10 @@ impl<K: Kernel> Inserter<K> {
             self.set_fixed(b, fixed_ar);
             self.set_fixed(ar, false);
             self.set_fixed(bl, false);
+            // a now starts at p1 instead of pr, b at p0 instead of pl; next(b) = pr→p1 and
+            // next(a) = pl→p0 still start there.
+            self.moved_out_edge(pr, a, next(b));
+            self.moved_out_edge(pl, b, next(a));
         }
         self.touched.push(triangle(a));
         self.touched.push(triangle(b));
