@@ -105,3 +105,19 @@ def test_fixed_border_leaves_border_features_out_and_keeps_the_seam_rule():
 def test_unknown_feature_mode_is_one_clear_error():
     with pytest.raises(TinfitError, match="features: expected one of"):
         tinfit.fit(hf.flat(9), tol=1.0, features="peaks")
+
+
+def test_cli_features_flag(tmp_path):
+    import subprocess
+    import sys
+
+    dem = tmp_path / "dem.npy"
+    np.save(dem, hf.pyramid(65))
+    out = tmp_path / "tin.obj"
+    run = lambda *a: subprocess.run([sys.executable, "-m", "tinfit.cli", *a], capture_output=True, text=True)  # noqa: E731
+    ok = run(str(dem), "--tol", "1", "-o", str(out), "--features", "ridges", "--quiet")
+    assert ok.returncode == 0, ok.stderr
+    assert out.exists()
+    bad = run(str(dem), "--tol", "1", "-o", str(tmp_path / "x.obj"), "--features", "peaks")
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
+    assert not (tmp_path / "x.obj").exists()

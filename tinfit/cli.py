@@ -593,6 +593,11 @@ def main(argv=None) -> int:
     except MemoryError:
         print("tinfit: out of memory", file=sys.stderr)
         return INTERNAL_ERROR
+    except BrokenPipeError:
+        # The reader went away (`tinfit stats m.obj | head`): not an error of ours. Point
+        # stdout at /dev/null so the interpreter's final flush does not complain either.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 def _one_line_errors(parser: argparse.ArgumentParser) -> None:
