@@ -11,9 +11,9 @@ import numpy as np
 
 
 def grid_coords(tin) -> np.ndarray:
-    tf = tin.transform
-    c = (tin.vertices[:, 0] - tf.x0) / tf.dx
-    r = (tf.y0 - tin.vertices[:, 1]) / tf.dy
+    tf = tin.transform  # (x0, y0): the whole raster's top-left sample; (row0, col0): the window's
+    c = (tin.vertices[:, 0] - tf.x0) / tf.dx - getattr(tf, "col0", 0)
+    r = (tf.y0 - tin.vertices[:, 1]) / tf.dy - getattr(tf, "row0", 0)
     cr = np.column_stack([c, r])
     rounded = np.round(cr)
     assert np.all(np.abs(cr - rounded) < 1e-6), "vertices are not on the sample grid"

@@ -478,7 +478,7 @@ def test_preview_draws_a_png_of_the_documented_size(tmp_path):
     z = hf.fbm(97, seed=5)
     z[30:40, 50:70] = np.nan
     np.save(tmp_path / "dem.npy", z)
-    tin = tinfit.fit(z, tol=5.0, transform=(0.0, 96.0, 30.0, 30.0))
+    tin = tinfit.fit(z, tol=5.0, pixel_size=30.0)  # what --pixel-size 30 means: Y from 0 to 96·30
     export(tin, tmp_path / "m.glb")
     export(tin, tmp_path / "m.obj")
     r = cli("preview", tmp_path / "m.obj", "--dem", tmp_path / "dem.npy", "--pixel-size", 30, "-o", tmp_path / "obj.png")

@@ -78,7 +78,9 @@ def test_geotiff_tags(tmp_path):
     assert r.transform == tinfit.Transform(500015.0, 4099985.0, 30.0, 30.0)
     assert r.nodata == -9999.0
     w = tinfit.read(p, window=(10, 20, 4, 9))
-    assert w.transform == tinfit.Transform(500015.0 + 4 * 30, 4099985.0 - 10 * 30, 30.0, 30.0)
+    # A window's transform is the file's with the window's offset: its first sample is (10, 4).
+    assert w.transform == tinfit.Transform(500015.0, 4099985.0, 30.0, 30.0, row0=10, col0=4)
+    assert (w.transform.x(0), w.transform.y(0)) == (500015.0 + 4 * 30, 4099985.0 - 10 * 30)
     tin = tinfit.fit(r, tol=5.0)
     assert tin.vertices[:, 0].min() == 500015.0
 

@@ -87,24 +87,17 @@ def _load_config(path: str, known=FIT_KEYS + DISPLAY_KEYS) -> dict:
 
 def _transform(raster, opts: dict):
     """The world transform: the file's georeference (or DESIGN §2's default), with
-    --pixel-size and --origin applied."""
-    from tinfit.errors import TinfitError
-    from tinfit.raster import Transform
+    --pixel-size and --origin applied (as ``tinfit.fit`` applies them)."""
+    from tinfit.raster import world_transform
 
-    tf = raster.transform or Transform.default((raster.shape_full or raster.shape)[0])
-    if opts.get("pixel_size") is not None:
-        ps = opts["pixel_size"]
-        ps = [ps] if isinstance(ps, (int, float)) else list(ps)
-        if len(ps) not in (1, 2):
-            raise TinfitError(f"--pixel-size: expected DX or DX DY, got {ps}")
-        dx, dy = float(ps[0]), float(ps[-1])
-        if not (dx > 0 and dy > 0):
-            raise TinfitError(f"--pixel-size: expected positive sizes, got {ps}")
-        tf = Transform(tf.x0, tf.y0, dx, dy)
-    if opts.get("origin") is not None:
-        ox, oy = (float(v) for v in opts["origin"])
-        tf = Transform(ox, oy, tf.dx, tf.dy)
-    return tf
+    return world_transform(
+        raster.transform,
+        (raster.shape_full or raster.shape)[0],
+        offset=raster.offset,
+        pixel_size=opts.get("pixel_size"),
+        origin=opts.get("origin"),
+        names=("--pixel-size", "--origin"),
+    )
 
 
 def _cmd_fit(args) -> int:

@@ -19,7 +19,7 @@ import numpy as np
 
 from tinfit import _core
 from tinfit.errors import TinfitError
-from tinfit.raster import Raster, Transform, valid_mask
+from tinfit.raster import Raster, Transform, valid_mask, world_transform
 
 
 @dataclass(frozen=True)
@@ -169,6 +169,8 @@ def fit(
     nodata=None,
     z_scale: float = 1.0,
     transform=None,
+    pixel_size=None,
+    origin=None,
     strict: bool = False,
     progress: bool = False,
     fixed_border: bool = False,
@@ -180,7 +182,10 @@ def fit(
     the units of the heights (before ``z_scale``). NaN samples and samples equal to ``nodata``
     are nodata: never counted in the error, never the only support of an output triangle.
     ``transform``: a ``tinfit.Transform`` (x0, y0, dx, dy) or a GDAL-style 6-tuple; a Raster's
-    own georeference is used when not given.
+    own georeference is used when not given, else DESIGN §2's default for the whole raster.
+    ``pixel_size`` (DX or (DX, DY)) and ``origin`` ((X, Y) of the top-left sample) replace those
+    parts of it; without a georeference the raster then still sits on the world origin with Y
+    northwards (y0 = (H − 1)·DY).
     ``fixed_border=True`` makes the TIN seam-compatible: the vertices on each of the four
     borders are chosen from that border's samples and ``tol`` alone (a 1-D simplification of the
     profile, west→east and north→south), and refinement never inserts a border sample. Two
@@ -188,9 +193,10 @@ def fit(
     ``threads``: threads for scanning big triangles (default: all cores); the TIN is the same
     for any value.
     """
-    raster_transform = None
+    raster_transform, full_height, offset = None, None, (0, 0)
     if isinstance(heights, Raster):
-        raster_transform = heights.transform
+        raster_transform, offset = heights.transform, heights.offset
+        full_height = (heights.shape_full or heights.shape)[0]
         if nodata is None:
             nodata = heights.nodata
         heights = heights.z
@@ -204,9 +210,8 @@ def fit(
         raise TinfitError(f"max_vertices: expected at least 4 (the raster's corners), got {max_vertices}")
     if max_triangles is not None and max_triangles < 2:
         raise TinfitError(f"max_triangles: expected at least 2, got {max_triangles}")
-    tf = Transform.parse(transform) if transform is not None else raster_transform
-    if tf is None:
-        tf = Transform.default(z.shape[0])
+    georeference = transform if transform is not None else raster_transform
+    tf = world_transform(georeference, full_height or z.shape[0], offset=offset, pixel_size=pixel_size, origin=origin)
 
     valid = valid_mask(z, nodata)
     n_valid = int(valid.sum())
@@ -228,12 +233,8 @@ def fit(
 
     grid = out.pop("points")  # (N, 2) uint32 (column, row)
     vertices = np.empty((len(grid), 3))
-    vertices[:, 0] = grid[:, 0]
-    vertices[:, 0] *= tf.dx
-    vertices[:, 0] += tf.x0
-    vertices[:, 1] = grid[:, 1]
-    vertices[:, 1] *= -tf.dy
-    vertices[:, 1] += tf.y0
+    vertices[:, 0] = tf.x(grid[:, 0])  # from the global sample index: tiles agree bit for bit
+    vertices[:, 1] = tf.y(grid[:, 1])
     vertices[:, 2] = z[grid[:, 1], grid[:, 0]]
     vertices[:, 2] *= z_scale
     # The core's triangles are CCW in (column, row); rows grow southwards: swap two corners.

@@ -39,8 +39,8 @@ def dem_window(vertices: np.ndarray, transform, full_shape, mesh_name: str, dem_
     """The inclusive window (r0, r1, c0, c1) of DEM samples under the mesh's bounding box."""
     H, W = full_shape
     lo, hi = vertices[:, :2].min(axis=0), vertices[:, :2].max(axis=0)
-    c = np.array([(lo[0] - transform.x0) / transform.dx, (hi[0] - transform.x0) / transform.dx])
-    r = np.array([(transform.y0 - hi[1]) / transform.dy, (transform.y0 - lo[1]) / transform.dy])
+    c = transform.column([lo[0], hi[0]])
+    r = transform.row([hi[1], lo[1]])
     slack = 1e-6 * max(H, W)
     if c[0] < -slack or r[0] < -slack or c[1] > W - 1 + slack or r[1] > H - 1 + slack:
         raise TinfitError(
@@ -53,8 +53,8 @@ def dem_window(vertices: np.ndarray, transform, full_shape, mesh_name: str, dem_
 
 
 def error_map(vertices, triangles, z, valid, transform, z_scale: float) -> np.ndarray:
-    """|z − TIN/z_scale| at every sample of ``z`` (whose top-left sample is at ``transform``'s
-    origin); NaN where the sample is nodata or the mesh does not cover it.
+    """|z − TIN/z_scale| at every sample of ``z`` (the window ``transform`` places); NaN where
+    the sample is nodata or the mesh does not cover it.
 
     The TIN is evaluated in sample coordinates (vertices within 1e-6 of a sample snapped to
     it, which undoes a float32 file's rounding of x and y), so the only rounding left is that
@@ -63,7 +63,7 @@ def error_map(vertices, triangles, z, valid, transform, z_scale: float) -> np.nd
 
     h, w = z.shape
     v = np.asarray(vertices, dtype=np.float64)
-    cr = np.column_stack([(v[:, 0] - transform.x0) / transform.dx, (transform.y0 - v[:, 1]) / transform.dy])
+    cr = np.column_stack([transform.column(v[:, 0]), transform.row(v[:, 1])])
     snapped = np.rint(cr)
     cr = np.where(np.abs(cr - snapped) < 1e-6, snapped, cr)
     # (column, −row) keeps the triangles counter-clockwise, as they are in world coordinates.
@@ -79,8 +79,8 @@ EVAL_ROUNDING = 1e-12  # relative to the largest height: float64 interpolation i
 
 
 def render(mesh, z, valid, transform, *, z_scale: float, tol: float, title: str) -> bytes:
-    """The preview as PNG bytes. ``z``, ``valid``: the DEM window under the mesh, whose
-    top-left sample is at ``transform``'s origin."""
+    """The preview as PNG bytes. ``z``, ``valid``: the DEM window under the mesh, which
+    ``transform`` places."""
     Figure, FigureCanvas = _matplotlib()
     from matplotlib.colors import ListedColormap
 
@@ -102,7 +102,8 @@ def render(mesh, z, valid, transform, *, z_scale: float, tol: float, title: str)
 
     h, w = z.shape
     dx, dy = transform.dx, transform.dy
-    extent = (transform.x0 - dx / 2, transform.x0 + (w - 0.5) * dx, transform.y0 - (h - 0.5) * dy, transform.y0 + dy / 2)
+    left, top = float(transform.x(0)), float(transform.y(0))
+    extent = (left - dx / 2, left + (w - 0.5) * dx, top - (h - 0.5) * dy, top + dy / 2)
     fig = Figure(figsize=FIGSIZE, dpi=DPI, layout="constrained")
     FigureCanvas(fig)
     ax_dem, ax_err, ax_ang = fig.subplots(1, 3, width_ratios=[1.0, 1.18, 0.9])

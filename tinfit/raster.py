@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -28,17 +28,35 @@ from tinfit.errors import TinfitError
 
 @dataclass(frozen=True)
 class Transform:
-    """Sample (row r, column c) lies at world (x0 + c·dx, y0 − r·dy): (x0, y0) is the centre
-    of the top-left sample, dx and dy the (positive) sample spacing."""
+    """Where samples lie in the world: (x0, y0) is the centre of the top-left sample of the whole
+    raster, dx and dy the (positive) sample spacing, and (row0, col0) the position of a window in
+    that raster (0, 0 for the whole). Sample (r, c) of the window lies at
+
+        X = x0 + (col0 + c)·dx,   Y = y0 − (row0 + r)·dy,
+
+    computed from the *global* sample index in this one order of float64 operations (``x``,
+    ``y``), so a sample has bit-identical coordinates in every window that holds it: the seams
+    of neighbouring tiles match exactly."""
 
     x0: float
     y0: float
     dx: float
     dy: float
+    row0: int = 0
+    col0: int = 0
+
+    def __post_init__(self):
+        for name in ("row0", "col0"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not float(v).is_integer():
+                raise TinfitError(f"transform: {name} is a whole number of samples, got {v!r}")
+            object.__setattr__(self, name, int(v))
 
     @staticmethod
-    def default(height: int) -> "Transform":
-        return Transform(0.0, float(height - 1), 1.0, 1.0)
+    def default(height: int, dx: float = 1.0, dy: float = 1.0) -> "Transform":
+        """No georeference (DESIGN §2): the bottom-left sample at the world origin, Y northwards;
+        with unit spacing y0 = H − 1, with a pixel size y0 = (H − 1)·dy."""
+        return Transform(0.0, (height - 1) * float(dy), float(dx), float(dy))
 
     @staticmethod
     def parse(value) -> "Transform":
@@ -59,8 +77,105 @@ class Transform:
         return Transform(*v)
 
     def window(self, row0: int, col0: int) -> "Transform":
-        """The transform of a window starting at (row0, col0)."""
-        return Transform(self.x0 + col0 * self.dx, self.y0 - row0 * self.dy, self.dx, self.dy)
+        """The transform of a window starting at (row0, col0) of this one's samples."""
+        return replace(self, row0=self.row0 + int(row0), col0=self.col0 + int(col0))
+
+    def x(self, col):
+        """World X of the window's column(s) ``col`` (integers)."""
+        return self.x0 + (self.col0 + np.asarray(col, dtype=np.int64)).astype(np.float64) * self.dx
+
+    def y(self, row):
+        """World Y of the window's row(s) ``row`` (integers)."""
+        return self.y0 - (self.row0 + np.asarray(row, dtype=np.int64)).astype(np.float64) * self.dy
+
+    def column(self, x):
+        """The window column (a float) at world X: the inverse of ``x``."""
+        return (np.asarray(x, dtype=np.float64) - self.x0) / self.dx - self.col0
+
+    def row(self, y):
+        """The window row (a float) at world Y: the inverse of ``y``."""
+        return (self.y0 - np.asarray(y, dtype=np.float64)) / self.dy - self.row0
+
+    def with_pixel_size(self, dx: float, dy: float) -> "Transform":
+        return replace(self, dx=float(dx), dy=float(dy))
+
+    def with_origin(self, x0: float, y0: float) -> "Transform":
+        return replace(self, x0=float(x0), y0=float(y0))
+
+
+def world_transform(georeference, full_height: int, *, offset=(0, 0), pixel_size=None, origin=None, names=("pixel_size", "origin")) -> Transform:
+    """The transform a fit uses: the file's georeference (already placed at its window), or the
+    default of DESIGN §2 for the whole raster shifted to the window at ``offset`` (row0, col0);
+    then ``pixel_size`` (DX or (DX, DY)) and ``origin`` ((X, Y) of the whole raster's top-left
+    sample) replace what they name. Without a georeference the pixel size scales the default,
+    so the raster still sits on the origin with Y northwards: y0 = (H − 1)·DY. ``names``: how
+    error messages call the two options (keywords, or the CLI's flags)."""
+    ps_name, origin_name = names
+    dx = dy = None
+    if pixel_size is not None:
+        ps = [pixel_size] if isinstance(pixel_size, (int, float)) else list(pixel_size)
+        if len(ps) not in (1, 2):
+            raise TinfitError(f"{ps_name}: expected DX or DX DY, got {pixel_size!r}")
+        try:
+            dx, dy = float(ps[0]), float(ps[-1])
+        except (TypeError, ValueError):
+            raise TinfitError(f"{ps_name}: expected numbers, got {pixel_size!r}") from None
+        if not (math.isfinite(dx) and math.isfinite(dy) and dx > 0 and dy > 0):
+            raise TinfitError(f"{ps_name}: expected positive sizes, got {pixel_size!r}")
+    if georeference is not None:
+        tf = Transform.parse(georeference)
+        if dx is not None:
+            tf = tf.with_pixel_size(dx, dy)
+    else:
+        tf = Transform.default(full_height, *((dx, dy) if dx is not None else ())).window(*offset)
+    if origin is not None:
+        try:
+            ox, oy = (float(v) for v in origin)
+        except (TypeError, ValueError):
+            raise TinfitError(f"{origin_name}: expected X Y, got {origin!r}") from None
+        if not (math.isfinite(ox) and math.isfinite(oy)):
+            raise TinfitError(f"{origin_name}: expected finite X Y, got {origin!r}")
+        tf = tf.with_origin(ox, oy)
+    return tf
+
+
+GRID_SLACK = 1e-6  # samples: origins this close to a whole number of samples apart are one grid
+
+
+def common_grid(transforms: list) -> list:
+    """The transforms of separate rasters (``None`` for one without a georeference), those that
+    lie on one sample grid re-expressed on it: the same (x0, y0) for all (the westernmost and
+    northernmost origins among them) and each raster's integer offset (row0, col0) in that grid.
+    Rasters share a grid when their pixel sizes are equal and their top-left samples lie a whole
+    number of samples apart (to ``GRID_SLACK`` of a sample, which absorbs the rounding of
+    georeferences computed separately). A sample then has the same world coordinates in every
+    raster that holds it, bit for bit, whatever the rounding of each file's own origin."""
+    clusters: list[list[int]] = []
+    present = [i for i, t in enumerate(transforms) if t is not None]
+    for i in sorted(present, key=lambda i: (float(transforms[i].x(0)), -float(transforms[i].y(0)), i)):
+        t = transforms[i]
+        for members in clusters:
+            ref = transforms[members[0]]
+            if (t.dx, t.dy) == (ref.dx, ref.dy) and _whole((t.x(0) - ref.x(0)) / t.dx) and _whole((ref.y(0) - t.y(0)) / t.dy):
+                members.append(i)
+                break
+        else:
+            clusters.append([i])
+    out = list(transforms)
+    for members in clusters:
+        if len(members) < 2:
+            continue
+        x0 = min(float(transforms[i].x(0)) for i in members)
+        y0 = max(float(transforms[i].y(0)) for i in members)
+        for i in members:
+            t = transforms[i]
+            col0, row0 = round((float(t.x(0)) - x0) / t.dx), round((y0 - float(t.y(0))) / t.dy)
+            out[i] = Transform(x0, y0, t.dx, t.dy, row0, col0)
+    return out
+
+
+def _whole(samples) -> bool:
+    return abs(float(samples) - round(float(samples))) <= GRID_SLACK
 
 
 @dataclass(frozen=True)
@@ -70,6 +185,7 @@ class Raster:
     nodata: float | None = None
     path: str | None = None
     shape_full: tuple[int, int] | None = None  # the whole file's (H, W) when z is a window
+    offset: tuple[int, int] = (0, 0)  # (row0, col0) of the window in the whole file
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -134,7 +250,7 @@ def read(path, *, window=None, channel: str | None = None, nodata=None) -> Raste
     except (OSError, ValueError, EOFError, IndexError, KeyError, RuntimeError) as exc:
         raise TinfitError(f"{path}: cannot read ({' '.join(str(exc).split())})") from None
     if nodata is not None:
-        r = Raster(r.z, r.transform, float(nodata), r.path, r.shape_full)
+        r = replace(r, nodata=float(nodata))
     if r.z.ndim != 2 or r.z.shape[0] < 2 or r.z.shape[1] < 2:
         raise TinfitError(f"{path}: expected a raster of at least 2×2 samples, got {'×'.join(map(str, r.z.shape))}")
     return r
@@ -153,7 +269,7 @@ def _window(shape, window):
 def _finish(path, z, full_shape, win, transform, nodata):
     r0, _, c0, _ = win
     tf = transform.window(r0, c0) if transform is not None else None
-    return Raster(np.ascontiguousarray(z), tf, nodata, path, full_shape)
+    return Raster(np.ascontiguousarray(z), tf, nodata, path, full_shape, (r0, c0))
 
 
 def _read_npy(path, window, channel):

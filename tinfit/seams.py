@@ -89,7 +89,7 @@ def fit_to_work(task: dict) -> dict:
         sums = vertex_normal_sums(tin.vertices, tin.triangles)[idx]
         tf = tin.transform
         h, w = raster.shape
-        extent = [tf.x0, tf.y0 - (h - 1) * tf.dy, tf.x0 + (w - 1) * tf.dx, tf.y0]
+        extent = [float(tf.x(0)), float(tf.y(h - 1)), float(tf.x(w - 1)), float(tf.y(0))]  # the corner vertices' own
         z_range = valid_range(raster.z, raster.nodata)
         summary.update(status="ok", extent=extent, z_range=list(z_range))
         _save(
@@ -101,6 +101,7 @@ def fit_to_work(task: dict) -> dict:
                 "grid": tin.grid,
                 "report": np.array(json.dumps(tin.report.as_dict(), sort_keys=True)),
                 "transform": np.array([tf.x0, tf.y0, tf.dx, tf.dy]),
+                "transform_offset": np.array([tf.row0, tf.col0]),
                 "z_scale": np.array(tin.z_scale),
                 "shape": np.array(raster.shape),
                 "full_shape": np.array(full),
@@ -125,7 +126,7 @@ def _tin(a: dict):
         triangles=a["triangles"],
         report=Report(**json.loads(str(a["report"]))),
         grid=a["grid"],
-        transform=Transform(*a["transform"].tolist()),
+        transform=Transform(*a["transform"].tolist(), *(int(v) for v in a.get("transform_offset", (0, 0)))),
         z_scale=float(a["z_scale"]),
         shape=tuple(int(v) for v in a["shape"]),
     )

@@ -14,6 +14,7 @@ tiles whose file matches its entry. Tile files are written atomically.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -69,7 +70,10 @@ def sha256(path: str) -> str:
 
 def fit_window(task: dict):
     """Reads a task's window and fits it seam-compatibly: (raster, tin, window, full shape),
-    the window inclusive (r0, r1, c0, c1) in the full raster."""
+    the window inclusive (r0, r1, c0, c1) in the full raster. World coordinates come from the
+    global sample index (``Transform``): the task's ``transform`` (a batch file placed on the
+    grid it shares with the others), else the file's georeference or DESIGN §2's default for
+    the whole raster, shifted to the window."""
     import tinfit
     from tinfit.raster import Transform
 
@@ -77,9 +81,7 @@ def fit_window(task: dict):
     read_window = None if win is None else (win[0], win[1] + 1, win[2], win[3] + 1)
     raster = tinfit.read(task["input"], window=read_window, channel=task.get("channel"), nodata=task.get("nodata"))
     full = tuple(raster.shape_full or raster.shape)
-    tf = raster.transform
-    if tf is None:  # no georeference: the whole raster's default, shifted to the window
-        tf = Transform.default(full[0]).window(win[0] if win else 0, win[2] if win else 0)
+    tf = Transform(**task["transform"]) if task.get("transform") else None
     # One thread per task: the parallelism is across tasks (and threads never change a TIN).
     tin = tinfit.fit(raster, tol=task["tol"], z_scale=task.get("z_scale", 1.0), transform=tf, fixed_border=True, threads=1)
     window = tuple(win) if win is not None else (0, raster.shape[0] - 1, 0, raster.shape[1] - 1)
@@ -263,8 +265,10 @@ def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **
 
 
 def batch_tasks(inputs: list[str], outdir: str, tol: float, fmt: str, **opts) -> tuple[list[dict], dict]:
-    """One task per file, each fitted whole and seam-compatibly (files that share a border row
-    or column, like overlapping SRTM blocks, meet exactly)."""
+    """One task per file, each fitted whole and seam-compatibly. Files that share a border row
+    or column (like overlapping SRTM blocks) meet exactly: georeferenced files on one sample
+    grid (``tinfit.raster.common_grid``) get their coordinates from that grid's global sample
+    index, so a shared sample has the same coordinates in both, bit for bit."""
     opts = _common_options(fmt, opts)
     names = [os.path.splitext(os.path.basename(p))[0] + "." + fmt for p in inputs]
     if len(set(names)) != len(names):
@@ -273,12 +277,31 @@ def batch_tasks(inputs: list[str], outdir: str, tol: float, fmt: str, **opts) ->
         if not os.path.isfile(p):
             raise TinfitError(f"{p}: no such file")
     options = {"inputs": [os.path.abspath(p) for p in inputs], "tol": tol, "format": fmt, **opts}
+    placed = _shared_grid(inputs, opts)
     tasks = [
         {"input": os.path.abspath(p), "outdir": os.path.abspath(outdir), "file": n, "window": None, "tol": tol, **opts}
         for p, n in zip(inputs, names)
     ]
+    for task, tf in zip(tasks, placed):
+        if tf is not None:
+            task["transform"] = dataclasses.asdict(tf)
     _spare_inputs(tasks, inputs)
     return tasks, options
+
+
+def _shared_grid(inputs: list[str], opts: dict) -> list:
+    """Each input's transform on the grid it shares with other inputs, or None where it shares
+    none (or has no georeference, or cannot be read: its own task then reports why)."""
+    import tinfit
+    from tinfit.raster import common_grid
+
+    own = []
+    for p in inputs:
+        try:
+            own.append(tinfit.read(p, window=(0, 2, 0, 2), channel=opts.get("channel"), nodata=opts.get("nodata")).transform)
+        except TinfitError:
+            own.append(None)
+    return [tf if tf != t else None for tf, t in zip(common_grid(own), own)]
 
 
 def _spare_inputs(tasks: list[dict], inputs: list[str]) -> None:
