@@ -272,20 +272,22 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
         !crate::exact::within(r.z[i].to_f64(), w, zc, d, test.tol)
     };
     // Only a sample that would become the worst (e > bar) gets past the first compare; of
-    // equal errors the first in row-major order stays.
+    // equal errors the first in row-major order stays. Without locked borders, an error above
+    // `certain` fails outright (the common case, decided inline).
     let mut worst = Worst::NONE;
     let mut bar = threshold;
+    let fails_outright = if test.skip_border { f64::INFINITY } else { certain };
     match r.valid {
         None => for_each_sample_in_rows(r, p, zc, rows, |i, x, y, v, z| {
             let e = (z - v).abs();
-            if e > bar && fails(i, x, y, e) {
+            if e > bar && (e > fails_outright || fails(i, x, y, e)) {
                 worst = Worst { error: e, sample: i };
                 bar = e;
             }
         }),
         Some(mask) => for_each_sample_in_rows(r, p, zc, rows, |i, x, y, v, z| {
             let e = (z - v).abs();
-            if e > bar && mask[i] != 0 && fails(i, x, y, e) {
+            if e > bar && mask[i] != 0 && (e > fails_outright || fails(i, x, y, e)) {
                 worst = Worst { error: e, sample: i };
                 bar = e;
             }
