@@ -211,3 +211,21 @@ def test_progress_bar_draws_and_clears():
     t.join()
     text = out.getvalue()
     assert "fitting [" in text and "vertices" in text and text.endswith("\r")
+
+
+@pytest.mark.parametrize("name", ["fbm", "nan-holes", "white-noise", "stairs", "nodata-corners"])
+@pytest.mark.parametrize("frac", [0.0005, 0.02])
+def test_report_max_and_rms_match_the_oracle(name, frac):
+    # The core counts each sample once (by the triangle that owns it, small triangles by Pick's
+    # theorem); the oracle rasterises every triangle on its own: the figures must agree.
+    z = FIXTURES[name]() if name in FIXTURES else hf.nodata_corners(97, seed=5)
+    nodata = -9999.0 if name == "nodata-corners" else None
+    valid = np.isfinite(z) & (z != -9999.0)
+    zr = z[valid]
+    tol = frac * float(zr.max() - zr.min())
+    tin = tinfit.fit(z, tol=tol, nodata=nodata)
+    err, _ = errors(tin, np.where(valid, z, 0), valid)
+    e = err[valid]
+    assert tin.report.valid_samples == int(valid.sum())
+    assert tin.report.max_error == pytest.approx(float(e.max()), rel=1e-12, abs=1e-12)
+    assert tin.report.rms_error == pytest.approx(float(np.sqrt(np.mean(e * e))), rel=1e-9, abs=1e-12)

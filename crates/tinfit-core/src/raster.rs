@@ -277,6 +277,28 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
     let mut worst = Worst::NONE;
     let mut bar = threshold;
     let fails_outright = if test.skip_border { f64::INFINITY } else { certain };
+    if doubled_area(p) == 2 {
+        // Pick's theorem again: one sample besides the corners, the midpoint of the edge whose
+        // coordinate differences are both even. Its weights are (1, 1, 0), so the general
+        // formula would compute exactly (z_s + z_t)·½ too.
+        for k in 0..3 {
+            let (s, t) = (p[(k + 1) % 3], p[(k + 2) % 3]);
+            if (s[0] - t[0]) % 2 == 0 && (s[1] - t[1]) % 2 == 0 {
+                let (x, y) = ((s[0] + t[0]) / 2, (s[1] + t[1]) / 2);
+                if y < rows.0 || y > rows.1 {
+                    return Worst::NONE;
+                }
+                let i = y as usize * r.width + x as usize;
+                let v = (zc[(k + 1) % 3] + zc[(k + 2) % 3]) * 0.5;
+                let e = (r.z[i].to_f64() - v).abs();
+                return if e > bar && r.is_valid(i) && (e > fails_outright || fails(i, x, y, e)) {
+                    Worst { error: e, sample: i }
+                } else {
+                    Worst::NONE
+                };
+            }
+        }
+    }
     match r.valid {
         None => for_each_sample_in_rows(r, p, zc, rows, |i, x, y, v, z| {
             let e = (z - v).abs();
