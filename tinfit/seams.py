@@ -135,9 +135,9 @@ def _tin(a: dict):
 def write_from_work(task: dict) -> dict:
     """Phase 2: write a fitted tile, its border normals summed over the neighbours' faces."""
     from tinfit.normals import normalize, shared_sums, vertex_normal_sums
-    from tinfit.tiling import finished_entry, write_display
+    from tinfit.tiling import ENTRY_KEYS, finished_entry, write_display
 
-    entry = {k: task[k] for k in ("file", "row", "col", "window") if k in task}
+    entry = {k: task[k] for k in ENTRY_KEYS if k in task}
     fp, outdir = task["fingerprint"], task["outdir"]
     try:
         own = _load(outdir, task["file"], fp)

@@ -7,9 +7,12 @@ border's samples and the tolerance alone, so both neighbours emit the same ones,
 refinement never adds any. Each task reads only its window of the file; tasks carry paths and
 windows, never arrays, so they run the same on a local process pool or a Dask cluster.
 
-``OUTDIR/manifest.json`` lists every tile (file, row, column, window, world bounds, counts,
-achieved max error, size and SHA-256 of the file) and the run's options; a re-run skips the
-tiles whose file matches its entry. Tile files are written atomically.
+The float32 formats (PLY, STL, GLB) store every tile of a run relative to one local origin
+(``tinfit.exchange.origin.grid_origin``), so shared vertices decode identically in both tiles.
+
+``OUTDIR/manifest.json`` lists every tile (file, row, column, window, the local origin, world
+bounds, counts, achieved max error, size and SHA-256 of the file) and the run's options; a
+re-run skips the tiles whose file matches its entry. Tile files are written atomically.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from tinfit.errors import TinfitError
 
 FORMATS = ("obj", "ply", "stl", "glb")
 MANIFEST = "manifest.json"
+ENTRY_KEYS = ("file", "row", "col", "window", "local_origin")  # what a manifest entry copies from its task
 
 
 @dataclass(frozen=True)
@@ -109,7 +113,7 @@ def write_display(task: dict, tin, window, full_shape, *, normals=None, elevatio
             display, halo, window, full_shape, transform=tin.transform, z_scale=task.get("z_scale", 1.0), elevation_range=elevation_range
         )
     tin = dress(tin, display, full_shape=full_shape, offset=(window[0], window[2]), span=span, normals=normals)
-    return export(tin, os.path.join(task["outdir"], task["file"]), texture=texture), notes
+    return export(tin, os.path.join(task["outdir"], task["file"]), texture=texture, local_origin=task.get("local_origin")), notes
 
 
 def finished_entry(entry: dict, tin, paths: list[str]) -> dict:
@@ -138,7 +142,7 @@ def fit_to_file(task: dict) -> dict:
     Runs in a worker process (local pool or Dask): everything it needs is in ``task``. A user
     error (a corrupt block, say) comes back as an entry with ``status: "failed"``.
     """
-    entry = {k: task[k] for k in ("file", "row", "col", "window") if k in task}
+    entry = {k: task[k] for k in ENTRY_KEYS if k in task}
     try:
         raster, tin, window, full = fit_window(task)
         paths, notes = write_display(task, tin, window, full)
@@ -186,13 +190,16 @@ def prepare_outdir(outdir: str) -> None:
         raise TinfitError(f"{outdir}: output directory is not writable")
 
 
-def completed(outdir: str, options: dict) -> dict[str, dict]:
-    """The manifest entries of a previous run with the same options whose file is intact."""
+def completed(outdir: str, options: dict, tasks: list[dict] | None = None) -> dict[str, dict]:
+    """The manifest entries of a previous run with the same options whose file is intact (and,
+    given the ``tasks``, was written with its task's local origin: a tile stored relative to
+    another origin would not meet its neighbours bit for bit)."""
     previous = load_manifest(outdir)
+    origins = None if tasks is None else {t["file"]: t.get("local_origin") for t in tasks}
     done: dict[str, dict] = {}
     if previous and previous.get("options") == options:
         for e in previous.get("tiles", []):
-            if is_complete(outdir, e):
+            if is_complete(outdir, e) and (origins is None or origins.get(e["file"]) == e.get("local_origin")):
                 done[e["file"]] = e
     return done
 
@@ -202,7 +209,7 @@ def run_tasks(tasks: list[dict], options: dict, outdir: str, executor, progress=
     current after every finished task, so a killed run resumes where it stopped. ``work`` writes
     the task's file and returns its manifest entry (``fit_to_file``, or the terrain writer).
     Display outputs that depend on neighbouring tiles (seam normals) run in two phases."""
-    done = completed(outdir, options)
+    done = completed(outdir, options, tasks)
     if work is fit_to_file and needs_neighbours(options):
         from tinfit.seams import run_seamed
 
@@ -238,14 +245,19 @@ def _common_options(fmt: str, opts: dict) -> dict:
 
 
 def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **opts) -> tuple[list[dict], dict]:
-    """The tasks of a tiled run, and the run's options as the manifest records them."""
+    """The tasks of a tiled run, and the run's options as the manifest records them. Float32
+    formats get one local origin for all tiles: the whole raster's middle sample, at height 0."""
     import tinfit
+    from tinfit.exchange.origin import grid_origin
+    from tinfit.raster import world_transform
 
     opts = _common_options(fmt, opts)
     head = tinfit.read(input_path, window=(0, 2, 0, 2), channel=opts.get("channel"), nodata=opts.get("nodata"))
     h, w = head.shape_full
     tiles = plan(h, w, size)
     options = {"input": os.path.abspath(input_path), "tol": tol, "tile_size": size, "format": fmt, **opts}
+    if _float32(fmt):
+        opts = {**opts, "local_origin": list(grid_origin(world_transform(head.transform, h), (0, h - 1), (0, w - 1)))}
     tasks = []
     for t in tiles:
         tasks.append(
@@ -277,31 +289,68 @@ def batch_tasks(inputs: list[str], outdir: str, tol: float, fmt: str, **opts) ->
         if not os.path.isfile(p):
             raise TinfitError(f"{p}: no such file")
     options = {"inputs": [os.path.abspath(p) for p in inputs], "tol": tol, "format": fmt, **opts}
-    placed = _shared_grid(inputs, opts)
+    own, placed, shapes = _shared_grid(inputs, opts)
+    origins = _grid_origins(placed, shapes) if _float32(fmt) else [None] * len(inputs)
     tasks = [
         {"input": os.path.abspath(p), "outdir": os.path.abspath(outdir), "file": n, "window": None, "tol": tol, **opts}
         for p, n in zip(inputs, names)
     ]
-    for task, tf in zip(tasks, placed):
-        if tf is not None:
+    for task, tf, t, origin in zip(tasks, placed, own, origins):
+        if tf != t:
             task["transform"] = dataclasses.asdict(tf)
+        if origin is not None:
+            task["local_origin"] = list(origin)
     _spare_inputs(tasks, inputs)
     return tasks, options
 
 
-def _shared_grid(inputs: list[str], opts: dict) -> list:
-    """Each input's transform on the grid it shares with other inputs, or None where it shares
-    none (or has no georeference, or cannot be read: its own task then reports why)."""
+def _float32(fmt: str) -> bool:
+    from tinfit.exchange.origin import FLOAT32_SUFFIXES
+
+    return "." + fmt in FLOAT32_SUFFIXES
+
+
+def _shared_grid(inputs: list[str], opts: dict) -> tuple[list, list, list]:
+    """Each input's own transform; its transform on the grid it shares with other inputs (its
+    own where it shares none); and its (H, W). None where a file has no georeference or cannot
+    be read (its own task then reports why)."""
     import tinfit
     from tinfit.raster import common_grid
 
-    own = []
+    own, shapes = [], []
     for p in inputs:
         try:
-            own.append(tinfit.read(p, window=(0, 2, 0, 2), channel=opts.get("channel"), nodata=opts.get("nodata")).transform)
+            head = tinfit.read(p, window=(0, 2, 0, 2), channel=opts.get("channel"), nodata=opts.get("nodata"))
+            own.append(head.transform)
+            shapes.append(tuple(head.shape_full))
         except TinfitError:
             own.append(None)
-    return [tf if tf != t else None for tf, t in zip(common_grid(own), own)]
+            shapes.append(None)
+    return own, common_grid(own), shapes
+
+
+def _grid_origins(placed: list, shapes: list) -> list:
+    """The local origin of each batch file on a grid shared with others (``placed``: from
+    ``common_grid``): the middle sample of the rectangle of grid samples its files cover, at
+    height 0 — one for all files of the grid. None for a file on no shared grid (it keeps its
+    own, as one mesh does)."""
+    from dataclasses import replace
+
+    from tinfit.exchange.origin import grid_origin
+
+    grids: dict = {}
+    for i, tf in enumerate(placed):
+        if tf is not None:
+            grids.setdefault(replace(tf, row0=0, col0=0), []).append(i)
+    out = [None] * len(placed)
+    for anchor, members in grids.items():
+        if len(members) < 2:
+            continue
+        rows = (min(placed[i].row0 for i in members), max(placed[i].row0 + shapes[i][0] - 1 for i in members))
+        cols = (min(placed[i].col0 for i in members), max(placed[i].col0 + shapes[i][1] - 1 for i in members))
+        for i in members:
+            out[i] = grid_origin(anchor, rows, cols)
+    return out
 
 
 def _spare_inputs(tasks: list[dict], inputs: list[str]) -> None:

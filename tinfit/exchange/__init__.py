@@ -1,8 +1,9 @@
 """Mesh writers, one module per format, merged into one registry keyed by file suffix.
 
-Every writer takes a ``Tin`` and a binary file object. ``export`` picks the writer by suffix and
-writes atomically (temporary file, then rename), so a failed run leaves nothing behind. A
-textured OBJ is a set — STEM.obj, STEM.mtl, STEM.png — written and renamed together.
+Every writer takes a ``Tin`` and a binary file object; the float32 ones (PLY, STL, GLB) also
+a ``local_origin`` to store the positions relative to (``tinfit.exchange.origin``). ``export``
+picks the writer by suffix and writes atomically (temporary file, then rename), so a failed run
+leaves nothing behind. A textured OBJ is a set — STEM.obj, STEM.mtl, STEM.png — written and renamed together.
 """
 
 from __future__ import annotations
@@ -25,11 +26,15 @@ def writer_for(path) -> callable:
         raise TinfitError(f"{path}: unknown output format {suffix or '(no suffix)'!r}; expected one of {known}") from None
 
 
-def export(tin, path, *, texture=None) -> list[str]:
+def export(tin, path, *, texture=None, local_origin=None) -> list[str]:
     """Writes ``tin`` (with the normals and UVs it carries) and, if given, its ``texture``
     (a ``tinfit.texture.Texture``): beside an OBJ as STEM.mtl + STEM.png, inside a GLB.
+    ``local_origin``: the (X, Y, Z) a PLY, STL or GLB stores positions relative to and records —
+    one for all the tiles of a run, so that their seams decode identically; by default the
+    mesh's own centre. OBJ stores exact coordinates and needs none.
     Returns the paths written, the mesh first."""
     from tinfit.display import Display
+    from tinfit.exchange.origin import FLOAT32_SUFFIXES, checked_origin
 
     path = os.fspath(path)
     write = writer_for(path)
@@ -38,13 +43,15 @@ def export(tin, path, *, texture=None) -> list[str]:
     asked.check_output(suffix, path)
     if texture is not None and getattr(tin, "uv", None) is None:
         raise TinfitError(f"{path}: a texture needs UVs (Tin.with_uv)")
+    local_origin = checked_origin(local_origin)
+    placed = {"local_origin": local_origin} if suffix in FLOAT32_SUFFIXES else {}
     if texture is None:
         with atomic_write(path, "wb") as f:
-            write(tin, f)
+            write(tin, f, **placed)
         return [path]
     if suffix == ".glb":
         with atomic_write(path, "wb") as f:
-            write(tin, f, texture=texture)
+            write(tin, f, texture=texture, **placed)
         return [path]
     # An OBJ (check_output refused the formats that hold no image).
     stem = os.path.splitext(path)[0]

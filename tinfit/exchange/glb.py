@@ -16,11 +16,12 @@ def to_gltf_axes(v: np.ndarray) -> np.ndarray:
     return v @ Z_UP_TO_Y_UP
 
 
-def write_glb(tin, f, texture=None) -> None:
-    """``texture``: a ``tinfit.texture.Texture`` to embed (needs ``tin.uv``), or None."""
+def write_glb(tin, f, texture=None, local_origin=None) -> None:
+    """``texture``: a ``tinfit.texture.Texture`` to embed (needs ``tin.uv``), or None;
+    ``local_origin``: (X, Y, Z) to store the positions relative to, else the mesh's own."""
     import trimesh
 
-    o, rel = relative(tin.vertices)
+    o, rel = relative(tin.vertices, local_origin)
     mesh = trimesh.Trimesh(vertices=to_gltf_axes(rel.astype(np.float64)).astype(np.float32), faces=tin.triangles, process=False)
     uv = getattr(tin, "uv", None)
     if uv is not None or texture is not None:

@@ -1,7 +1,18 @@
 """The local origin of float32 formats: coordinates are stored relative to it so that no
-precision is lost to large world coordinates (UTM metres, say), and it is recorded in the file."""
+precision is lost to large world coordinates (UTM metres, say), and it is recorded in the file.
+
+One mesh gets its own origin (the centre of its bounding box: the best precision). The tiles
+of one run share one (``grid_origin``): a seam vertex has the same float64 position in both
+tiles, so with the same origin it is stored as the same float32 and decodes to the same point —
+a per-tile origin would round it differently on each side of the seam."""
+
+import math
 
 import numpy as np
+
+from tinfit.errors import TinfitError
+
+FLOAT32_SUFFIXES = (".ply", ".stl", ".glb")
 
 
 def local_origin(vertices: np.ndarray) -> np.ndarray:
@@ -9,8 +20,33 @@ def local_origin(vertices: np.ndarray) -> np.ndarray:
     return (vertices.min(axis=0) + vertices.max(axis=0)) / 2.0
 
 
-def relative(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    o = local_origin(vertices)
+def grid_origin(transform, rows: tuple[int, int], cols: tuple[int, int]) -> tuple[float, float, float]:
+    """The origin shared by the tiles of one run: the middle sample of the run's samples —
+    rows r0…r1 and columns c0…c1 (inclusive) of the grid whose top-left sample ``transform``
+    places — at height 0. Halfway across, the stored offsets are at most half the run's extent;
+    height 0 because no run knows its height range before every tile is fitted."""
+    from dataclasses import replace
+
+    whole = replace(transform, row0=0, col0=0)
+    return (float(whole.x((cols[0] + cols[1]) // 2)), float(whole.y((rows[0] + rows[1]) // 2)), 0.0)
+
+
+def checked_origin(origin) -> np.ndarray | None:
+    """``origin`` as three finite float64 (X, Y, Z), or None (the mesh's own)."""
+    if origin is None:
+        return None
+    try:
+        o = [float(v) for v in origin]
+    except (TypeError, ValueError):
+        raise TinfitError(f"local_origin: expected X Y Z, got {origin!r}") from None
+    if len(o) != 3 or not all(math.isfinite(v) for v in o):
+        raise TinfitError(f"local_origin: expected three finite numbers X Y Z, got {origin!r}")
+    return np.array(o, dtype=np.float64)
+
+
+def relative(vertices: np.ndarray, origin=None) -> tuple[np.ndarray, np.ndarray]:
+    """(origin, float32 vertices − origin): the given origin, else the vertices' own."""
+    o = local_origin(vertices) if origin is None else checked_origin(origin)
     return o, (vertices - o).astype(np.float32)
 
 

@@ -7,10 +7,11 @@ import numpy as np
 from tinfit.exchange.origin import origin_text, relative
 
 
-def write_ply(tin, f) -> None:
+def write_ply(tin, f, local_origin=None) -> None:
+    """``local_origin``: (X, Y, Z) to store the vertices relative to, else the mesh's own."""
     import trimesh
 
-    o, rel = relative(tin.vertices)
+    o, rel = relative(tin.vertices, local_origin)
     mesh = trimesh.Trimesh(vertices=rel, faces=tin.triangles, process=False)
     normals = getattr(tin, "normals", None)
     uv = getattr(tin, "uv", None)

@@ -46,11 +46,14 @@ def read_mesh(path) -> Mesh:
         raise TinfitError(f"{path}: cannot read mesh ({type(exc).__name__}: {' '.join(str(exc).split())})") from None
     if len(mesh.triangles) == 0:
         raise TinfitError(f"{path}: the mesh has no triangles")
-    if suffix != ".obj" and len(mesh.vertices):
-        # float32 relative to a centred origin: |stored z| ≤ the height range; half an ulp each.
-        z = mesh.vertices[:, 2]
-        mesh = Mesh(mesh.vertices, mesh.triangles, mesh.tol, float(z.max() - z.min()) * 2.0**-24)
     return mesh
+
+
+def _float32_mesh(vertices, triangles, tol, origin) -> Mesh:
+    """A float32 file's mesh: ``vertices`` stored relative to ``origin``, decoded. Each stored
+    height is rounded by at most half an ulp, ≤ 2^-24 of its magnitude |Z − origin Z|."""
+    z = vertices[:, 2] - origin[2] if len(vertices) else np.zeros(1)
+    return Mesh(vertices, triangles, tol, float(np.abs(z).max()) * 2.0**-24)
 
 
 def _read_obj(path: str) -> Mesh:
@@ -85,7 +88,8 @@ def _read_ply(path: str) -> Mesh:
         head = f.read(4096).split(b"end_header")[0].decode("ascii", errors="replace")
     m = trimesh.load(path, process=False, force="mesh")
     tol = _TOL.search(head)
-    return Mesh(np.asarray(m.vertices, dtype=np.float64) + _origin(head), np.asarray(m.faces, dtype=np.int64), float(tol.group(1)) if tol else None)
+    o = _origin(head)
+    return _float32_mesh(np.asarray(m.vertices, dtype=np.float64) + o, np.asarray(m.faces, dtype=np.int64), float(tol.group(1)) if tol else None, o)
 
 
 def _read_stl(path: str) -> Mesh:
@@ -96,7 +100,8 @@ def _read_stl(path: str) -> Mesh:
     m = trimesh.load(path, process=False, force="mesh")
     corners = np.asarray(m.vertices, dtype=np.float64)[np.asarray(m.faces)].reshape(-1, 3)
     unique, inverse = np.unique(corners, axis=0, return_inverse=True)
-    return Mesh(unique + _origin(head), inverse.reshape(-1, 3).astype(np.int64), None)
+    o = _origin(head)
+    return _float32_mesh(unique + o, inverse.reshape(-1, 3).astype(np.int64), None, o)
 
 
 def _read_glb(path: str) -> Mesh:
@@ -108,4 +113,5 @@ def _read_glb(path: str) -> Mesh:
     m = scene.to_geometry()
     vertices = np.asarray(m.vertices, dtype=np.float64) @ Z_UP_TO_Y_UP.T
     tol = scene.metadata.get("tinfit_tol")
-    return Mesh(vertices, np.asarray(m.faces, dtype=np.int64), float(tol) if tol is not None else None)
+    o = np.asarray(scene.metadata.get("tinfit_origin", (0.0, 0.0, 0.0)), dtype=np.float64)  # the node's translation
+    return _float32_mesh(vertices, np.asarray(m.faces, dtype=np.int64), float(tol) if tol is not None else None, o)

@@ -4,10 +4,11 @@
 from tinfit.exchange.origin import origin_text, relative
 
 
-def write_stl(tin, f) -> None:
+def write_stl(tin, f, local_origin=None) -> None:
+    """``local_origin``: (X, Y, Z) to store the vertices relative to, else the mesh's own."""
     import trimesh
 
-    o, rel = relative(tin.vertices)
+    o, rel = relative(tin.vertices, local_origin)
     mesh = trimesh.Trimesh(vertices=rel, faces=tin.triangles, process=False)
     data = trimesh.exchange.stl.export_stl(mesh)
     header = origin_text(o).encode("ascii")[:80].ljust(80, b" ")
