@@ -357,8 +357,14 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         };
         r.ins.insert_segment(a, b)?;
     }
-    for t in 0..r.ins.mesh.len() as u32 {
-        r.rescan(t);
+    // The first scan covers the whole raster: in bands, on all threads (same result).
+    let all: Vec<u32> = (0..r.ins.mesh.len() as u32).collect();
+    if r.parallel {
+        r.rescan_parallel(&all);
+    } else {
+        for &t in &all {
+            r.rescan(t);
+        }
     }
 
     let mut round = 0u32;
