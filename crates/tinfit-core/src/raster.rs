@@ -89,7 +89,7 @@ impl Worst {
 /// the three integer edge functions; heights are barycentric in `f64`.
 #[inline]
 pub fn for_each_sample<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], visit: impl FnMut(usize, i64, i64, f64, f64)) {
-    for_each_sample_in_rows(r, p, corner_heights(r, p), (i64::MIN, i64::MAX), visit)
+    for_each_sample_in_rows::<Z, false>(r, p, corner_heights(r, p), (i64::MIN, i64::MAX), visit)
 }
 
 /// The heights at the three corners of `p`.
@@ -99,9 +99,13 @@ pub fn corner_heights<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3]) -> [f64; 3] {
 }
 
 /// [`for_each_sample`] restricted to the rows `rows.0 ..= rows.1` (a band of a big triangle),
-/// with the corner heights `zc` already read.
+/// with the corner heights `zc` already read. With `STEPPED`, the heights along a wide row are
+/// v₀ + k·Δv (two operations a sample instead of five); their rounding stays within a few ulps
+/// of Σ|z_i| (k·Δv = Σ (w_i(x) − w_i(x₀))·z_i/d, each |w_i(x) − w_i(x₀)| ≤ d), well inside
+/// [`rounding_margin`], so the scan's decisions stay exact; the final figures use the
+/// unstepped form, which is exact on integer heights more often.
 #[inline(always)]
-fn for_each_sample_in_rows<Z: Height>(
+fn for_each_sample_in_rows<Z: Height, const STEPPED: bool>(
     r: &Raster<Z>,
     p: [[i64; 2]; 3],
     zc: [f64; 3],
@@ -178,6 +182,14 @@ fn for_each_sample_in_rows<Z: Height>(
             (a[2] * lo + b[2] * y + c[2]) as f64,
         ];
         let heights = &r.z[row + lo as usize..=row + hi as usize];
+        if STEPPED {
+            let v0 = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
+            let dv = (step[0] * zc[0] + step[1] * zc[1] + step[2] * zc[2]) * inv_d;
+            for (k, (x, z)) in (lo..hi + 1).zip(heights).enumerate() {
+                visit(row + x as usize, x, y, v0 + k as f64 * dv, z.to_f64());
+            }
+            continue;
+        }
         for (x, z) in (lo..hi + 1).zip(heights) {
             let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
             visit(row + x as usize, x, y, v, z.to_f64());
@@ -300,14 +312,14 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
         }
     }
     match r.valid {
-        None => for_each_sample_in_rows(r, p, zc, rows, |i, x, y, v, z| {
+        None => for_each_sample_in_rows::<Z, true>(r, p, zc, rows, |i, x, y, v, z| {
             let e = (z - v).abs();
             if e > bar && (e > fails_outright || fails(i, x, y, e)) {
                 worst = Worst { error: e, sample: i };
                 bar = e;
             }
         }),
-        Some(mask) => for_each_sample_in_rows(r, p, zc, rows, |i, x, y, v, z| {
+        Some(mask) => for_each_sample_in_rows::<Z, true>(r, p, zc, rows, |i, x, y, v, z| {
             let e = (z - v).abs();
             if e > bar && mask[i] != 0 && (e > fails_outright || fails(i, x, y, e)) {
                 worst = Worst { error: e, sample: i };
