@@ -18,6 +18,7 @@ from data_synth import heightfields as hf
 from tinfit.exchange import export
 from tinfit.exchange.glb import Z_UP_TO_Y_UP
 from tinfit.normals import vertex_normals
+from mesh_merge import merge_exact
 from tinfit.tiling import plan
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
@@ -104,25 +105,10 @@ def test_flat_is_plus_z_and_a_tilted_plane_gets_its_exact_normal():
     np.testing.assert_allclose(tin.normals, np.tile(expected, (len(tin.vertices), 1)), rtol=0, atol=1e-12)
 
 
-def _merge(per_file):
-    """One mesh from several (v, f) by exact coordinates; the index map of each file."""
-    ids, verts, faces, maps = {}, [], [], {}
-    for name, (v, f) in sorted(per_file.items()):
-        local = []
-        for p in map(tuple, v):
-            if p not in ids:
-                ids[p] = len(verts)
-                verts.append(p)
-            local.append(ids[p])
-        maps[name] = np.array(local)
-        faces.append(maps[name][f])
-    return np.array(verts), np.vstack(faces), maps
-
-
 def _check_seams(per_file, normals):
     """Normals at shared vertices are bit-identical across files and equal those of the merged
     mesh; returns how many vertex copies were shared."""
-    verts, faces, maps = _merge(per_file)
+    verts, faces, maps = merge_exact(per_file)
     merged = vertex_normals(verts, faces)
     first, shared = {}, 0
     for name, idx in maps.items():

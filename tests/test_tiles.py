@@ -13,6 +13,7 @@ import pytest
 import tinfit
 from data_synth import heightfields as hf
 from error_oracle import max_error
+from mesh_merge import merge_exact
 from tinfit.tiling import plan
 
 
@@ -32,21 +33,9 @@ def load_obj(path):
 
 def merged(outdir):
     """All tiles as one mesh, vertices merged by exact coordinates."""
-    ids, verts, faces, per_tile = {}, [], [], {}
-    for name in sorted(os.listdir(outdir)):
-        if not name.endswith(".obj"):
-            continue
-        v, f = load_obj(os.path.join(outdir, name))
-        local = []
-        for p in map(tuple, v):
-            if p not in ids:
-                ids[p] = len(verts)
-                verts.append(p)
-            local.append(ids[p])
-        local = np.array(local)
-        faces.append(local[f])
-        per_tile[name] = (v, f)
-    return np.array(verts), np.vstack(faces), per_tile
+    per_tile = {n: load_obj(os.path.join(outdir, n)) for n in sorted(os.listdir(outdir)) if n.endswith(".obj")}
+    verts, faces, _ = merge_exact(per_tile)
+    return verts, faces, per_tile
 
 
 def check_watertight(verts, faces, x_range, y_range):
