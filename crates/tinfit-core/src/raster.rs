@@ -85,8 +85,8 @@ impl Worst {
 }
 
 /// Visits every sample (closed: edges included) of the CCW triangle `p` whose corners are grid
-/// points, calling `visit(sample index, x, y, interpolated height, sample height)`. Rows are cut exactly by
-/// the three integer edge functions; heights are barycentric in `f64`.
+/// points, calling `visit(sample index, x, y, interpolated height, sample height)`. Rows are
+/// cut exactly by the three integer edge functions; heights are barycentric in `f64`.
 #[inline]
 pub fn for_each_sample<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], visit: impl FnMut(usize, i64, i64, f64, f64)) {
     for_each_sample_in_rows::<Z, false>(r, p, corner_heights(r, p), (i64::MIN, i64::MAX), visit)
@@ -289,27 +289,18 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
     let mut worst = Worst::NONE;
     let mut bar = threshold;
     let fails_outright = if test.skip_border { f64::INFINITY } else { certain };
-    if doubled_area(p) == 2 {
-        // Pick's theorem again: one sample besides the corners, the midpoint of the edge whose
-        // coordinate differences are both even. Its weights are (1, 1, 0), so the general
-        // formula would compute exactly (z_s + z_t)·½ too.
-        for k in 0..3 {
-            let (s, t) = (p[(k + 1) % 3], p[(k + 2) % 3]);
-            if (s[0] - t[0]) % 2 == 0 && (s[1] - t[1]) % 2 == 0 {
-                let (x, y) = ((s[0] + t[0]) / 2, (s[1] + t[1]) / 2);
-                if y < rows.0 || y > rows.1 {
-                    return Worst::NONE;
-                }
-                let i = y as usize * r.width + x as usize;
-                let v = (zc[(k + 1) % 3] + zc[(k + 2) % 3]) * 0.5;
-                let e = (r.z[i].to_f64() - v).abs();
-                return if e > bar && r.is_valid(i) && (e > fails_outright || fails(i, x, y, e)) {
-                    Worst { error: e, sample: i }
-                } else {
-                    Worst::NONE
-                };
-            }
+    if let Some((k, [x, y])) = lone_midpoint(p) {
+        if y < rows.0 || y > rows.1 {
+            return Worst::NONE;
         }
+        let i = y as usize * r.width + x as usize;
+        let v = (zc[(k + 1) % 3] + zc[(k + 2) % 3]) * 0.5;
+        let e = (r.z[i].to_f64() - v).abs();
+        return if e > bar && r.is_valid(i) && (e > fails_outright || fails(i, x, y, e)) {
+            Worst { error: e, sample: i }
+        } else {
+            Worst::NONE
+        };
     }
     match r.valid {
         None => for_each_sample_in_rows::<Z, true>(r, p, zc, rows, |i, x, y, v, z| {
@@ -328,6 +319,21 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
         }),
     }
     worst
+}
+
+/// A lattice triangle of doubled area 2 covers, besides its corners, one sample (Pick's
+/// theorem: I + B/2 − 1 = 1 with B ≥ 3 gives I = 0, B = 4): the midpoint of the edge opposite
+/// corner `k` whose coordinate differences are both even. Its weights are (1, 1, 0) there, so
+/// the general formula would compute exactly (z_s + z_t)·½ too. `None` for other triangles.
+#[inline(always)]
+pub fn lone_midpoint(p: [[i64; 2]; 3]) -> Option<(usize, [i64; 2])> {
+    if doubled_area(p) != 2 {
+        return None;
+    }
+    (0..3).find_map(|k| {
+        let (s, t) = (p[(k + 1) % 3], p[(k + 2) % 3]);
+        ((s[0] - t[0]) % 2 == 0 && (s[1] - t[1]) % 2 == 0).then(|| (k, [(s[0] + t[0]) / 2, (s[1] + t[1]) / 2]))
+    })
 }
 
 /// Twice the signed area of triangle `p` (positive when counter-clockwise).

@@ -17,7 +17,7 @@ use crate::insert::{Inserter, Location};
 use crate::mesh::{next, triangle, Mesh, GHOST};
 use crate::predicates::{IntKernel, Kernel};
 use crate::queue::Queue;
-use crate::raster::{doubled_area, extent, for_each_sample, scan, scan_rows, Height, Raster, Test, Worst};
+use crate::raster::{doubled_area, extent, for_each_sample, lone_midpoint, scan, scan_rows, Height, Raster, Test, Worst};
 
 /// Stop rules and options, one struct (keys = the Python keywords = the CLI flags).
 #[derive(Clone, Debug)]
@@ -431,34 +431,23 @@ fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
             }
             let p = c.map(|v| kernel.get(v));
             let at = |[x, y]: [i64; 2]| y as usize * raster.width + x as usize;
-            match doubled_area(p) {
-                1 => {
-                    // Only its corners (Pick's theorem), whose errors are zero.
-                    *kept = p.iter().any(|&q| raster.is_valid(at(q)));
-                    continue;
-                }
-                2 => {
-                    // Its corners and the midpoint of one edge (see `scan_rows`).
-                    *kept = p.iter().any(|&q| raster.is_valid(at(q)));
-                    for k in 0..3 {
-                        let (s, t) = (p[(k + 1) % 3], p[(k + 2) % 3]);
-                        if (s[0] - t[0]) % 2 == 0 && (s[1] - t[1]) % 2 == 0 {
-                            let m = [(s[0] + t[0]) / 2, (s[1] + t[1]) / 2];
-                            let i = at(m);
-                            if raster.is_valid(i) {
-                                *kept = true;
-                                if owns(raster, p, m[0], m[1]) {
-                                    let v = (raster.at(s[0], s[1]) + raster.at(t[0], t[1])) * 0.5;
-                                    let e = (raster.z[i].to_f64() - v).abs();
-                                    max_error = max_error.max(e);
-                                    sum_sq += e * e;
-                                }
-                            }
+            if doubled_area(p) <= 2 {
+                // Pick's theorem: only the corners (errors zero), or one midpoint besides.
+                *kept = p.iter().any(|&q| raster.is_valid(at(q)));
+                if let Some((k, m)) = lone_midpoint(p) {
+                    let i = at(m);
+                    if raster.is_valid(i) {
+                        *kept = true;
+                        if owns(raster, p, m[0], m[1]) {
+                            let (s, t) = (p[(k + 1) % 3], p[(k + 2) % 3]);
+                            let v = (raster.at(s[0], s[1]) + raster.at(t[0], t[1])) * 0.5;
+                            let e = (raster.z[i].to_f64() - v).abs();
+                            max_error = max_error.max(e);
+                            sum_sq += e * e;
                         }
                     }
-                    continue;
                 }
-                _ => {}
+                continue;
             }
             for_each_sample(raster, p, |i, x, y, v, z| {
                 if raster.is_valid(i) {
