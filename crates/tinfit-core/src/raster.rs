@@ -85,10 +85,11 @@ impl Worst {
 }
 
 /// Visits every sample (closed: edges included) of the CCW triangle `p` whose corners are grid
-/// points, calling `visit(sample index, x, y, interpolated height, sample height)`. Rows are
-/// cut exactly by the three integer edge functions; heights are barycentric in `f64`.
+/// points, calling `visit(sample index, x, y, interpolated height, sample height, weights)`
+/// (the three edge functions at the sample, exact integers; 0 on an edge). Rows are cut
+/// exactly by the three integer edge functions; heights are barycentric in `f64`.
 #[inline]
-pub fn for_each_sample<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], visit: impl FnMut(usize, i64, i64, f64, f64)) {
+pub fn for_each_sample<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], visit: impl FnMut(usize, i64, i64, f64, f64, [f64; 3])) {
     for_each_sample_in_rows::<Z, false>(r, p, corner_heights(r, p), (i64::MIN, i64::MAX), visit)
 }
 
@@ -110,7 +111,7 @@ fn for_each_sample_in_rows<Z: Height, const STEPPED: bool>(
     p: [[i64; 2]; 3],
     zc: [f64; 3],
     rows: (i64, i64),
-    mut visit: impl FnMut(usize, i64, i64, f64, f64),
+    mut visit: impl FnMut(usize, i64, i64, f64, f64, [f64; 3]),
 ) {
     // Edge function of the edge opposite corner i: w_i(x, y) = a_i·x + b_i·y + c_i, which is
     // twice the area of the sub-triangle facing corner i; w_0 + w_1 + w_2 = d.
@@ -151,7 +152,7 @@ fn for_each_sample_in_rows<Z: Height, const STEPPED: bool>(
             for (x, z) in (xmin..xmax + 1).zip(heights) {
                 if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
                     let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
-                    visit(row + x as usize, x, y, v, z.to_f64());
+                    visit(row + x as usize, x, y, v, z.to_f64(), w);
                 }
                 w[0] += step[0];
                 w[1] += step[1];
@@ -186,13 +187,13 @@ fn for_each_sample_in_rows<Z: Height, const STEPPED: bool>(
             let v0 = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
             let dv = (step[0] * zc[0] + step[1] * zc[1] + step[2] * zc[2]) * inv_d;
             for (k, (x, z)) in (lo..hi + 1).zip(heights).enumerate() {
-                visit(row + x as usize, x, y, v0 + k as f64 * dv, z.to_f64());
+                visit(row + x as usize, x, y, v0 + k as f64 * dv, z.to_f64(), [0.0; 3]); // (weights unused by the scan)
             }
             continue;
         }
         for (x, z) in (lo..hi + 1).zip(heights) {
             let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
-            visit(row + x as usize, x, y, v, z.to_f64());
+            visit(row + x as usize, x, y, v, z.to_f64(), w);
             w[0] += step[0];
             w[1] += step[1];
             w[2] += step[2];
@@ -303,14 +304,14 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
         };
     }
     match r.valid {
-        None => for_each_sample_in_rows::<Z, true>(r, p, zc, rows, |i, x, y, v, z| {
+        None => for_each_sample_in_rows::<Z, true>(r, p, zc, rows, |i, x, y, v, z, _| {
             let e = (z - v).abs();
             if e > bar && (e > fails_outright || fails(i, x, y, e)) {
                 worst = Worst { error: e, sample: i };
                 bar = e;
             }
         }),
-        Some(mask) => for_each_sample_in_rows::<Z, true>(r, p, zc, rows, |i, x, y, v, z| {
+        Some(mask) => for_each_sample_in_rows::<Z, true>(r, p, zc, rows, |i, x, y, v, z, _| {
             let e = (z - v).abs();
             if e > bar && mask[i] != 0 && (e > fails_outright || fails(i, x, y, e)) {
                 worst = Worst { error: e, sample: i };
@@ -367,7 +368,7 @@ mod tests {
         let z = vec![0f32; 25];
         let r = Raster::new(&z, None, 5, 5).unwrap();
         let mut seen = Vec::new();
-        for_each_sample(&r, [[0, 0], [4, 0], [0, 4]], |_, x, y, _, _| seen.push((x, y)));
+        for_each_sample(&r, [[0, 0], [4, 0], [0, 4]], |_, x, y, _, _, _| seen.push((x, y)));
         // x + y ≤ 4: 15 samples.
         assert_eq!(seen.len(), 15);
         assert!(seen.iter().all(|&(x, y)| x + y <= 4));

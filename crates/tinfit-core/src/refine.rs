@@ -257,23 +257,19 @@ const FINISH_CHUNK: usize = 1 << 12;
 /// figures, so that each sample counts once: an interior sample, yes; a sample on an edge, in
 /// just one of the edge's two triangles (the one that directs it from the lower to the higher
 /// grid point), or in its only triangle on the raster's border; a vertex never (its error is
-/// exactly zero: vertex heights are samples).
-#[inline]
-fn owns<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], x: i64, y: i64) -> bool {
-    let orient = |s: [i64; 2], t: [i64; 2]| (t[0] - s[0]) * (y - s[1]) - (t[1] - s[1]) * (x - s[0]);
-    let mut on = None;
-    for i in 0..3 {
-        let (s, t) = (p[(i + 1) % 3], p[(i + 2) % 3]);
-        if orient(s, t) == 0 {
-            if on.is_some() {
-                return false; // on two edges: a vertex
-            }
-            on = Some((s, t));
+/// exactly zero: vertex heights are samples). `w`: the sample's edge functions (w_i = 0 on the
+/// edge opposite corner i).
+#[inline(always)]
+fn owns<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], x: i64, y: i64, w: [f64; 3]) -> bool {
+    let on = [w[0] == 0.0, w[1] == 0.0, w[2] == 0.0];
+    match on.iter().filter(|&&z| z).count() {
+        0 => true,
+        1 => {
+            let i = on.iter().position(|&z| z).unwrap_or(0);
+            let (s, t) = (p[(i + 1) % 3], p[(i + 2) % 3]);
+            s < t || x == 0 || y == 0 || x == r.width as i64 - 1 || y == r.height as i64 - 1
         }
-    }
-    match on {
-        None => true,
-        Some((s, t)) => s < t || x == 0 || y == 0 || x == r.width as i64 - 1 || y == r.height as i64 - 1,
+        _ => false, // on two edges: a vertex
     }
 }
 
@@ -438,7 +434,7 @@ fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
                     let i = at(m);
                     if raster.is_valid(i) {
                         *kept = true;
-                        if owns(raster, p, m[0], m[1]) {
+                        if owns(raster, p, m[0], m[1], std::array::from_fn(|i| if i == k { 0.0 } else { 1.0 })) {
                             let (s, t) = (p[(k + 1) % 3], p[(k + 2) % 3]);
                             let v = (raster.at(s[0], s[1]) + raster.at(t[0], t[1])) * 0.5;
                             let e = (raster.z[i].to_f64() - v).abs();
@@ -449,10 +445,10 @@ fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
                 }
                 continue;
             }
-            for_each_sample(raster, p, |i, x, y, v, z| {
+            for_each_sample(raster, p, |i, x, y, v, z, w| {
                 if raster.is_valid(i) {
                     *kept = true;
-                    if owns(raster, p, x, y) {
+                    if owns(raster, p, x, y, w) {
                         let e = (z - v).abs();
                         max_error = max_error.max(e);
                         sum_sq += e * e;
