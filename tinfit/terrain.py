@@ -356,18 +356,12 @@ def fit_tile(task: dict) -> TileMesh:
 def _geometry(task: dict, mesh: TileMesh):
     """Longitude, latitude, metres and ECEF of the mesh's vertices; their global sample keys."""
     zoom, x, y, n = task["zoom"], task["x"], task["y"], task["n"]
-    step = 180.0 / (1 << zoom) / n
-    gx = x * n + mesh.grid[:, 0]
-    gy = y * n + n - mesh.grid[:, 1]
-    lon, lat = -180.0 + gx * step, -90.0 + gy * step
+    c, r = mesh.grid[:, 0], mesh.grid[:, 1]
+    columns, rows = grid_lonlat(zoom, x, y, n)  # where tile_heights sampled them
+    lon, lat = columns[c], rows[r]
+    gx, gy = x * n + c, (y + 1) * n - r
     metres = mesh.heights * task.get("z_scale", 1.0)
     return lon, lat, metres, geodesy.ecef(lon, lat, metres), (gx << 31) + gy
-
-
-def _normal_sums(mesh: TileMesh, points: np.ndarray) -> np.ndarray:
-    from tinfit.normals import accumulate, face_cross
-
-    return accumulate(len(points), mesh.triangles, face_cross(points, mesh.triangles))
 
 
 def _on_border(mesh: TileMesh, n: int) -> np.ndarray:
@@ -378,12 +372,14 @@ def _on_border(mesh: TileMesh, n: int) -> np.ndarray:
 def border_sums(task: dict) -> dict:
     """Phase 1 of a pyramid with normals: the tile's own area-weighted ECEF face-normal sums at
     its border vertices, keyed by global sample (runs in a worker)."""
+    from tinfit.normals import vertex_normal_sums
+
     out = {k: task[k] for k in ("file", "zoom", "x", "y")}
     try:
         mesh = fit_tile(task)
         *_, points, keys = _geometry(task, mesh)
         border = _on_border(mesh, task["n"])
-        out.update(status="ok", keys=keys[border], sums=_normal_sums(mesh, points)[border])
+        out.update(status="ok", keys=keys[border], sums=vertex_normal_sums(points, mesh.triangles)[border])
     except TinfitError as exc:
         out.update(status="failed", error=str(exc))
     return out
@@ -416,7 +412,9 @@ def combine_border_sums(results: list[dict]) -> dict[tuple[int, int], tuple[np.n
 
 def seamless_normals(task: dict, mesh: TileMesh, lon, lat, points, keys) -> np.ndarray:
     """Unit ECEF normals: own faces inside, the whole zoom's faces on the border."""
-    sums = _normal_sums(mesh, points)
+    from tinfit.normals import vertex_normal_sums
+
+    sums = vertex_normal_sums(points, mesh.triangles)
     border = _on_border(mesh, task["n"])
     border_keys, border_totals = task["border_keys"], task["border_totals"]
     order = np.argsort(border_keys)
