@@ -532,6 +532,17 @@ def test_cli_features_writes_geojson_deterministically(dem, tmp_path):
     assert doc["options"]["min_length"] == 15.0
 
 
+def test_cli_features_pixel_size_places_features_where_fit_puts_the_tin(dem, tmp_path):
+    # No georeference: --pixel-size keeps the raster on the world origin (y0 = (H − 1)·DY), as for `tinfit fit`.
+    out = tmp_path / "f.geojson"
+    assert run("features", dem, "-o", out, "--pixel-size", 30, 20, "--quiet").returncode == 0
+    points = [g for g in json.loads(out.read_text())["features"] if g["geometry"]["type"] == "Point"]
+    assert points
+    for g in points:
+        c, r = g["properties"]["col"], g["properties"]["row"]
+        assert g["geometry"]["coordinates"][:2] == [c * 30.0, (128 - r) * 20.0]
+
+
 def test_cli_features_errors_are_one_line_exit_2_and_leave_nothing(dem, tmp_path):
     nan = tmp_path / "nan.npy"
     np.save(nan, np.full((8, 8), np.nan, dtype=np.float32))

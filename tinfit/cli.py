@@ -200,12 +200,9 @@ def build_fit_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_features(args) -> int:
-    import math
-
     import tinfit
     from tinfit.errors import TinfitError
     from tinfit.fit import _finite
-    from tinfit.raster import Transform
 
     if os.path.splitext(args.output)[1].lower() not in (".geojson", ".json"):
         raise TinfitError(f"{args.output}: features are written as GeoJSON: use a .geojson (or .json) output")
@@ -214,19 +211,10 @@ def _cmd_features(args) -> int:
         raise TinfitError(f"{args.output}: output directory {folder} does not exist")
     z_scale = _finite("z_scale", 1.0 if args.z_scale is None else args.z_scale)
     raster = tinfit.read(args.input, channel=args.channel, nodata=args.nodata)
-    tf = raster.transform or Transform.default(raster.shape[0])
-    x0, y0, dx, dy = tf.x0, tf.y0, tf.dx, tf.dy
-    if args.pixel_size is not None:
-        if len(args.pixel_size) not in (1, 2) or not all(math.isfinite(v) and v > 0 for v in args.pixel_size):
-            raise TinfitError(f"--pixel-size: expected DX or DX DY, finite and positive, got {args.pixel_size}")
-        dx, dy = args.pixel_size[0], args.pixel_size[-1]
-    if args.origin is not None:
-        if not all(math.isfinite(v) for v in args.origin):
-            raise TinfitError(f"--origin: expected finite X Y, got {args.origin}")
-        x0, y0 = args.origin
+    tf = _transform(raster, {"pixel_size": args.pixel_size, "origin": args.origin})  # as `tinfit fit` places the TIN
     options = {k: getattr(args, k) for k in FEATURE_KEYS if getattr(args, k) is not None}
     t0 = time.perf_counter()
-    features = tinfit.features(raster, transform=Transform(x0, y0, dx, dy), **options)
+    features = tinfit.features(raster, transform=tf, **options)
     features.write_geojson(args.output, z_scale=z_scale)
     if not args.quiet:
         c = features.counts()
