@@ -203,6 +203,11 @@ def test_transform_api_stays_compatible():
     assert (w.x0, w.y0, w.row0, w.col0) == (10.0, 20.0, 4, 6)
     assert w.x(0) == 10.0 + 6 * 0.5 and w.y(np.arange(2)).tolist() == [20.0 - 4 * 0.25, 20.0 - 5 * 0.25]
     assert w.column(w.x(5)) == 5 and w.row(w.y(7)) == 7
+    # to_world (GeoJSON features) places a window's samples where x and y (the TIN) do, bit for bit.
+    u = Transform(500000.1, 4100000.3, 30.7, 25.3).window(17, 23)
+    c, r = np.arange(40), np.arange(40)[::-1]
+    x, y = u.to_world(c, r)
+    assert np.array_equal(x, u.x(c)) and np.array_equal(y, u.y(r))
     with pytest.raises(tinfit.TinfitError, match="row0"):
         Transform(0.0, 0.0, 1.0, 1.0, row0=0.5)
 

@@ -77,10 +77,11 @@ class Transform:
         return Transform(*v)
 
     def to_world(self, col, row) -> tuple[np.ndarray, np.ndarray]:
-        """World (X, Y) of grid points (column, row), as float64: X = x0 + c·dx, Y = y0 − r·dy."""
+        """World (X, Y) of the window's grid points (column, row), as float64; for whole samples
+        the same bits as ``x`` and ``y``."""
         c = np.asarray(col, dtype=np.float64)
         r = np.asarray(row, dtype=np.float64)
-        return c * self.dx + self.x0, r * -self.dy + self.y0
+        return self.x0 + (self.col0 + c) * self.dx, self.y0 - (self.row0 + r) * self.dy
 
     def window(self, row0: int, col0: int) -> "Transform":
         """The transform of a window starting at (row0, col0) of this one's samples."""

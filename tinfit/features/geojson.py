@@ -1,8 +1,8 @@
 """Features as GeoJSON: peaks and pits as Points, ridges and valleys as LineStrings.
 
-Coordinates are world coordinates (``Transform.to_world``: X = x0 + c·dx, Y = y0 − r·dy, the
-mapping the TIN's vertices use) with the sample's height × ``z_scale`` as the third; each
-feature's properties name its ``kind`` and its grid samples (``col``/``row``), extrema also their
+Coordinates are world coordinates (``Transform.to_world``: X = x0 + (col0 + c)·dx,
+Y = y0 − (row0 + r)·dy, the mapping the TIN's vertices use) with the sample's height ×
+``z_scale`` as the third; each feature's properties name its ``kind`` and its grid samples (``col``/``row``), extrema also their
 ``prominence``. The collection carries the raster's ``shape`` and the resolved extraction
 ``options`` as foreign members. Floats are written by ``repr`` (they read back exactly), keys in a
 fixed order: the same features give the same bytes.
