@@ -55,11 +55,6 @@ class Display:
     def texture_file(self) -> str | None:
         return self.texture if self.texture is not None and self.texture not in KINDS else None
 
-    @property
-    def needs_neighbours(self) -> bool:
-        """Normals at seams and one elevation range need every tile fitted before any is written."""
-        return self.normals or self.texture == "elevation"
-
     def check_output(self, suffix: str, what: str) -> None:
         """Refuses a format that cannot carry what was asked for (``what`` names the file or flag)."""
         carries = CARRIES.get(suffix.lower(), ("normals", "uv", "texture"))
@@ -132,7 +127,6 @@ def make_texture(display: Display, halo: np.ndarray | None, window, full_shape, 
     elevation); ``elevation_range``: the (lo, hi) of the whole raster."""
     from tinfit import texture as tx
 
-    r0, r1, c0, c1 = window
     span = tuple(float(v) for v in window)
     if display.texture == "hillshade":
         return tx.encode(tx.hillshade(halo, dx=transform.dx, dy=transform.dy, z_scale=z_scale)), span

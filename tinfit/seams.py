@@ -64,7 +64,7 @@ def _load(outdir: str, file: str, fp: str, names=None) -> dict | None:
         return None
 
 
-def border_keys(tin, window, full_shape, by_world: bool):
+def border_keys(tin, window, by_world: bool):
     """Indices of the TIN's vertices on its window's border, and their exact keys."""
     h, w = window[1] - window[0] + 1, window[3] - window[2] + 1
     col, row = tin.grid[:, 0].astype(np.int64), tin.grid[:, 1].astype(np.int64)
@@ -85,7 +85,7 @@ def fit_to_work(task: dict) -> dict:
     summary = {k: task[k] for k in ("file", "row", "col", "window") if k in task}
     try:
         raster, tin, window, full = fit_window(task)
-        idx, keys = border_keys(tin, window, full, by_world=task.get("window") is None)
+        idx, keys = border_keys(tin, window, by_world=task.get("window") is None)
         sums = vertex_normal_sums(tin.vertices, tin.triangles)[idx]
         tf = tin.transform
         h, w = raster.shape

@@ -338,7 +338,7 @@ def fit_grid(z: np.ndarray, tol: float, block: int) -> TileMesh:
             offset += len(tin.grid)
             worst = max(worst, tin.report.max_error)
     grid = np.vstack(grids)
-    keys, first, inverse = np.unique(grid[:, 1] * (n + 1) + grid[:, 0], return_index=True, return_inverse=True)
+    _, first, inverse = np.unique(grid[:, 1] * (n + 1) + grid[:, 0], return_index=True, return_inverse=True)
     merged = grid[first]
     return TileMesh(merged, inverse.ravel()[np.vstack(tris)], z[merged[:, 1], merged[:, 0]], worst)
 
