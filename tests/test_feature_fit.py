@@ -121,3 +121,19 @@ def test_cli_features_flag(tmp_path):
     bad = run(str(dem), "--tol", "1", "-o", str(tmp_path / "x.obj"), "--features", "peaks")
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
     assert not (tmp_path / "x.obj").exists()
+
+
+def test_features_of_a_window_lie_on_the_tin_of_that_window(tmp_path):
+    # A window of a raster without georeference: features and TIN share the world transform.
+    z = hf.pyramid(129)
+    path = tmp_path / "p.npy"
+    np.save(path, z)
+    window = (20, 129, 30, 129)
+    raster = tinfit.read(str(path), window=window)
+    found = extract(raster)
+    tin = tinfit.fit(raster, tol=1.0, features="extrema")
+    points = [f["geometry"]["coordinates"][:2] for f in found.to_geojson()["features"] if f["properties"]["kind"] == "peak"]
+    assert points, "the pyramid's apex is in the window"
+    xy = set(map(tuple, tin.vertices[:, :2].tolist()))
+    for X, Y in points:
+        assert (X, Y) in xy, f"peak at ({X}, {Y}) is not a TIN vertex"

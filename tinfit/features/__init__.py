@@ -62,7 +62,7 @@ from tinfit.features.geojson import dumps as _dumps
 from tinfit.features.geojson import to_geojson as _to_geojson
 from tinfit.features.geojson import write_geojson
 from tinfit.features.section44 import Seeding, section44
-from tinfit.raster import Raster, Transform, valid_mask
+from tinfit.raster import Raster, Transform, valid_mask, world_transform
 
 __all__ = ["Features", "Seeding", "extract", "section44", "write_geojson"]
 
@@ -84,7 +84,8 @@ class Features:
     ``peaks``/``pits``: (P, 2) int64 samples of the original raster, most prominent first
     (ties: by row, then column). ``ridges``/``valleys``: lists
     of (K, 2) int64 polylines (K ≥ 2; consecutive vertices joined by straight segments).
-    ``transform``: the raster's georeference (None: the default, Y = H − 1 − row). ``shape``: (H, W).
+    ``transform``: the world transform, as ``tinfit.fit`` resolves it for the same input (the
+    georeference, or DESIGN §2's default for the whole raster, placed at a window's offset). ``shape``: (H, W).
     ``*_heights``: the original heights at those samples; ``*_prominence``: each extremum's
     prominence (pits: depth) on the filtered surface; ``options``: the resolved extraction options.
     """
@@ -240,14 +241,18 @@ def _heights(heights, nodata, transform):
     """(heights, valid mask, Transform or None), normalised as ``tinfit.fit`` does."""
     from tinfit.fit import _as_heights
 
-    raster_transform = None
+    raster_transform, offset, full_height = None, (0, 0), None
     if isinstance(heights, Raster):
-        raster_transform = heights.transform
+        raster_transform, offset = heights.transform, heights.offset
+        full_height = (heights.shape_full or heights.shape)[0]
         if nodata is None:
             nodata = heights.nodata
         heights = heights.z
     z = _as_heights(heights)
-    tf = Transform.parse(transform) if transform is not None else raster_transform
+    # The transform the fit of the same input uses, so features lie on its TIN (a window of a
+    # raster without georeference included).
+    georeference = transform if transform is not None else raster_transform
+    tf = world_transform(georeference, full_height or z.shape[0], offset=offset)
     valid = valid_mask(z, nodata)
     if not valid.any():
         raise TinfitError("heights: every sample is nodata")
