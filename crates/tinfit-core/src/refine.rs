@@ -219,20 +219,17 @@ impl<'r, Z: Height> Refiner<'r, Z> {
         }
     }
 
-    /// Rescans every triangle the last insertion created or changed, once each; in parallel
-    /// when they cover enough samples to pay for it.
-    fn rescan_touched(&mut self) {
+    /// Rescans every triangle the last insertion created or changed, once each; in bands on
+    /// all threads when `area` (the bounding box of the triangle that was split: the new ones
+    /// cover it) is big enough to pay for it. Banded or not, the results are the same.
+    fn rescan_touched(&mut self, area: i64) {
         let touched = std::mem::take(&mut self.ins.touched);
         let mut unique = std::mem::take(&mut self.batch);
         unique.clear();
-        let mut area = 0i64;
         // The list is short (a split plus a few swaps): a linear scan dedupes it.
         for &t in &touched {
             if !unique.contains(&t) {
                 unique.push(t);
-                if self.parallel && !self.ins.mesh.is_ghost(t) {
-                    area += extent(self.corners(t)).2;
-                }
             }
         }
         if self.parallel && area >= PARALLEL_SAMPLES {
@@ -379,11 +376,12 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         }
         let s = sample as usize;
         let (x, y) = ((s % raster.width) as i64, (s / raster.width) as i64);
+        let area = if r.parallel { extent(r.corners(t)).2 } else { 0 };
         if !r.insert(x, y, t)? {
             return Err(Error::Internal { function: "refine", detail: format!("sample ({x}, {y}) is already a vertex") });
         }
         round = round.wrapping_add(1);
-        r.rescan_touched();
+        r.rescan_touched(area);
         if let Some(p) = params.progress.as_deref().filter(|_| round.is_multiple_of(1024)) {
             use std::sync::atomic::Ordering::Relaxed;
             p.vertices.store(r.ins.kernel.len() as u64, Relaxed);
