@@ -92,7 +92,8 @@ impl Stop {
 pub struct Report {
     pub vertices: usize,
     pub triangles: usize,
-    /// Largest |z − TIN| over the valid samples, in float64.
+    /// Largest |z − TIN| over the valid samples, in float64; when the tolerance stopped the
+    /// refinement, at most `tol` (the exact errors all are; a tie may round an ulp above).
     pub max_error: f64,
     pub rms_error: f64,
     pub valid_samples: usize,
@@ -399,7 +400,7 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
 /// cover no valid sample (wholly over nodata), and renumbers the vertices that remain (in order
 /// of first use). Consumes the refiner, so its queue is freed before the output is built.
 fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
-    let Refiner { raster, ins, parallel, .. } = r;
+    let Refiner { raster, ins, parallel, tol, lock_border, .. } = r;
     let (swaps, kernel) = (ins.swaps, ins.kernel);
     // Constrained edges as vertex pairs (each once), before the corner array is compacted.
     let fixed_pairs: Vec<[u32; 2]> = ins
@@ -462,7 +463,12 @@ fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
     } else {
         keep.chunks_mut(FINISH_CHUNK).enumerate().map(measure).collect()
     };
-    let max_error = parts.iter().fold(0.0f64, |m, p| m.max(p.0));
+    let mut max_error = parts.iter().fold(0.0f64, |m, p| m.max(p.0));
+    if stop == Stop::Tolerance && !lock_border {
+        // Every sample's *exact* error was decided within tol; its float64 measurement may round
+        // an ulp or so above (a tie at tol): report what is known, not the rounding.
+        max_error = max_error.min(tol);
+    }
     let sum_sq: f64 = parts.iter().map(|p| p.1).sum();
     let mut kept = 0usize;
     for (t, &k) in keep.iter().enumerate() {

@@ -32,3 +32,15 @@ fn thread_count_does_not_change_the_tin() {
         assert!(one.report.max_error <= tol);
     }
 }
+
+#[test]
+fn reported_max_error_never_exceeds_the_tolerance_it_met() {
+    // Integer heights and a tolerance that is not a float64 integer: ties at tol are common,
+    // and their float64 measurement can round above it although the exact error does not.
+    let z: Vec<f32> = terrain(300, 200, 5).iter().map(|v| v.round()).collect();
+    let r = Raster::new(&z, None, 300, 200).unwrap();
+    for tol in [8.4, 2.2, 0.7] {
+        let fit = refine(&r, &Params::new(tol)).unwrap();
+        assert!(fit.report.max_error <= tol, "reported {} for tol {tol}", fit.report.max_error);
+    }
+}
