@@ -137,3 +137,28 @@ def test_features_of_a_window_lie_on_the_tin_of_that_window(tmp_path):
     xy = set(map(tuple, tin.vertices[:, :2].tolist()))
     for X, Y in points:
         assert (X, Y) in xy, f"peak at ({X}, {Y}) is not a TIN vertex"
+
+
+def test_tiles_with_features_stay_watertight_and_within_tol(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from test_tiles import check_watertight, merged
+
+    h, w, size, tol = 97, 130, 48, 8.0
+    z = hf.ridged(130)[:h, :w].copy()
+    src = tmp_path / "dem.npy"
+    np.save(src, z)
+    run = lambda *a: subprocess.run([sys.executable, "-m", "tinfit.cli", *map(str, a)], capture_output=True, text=True)  # noqa: E731
+    out = tmp_path / "tiles"
+    r = run("tiles", src, "--tol", tol, "--tile-size", size, "-o", out, "--workers", 2, "--features", "ridges", "--quiet")
+    assert r.returncode == 0, r.stderr
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["options"]["features"] == "ridges"
+    assert all(e["status"] == "ok" and e["max_error"] <= tol for e in manifest["tiles"])
+    verts, faces, _ = merged(out)
+    check_watertight(verts, faces, (0.0, float(w - 1)), (0.0, float(h - 1)))
+    bad = run("tiles", src, "--tol", tol, "--tile-size", size, "-o", tmp_path / "bad", "--features", "peaks")
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
+    assert not (tmp_path / "bad").exists()

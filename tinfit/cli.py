@@ -55,7 +55,7 @@ FIT_KEYS = ("tol", "max_vertices", "max_triangles", "nodata", "channel", "z_scal
 # Display outputs (normals, UVs, a texture) and the output format a preset asks for.
 DISPLAY_KEYS = ("normals", "uv", "texture", "format")
 # What a preset may set for tinfit tiles / batch.
-TILE_KEYS = ("tol", "nodata", "channel", "z_scale", "tile_size", *DISPLAY_KEYS)
+TILE_KEYS = ("tol", "nodata", "channel", "z_scale", "tile_size", "features", *DISPLAY_KEYS)
 
 
 def _load_config(path: str, known=FIT_KEYS + DISPLAY_KEYS) -> dict:
@@ -395,7 +395,7 @@ def _batch_opts(args, known=TILE_KEYS) -> dict:
 
 
 def _display_kw(opts: dict) -> dict:
-    return {k: opts.get(k) for k in ("channel", "nodata", "z_scale", "normals", "uv", "texture")}
+    return {k: opts.get(k) for k in ("channel", "nodata", "z_scale", "normals", "uv", "texture", "features")}
 
 
 def _cmd_tiles(args) -> int:
@@ -411,6 +411,8 @@ def _cmd_tiles(args) -> int:
     if opts["format"] == "terrain":
         if opts.get("uv") or opts.get("texture"):
             raise TinfitError("--uv/--texture: not for --format terrain (quantized-mesh carries heights and normals only)")
+        if opts.get("features") not in (None, "none"):
+            raise TinfitError("--features: not for --format terrain (each zoom is fitted on its own resampled grid)")
         for k in TILE_KEYS + TERRAIN_KEYS:
             setattr(args, k, opts.get(k))
         return _cmd_terrain(args)
@@ -524,6 +526,7 @@ def _add_batch_options(p) -> None:
     p.add_argument("--nodata", type=float)
     p.add_argument("--channel")
     p.add_argument("--z-scale", dest="z_scale", type=float)
+    p.add_argument("--features", help="none, extrema or ridges: Section 4.4 seeding of each tile (features on tile borders are left out)")
     _add_display_options(p)
     p.add_argument("--config", help="TOML preset (keys as these flags), e.g. configs/flightsim-glb.toml or configs/cesium-terrain.toml")
     p.add_argument("--quiet", action="store_true")

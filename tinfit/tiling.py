@@ -87,7 +87,10 @@ def fit_window(task: dict):
     full = tuple(raster.shape_full or raster.shape)
     tf = Transform(**task["transform"]) if task.get("transform") else None
     # One thread per task: the parallelism is across tasks (and threads never change a TIN).
-    tin = tinfit.fit(raster, tol=task["tol"], z_scale=task.get("z_scale", 1.0), transform=tf, fixed_border=True, threads=1)
+    tin = tinfit.fit(
+        raster, tol=task["tol"], z_scale=task.get("z_scale", 1.0), transform=tf, fixed_border=True, threads=1,
+        features=task.get("features", "none"),
+    )
     window = tuple(win) if win is not None else (0, raster.shape[0] - 1, 0, raster.shape[1] - 1)
     return raster, tin, window, full
 
@@ -239,6 +242,12 @@ def _common_options(fmt: str, opts: dict) -> dict:
 
     if fmt not in FORMATS:
         raise TinfitError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
+    from tinfit.fit import FEATURE_MODES
+
+    if opts.get("features") in ("none", None):
+        opts.pop("features", None)  # the default: not recorded, so earlier runs still resume
+    elif opts["features"] not in FEATURE_MODES:
+        raise TinfitError(f"--features: expected one of {', '.join(FEATURE_MODES)}, got {opts['features']!r}")
     display = Display.parse(normals=opts.pop("normals", False), uv=opts.pop("uv", False), texture=opts.pop("texture", None))
     display.check_output("." + fmt, f"--format {fmt}")
     return {**{k: v for k, v in opts.items() if v is not None}, **display.record()}
