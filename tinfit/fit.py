@@ -109,6 +109,16 @@ class Tin:
         return _core.sample_tin(xy, z, tris, np.ascontiguousarray(q)).reshape(shape)
 
 
+def unwrap(heights, nodata):
+    """The input of ``fit`` (and of ``tinfit.features``) taken apart: (heights array, nodata,
+    the raster's georeference or None, its window offset (row0, col0), the whole raster's
+    height or None). A ``Raster`` gives its own nodata unless one is passed."""
+    if isinstance(heights, Raster):
+        full_height = (heights.shape_full or heights.shape)[0]
+        return _as_heights(heights.z), heights.nodata if nodata is None else nodata, heights.transform, heights.offset, full_height
+    return _as_heights(heights), nodata, None, (0, 0), None
+
+
 def _as_heights(heights) -> np.ndarray:
     try:
         z = np.asarray(heights)
@@ -201,14 +211,7 @@ def fit(
     ``tin.extras["constrained"]`` (vertex index pairs). With ``fixed_border``, features on the
     outer rows and columns are left out (the border is decided by the seam rule alone).
     """
-    raster_transform, full_height, offset = None, None, (0, 0)
-    if isinstance(heights, Raster):
-        raster_transform, offset = heights.transform, heights.offset
-        full_height = (heights.shape_full or heights.shape)[0]
-        if nodata is None:
-            nodata = heights.nodata
-        heights = heights.z
-    z = _as_heights(heights)
+    z, nodata, raster_transform, offset, full_height = unwrap(heights, nodata)
     tol = positive("tol", tol)
     z_scale = _finite("z_scale", z_scale)
     for name, v in (("max_vertices", max_vertices), ("max_triangles", max_triangles)):

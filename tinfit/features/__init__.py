@@ -62,7 +62,7 @@ from tinfit.features.geojson import dumps as _dumps
 from tinfit.features.geojson import to_geojson as _to_geojson
 from tinfit.features.geojson import write_geojson
 from tinfit.features.section44 import Seeding, section44
-from tinfit.raster import Raster, Transform, valid_mask, world_transform
+from tinfit.raster import Transform, valid_mask, world_transform
 
 __all__ = ["Features", "Seeding", "extract", "section44", "write_geojson"]
 
@@ -239,16 +239,9 @@ def extract(
 
 def _heights(heights, nodata, transform):
     """(heights, valid mask, Transform or None), normalised as ``tinfit.fit`` does."""
-    from tinfit.fit import _as_heights
+    from tinfit.fit import unwrap
 
-    raster_transform, offset, full_height = None, (0, 0), None
-    if isinstance(heights, Raster):
-        raster_transform, offset = heights.transform, heights.offset
-        full_height = (heights.shape_full or heights.shape)[0]
-        if nodata is None:
-            nodata = heights.nodata
-        heights = heights.z
-    z = _as_heights(heights)
+    z, nodata, raster_transform, offset, full_height = unwrap(heights, nodata)
     # The transform the fit of the same input uses, so features lie on its TIN (a window of a
     # raster without georeference included).
     georeference = transform if transform is not None else raster_transform
