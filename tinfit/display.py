@@ -107,10 +107,7 @@ def filled(z: np.ndarray, nodata=None) -> np.ndarray:
     from tinfit.raster import valid_mask
 
     valid = valid_mask(z, nodata)
-    z = np.asarray(z, dtype=np.float64)
-    if valid.all() or not valid.any():
-        return z
-    return fill_nodata(z, valid)
+    return fill_nodata(np.asarray(z, dtype=np.float64), valid)
 
 
 def valid_range(z: np.ndarray, nodata=None) -> tuple[float, float] | None:

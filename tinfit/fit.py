@@ -141,9 +141,12 @@ def _as_heights(heights) -> np.ndarray:
 
 def fill_nodata(z: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """Each nodata sample takes the height of its nearest valid sample (ties broken the same
-    way every run), so vertices over nodata stay within the valid data's range."""
+    way every run), so vertices over nodata stay within the valid data's range. With every
+    sample valid, or none (nothing to fill from), the heights come back as they are."""
     from scipy import ndimage
 
+    if valid.all() or not valid.any():
+        return z
     idx = ndimage.distance_transform_edt(~valid, return_distances=False, return_indices=True)
     return np.ascontiguousarray(z[tuple(idx)])
 

@@ -108,7 +108,7 @@ def render(mesh, z, valid, transform, *, z_scale: float, tol: float, title: str)
     FigureCanvas(fig)
     ax_dem, ax_err, ax_ang = fig.subplots(1, 3, width_ratios=[1.0, 1.18, 0.9])
 
-    heights = np.asarray(z, dtype=np.float64) if valid.all() or not valid.any() else fill_nodata(np.asarray(z, dtype=np.float64), valid)
+    heights = fill_nodata(np.asarray(z, dtype=np.float64), valid)
     shade = hillshade(pad_halo(heights), dx=dx, dy=dy, z_scale=z_scale)
     gray = _colormap("gray").with_extremes(bad="#d0d0d0")  # nodata: flat grey, not the fill's streaks
     ax_dem.imshow(np.where(valid, shade, np.nan), cmap=gray, vmin=0, vmax=255, extent=extent, interpolation="nearest")

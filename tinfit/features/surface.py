@@ -48,7 +48,7 @@ def gaussian(z: np.ndarray, valid: np.ndarray, sigma: float) -> np.ndarray:
     full = bool(valid.all())
     # Odd reflection needs a height at every edge sample: nodata takes its nearest valid one
     # (with zero weight below, so the value only shapes the reflection).
-    zp = _pad(z if full else fill_nodata(z, valid), r)
+    zp = _pad(fill_nodata(z, valid), r)
     if full:
         out = ndimage.gaussian_filter(zp, sigma, mode="nearest")
     else:
@@ -69,7 +69,7 @@ def wiener(z: np.ndarray, valid: np.ndarray, sigma: float, noise: float) -> np.n
     from tinfit.fit import fill_nodata
 
     size = wiener_window(sigma)
-    zf = z if valid.all() else fill_nodata(z, valid)
+    zf = fill_nodata(z, valid)
     offset = float(np.mean(zf))  # local variances from E[z²] − E[z]² lose digits far from 0
     r = size // 2
     # A zero noise power would divide 0 by 0 on flat windows; the floor is far below any data.
