@@ -108,17 +108,10 @@ impl Inserter<IntKernel> {
             detail: format!("edge {from}–{end} missing after the swaps"),
         })?;
         let twin = self.mesh.twin(h);
-        self.set_fixed_pair(h, twin);
+        self.set_fixed(h, true);
+        self.set_fixed(twin, true);
         self.restore(created)?;
         Ok(end)
-    }
-
-    fn set_fixed_pair(&mut self, h: u32, twin: u32) {
-        if self.fixed.len() < self.mesh.verts.len() {
-            self.fixed.resize(self.mesh.verts.len(), false);
-        }
-        self.fixed[h as usize] = true;
-        self.fixed[twin as usize] = true;
     }
 
     /// Lawson's swaps from the edges a forcing created, never across a constraint.

@@ -77,7 +77,7 @@ impl<K: Kernel> Inserter<K> {
 
     /// Sets the constraint flag of half-edge `e` (the flags are sized to the mesh first).
     #[inline(always)]
-    fn set_fixed(&mut self, e: u32, on: bool) {
+    pub(crate) fn set_fixed(&mut self, e: u32, on: bool) {
         if !self.fixed.is_empty() {
             if self.fixed.len() < self.mesh.verts.len() {
                 self.fixed.resize(self.mesh.verts.len(), false);
