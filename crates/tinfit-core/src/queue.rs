@@ -67,14 +67,28 @@ impl Queue {
             if first >= n {
                 break;
             }
-            let children = &self.heap[first..(first + ARITY).min(n)];
-            let mut best = 0;
-            for (c, entry) in children.iter().enumerate().skip(1) {
-                if above(entry, &children[best]) {
-                    best = c;
+            let best = if first + ARITY <= n {
+                // A full node: a tournament of selects, no data-dependent branch (the winner
+                // is unpredictable, and a mispredict costs more than the four compares).
+                let c = &self.heap[first..first + ARITY];
+                let left = if above(&c[1], &c[0]) { 1 } else { 0 };
+                let right = if above(&c[3], &c[2]) { 3 } else { 2 };
+                if above(&c[right], &c[left]) {
+                    right
+                } else {
+                    left
                 }
-            }
-            let child = children[best];
+            } else {
+                let children = &self.heap[first..n];
+                let mut best = 0;
+                for (c, entry) in children.iter().enumerate().skip(1) {
+                    if above(entry, &children[best]) {
+                        best = c;
+                    }
+                }
+                best
+            };
+            let child = self.heap[first + best];
             if !above(&child, &e) {
                 break;
             }

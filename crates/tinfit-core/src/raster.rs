@@ -149,6 +149,19 @@ fn for_each_sample_in_rows<Z: Height, const STEPPED: bool>(
             ];
             // One bounds check per row: the heights come from the row's slice.
             let heights = &r.z[row + xmin as usize..=row + xmax as usize];
+            if STEPPED {
+                // The scan: no branch on coverage (it flips twice a row, unpredictably); a
+                // sample outside gets a NaN height, whose error fails every compare.
+                for (x, z) in (xmin..xmax + 1).zip(heights) {
+                    let inside = (w[0] >= 0.0) & (w[1] >= 0.0) & (w[2] >= 0.0);
+                    let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
+                    visit(row + x as usize, x, y, if inside { v } else { f64::NAN }, z.to_f64(), w);
+                    w[0] += step[0];
+                    w[1] += step[1];
+                    w[2] += step[2];
+                }
+                continue;
+            }
             for (x, z) in (xmin..xmax + 1).zip(heights) {
                 if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
                     let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
@@ -201,8 +214,10 @@ fn for_each_sample_in_rows<Z: Height, const STEPPED: bool>(
     }
 }
 
-/// Bounding boxes narrower than this are scanned sample by sample; wider ones by exact spans.
-const NARROW: i64 = 24;
+/// Bounding boxes narrower than this are scanned sample by sample; wider ones by exact spans
+/// (two divisions a row). Chosen by wall time, not instruction count: the sample-by-sample rows
+/// are branch-free in the scan, but compute heights outside the triangle too.
+const NARROW: i64 = 8;
 
 #[inline(always)]
 fn div_floor(n: i64, d: i64) -> i64 {

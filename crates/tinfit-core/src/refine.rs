@@ -125,6 +125,9 @@ struct Refiner<'r, Z: Height> {
     parallel: bool,
     /// Scratch list of the triangles to rescan.
     batch: Vec<u32>,
+    /// Per triangle, the last round of [`Refiner::rescan_touched`] that listed it.
+    seen: Vec<u32>,
+    round: u32,
     /// Vertices on the rectangle's boundary (Lemma 1's N_h): triangles = 2V − 2 − hull.
     hull: usize,
 }
@@ -226,13 +229,26 @@ impl<'r, Z: Height> Refiner<'r, Z> {
     fn rescan_touched(&mut self, area: i64) {
         let touched = std::mem::take(&mut self.ins.touched);
         let mut unique = std::mem::take(&mut self.batch);
-        unique.clear();
-        // The list is short (a split plus a few swaps): a linear scan dedupes it.
-        for &t in &touched {
-            if !unique.contains(&t) {
-                unique.push(t);
-            }
+        // Dedupe by stamping each triangle with the round: every entry is written, and kept
+        // (the length advances) only on its first sighting; no unpredictable branch.
+        self.round = self.round.wrapping_add(1);
+        if self.round == 0 {
+            self.seen.fill(0);
+            self.round = 1;
         }
+        if self.seen.len() < self.ins.mesh.len() {
+            self.seen.resize(self.ins.mesh.len() + 1024, 0);
+        }
+        unique.clear();
+        unique.resize(touched.len(), 0);
+        let mut n = 0;
+        for &t in &touched {
+            unique[n] = t;
+            let stamp = &mut self.seen[t as usize];
+            n += (*stamp != self.round) as usize;
+            *stamp = self.round;
+        }
+        unique.truncate(n);
         if self.parallel && area >= PARALLEL_SAMPLES {
             self.rescan_parallel(&unique);
         } else {
@@ -334,6 +350,8 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         lock_border: params.lock_border,
         parallel: params.threads != Some(1),
         batch: Vec::new(),
+        seen: Vec::new(),
+        round: 0,
         hull: 4,
     };
     let mut seed_vertex = Vec::with_capacity(params.seeds.len());
