@@ -418,7 +418,9 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
 /// cover no valid sample (wholly over nodata), and renumbers the vertices that remain (in order
 /// of first use). Consumes the refiner, so its queue is freed before the output is built.
 fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
-    let Refiner { raster, ins, parallel, tol, lock_border, .. } = r;
+    let Refiner { raster, ins, parallel, tol, lock_border, queue, seen, batch, .. } = r;
+    // (Fields left in a partly moved struct live to the end of the function: free them now.)
+    drop((queue, seen, batch));
     let (swaps, kernel) = (ins.swaps, ins.kernel);
     // Constrained edges as vertex pairs (each once), before the corner array is compacted.
     let fixed_pairs: Vec<[u32; 2]> = ins
