@@ -125,9 +125,6 @@ struct Refiner<'r, Z: Height> {
     parallel: bool,
     /// Scratch list of the triangles to rescan.
     batch: Vec<u32>,
-    /// Per triangle, the last round of [`Refiner::rescan_touched`] that listed it.
-    seen: Vec<u32>,
-    round: u32,
     /// Vertices on the rectangle's boundary (Lemma 1's N_h): triangles = 2V − 2 − hull.
     hull: usize,
 }
@@ -229,24 +226,16 @@ impl<'r, Z: Height> Refiner<'r, Z> {
     fn rescan_touched(&mut self, area: i64) {
         let touched = std::mem::take(&mut self.ins.touched);
         let mut unique = std::mem::take(&mut self.batch);
-        // Dedupe by stamping each triangle with the round: every entry is written, and kept
-        // (the length advances) only on its first sighting; no unpredictable branch.
-        self.round = self.round.wrapping_add(1);
-        if self.round == 0 {
-            self.seen.fill(0);
-            self.round = 1;
-        }
-        if self.seen.len() < self.ins.mesh.len() {
-            self.seen.resize(self.ins.mesh.len() + 1024, 0);
-        }
+        // The list is short (a split plus a few swaps): dedupe it against the entries kept so
+        // far with a branch-free fold (an early exit mispredicts); every entry is written, and
+        // kept (the length advances) only on its first sighting.
         unique.clear();
         unique.resize(touched.len(), 0);
         let mut n = 0;
         for &t in &touched {
+            let seen = unique[..n].iter().fold(false, |seen, &u| seen | (u == t));
             unique[n] = t;
-            let stamp = &mut self.seen[t as usize];
-            n += (*stamp != self.round) as usize;
-            *stamp = self.round;
+            n += !seen as usize;
         }
         unique.truncate(n);
         if self.parallel && area >= PARALLEL_SAMPLES {
@@ -350,8 +339,6 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         lock_border: params.lock_border,
         parallel: params.threads != Some(1),
         batch: Vec::new(),
-        seen: Vec::new(),
-        round: 0,
         hull: 4,
     };
     let mut seed_vertex = Vec::with_capacity(params.seeds.len());
@@ -418,9 +405,9 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
 /// cover no valid sample (wholly over nodata), and renumbers the vertices that remain (in order
 /// of first use). Consumes the refiner, so its queue is freed before the output is built.
 fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
-    let Refiner { raster, ins, parallel, tol, lock_border, queue, seen, batch, .. } = r;
+    let Refiner { raster, ins, parallel, tol, lock_border, queue, batch, .. } = r;
     // (Fields left in a partly moved struct live to the end of the function: free them now.)
-    drop((queue, seen, batch));
+    drop((queue, batch));
     let (swaps, kernel) = (ins.swaps, ins.kernel);
     // Constrained edges as vertex pairs (each once), before the corner array is compacted.
     let fixed_pairs: Vec<[u32; 2]> = ins
