@@ -21,6 +21,9 @@ from tinfit import _core
 from tinfit.errors import TinfitError
 from tinfit.raster import Raster, Transform, valid_mask, world_transform
 
+# Rows of triangles reoriented at a time (a bounded temporary, not one the size of the mesh).
+SWAP_BLOCK = 1 << 20
+
 
 @dataclass(frozen=True)
 class Report:
@@ -257,7 +260,9 @@ def fit(
     vertices[:, 2] *= z_scale
     # The core's triangles are CCW in (column, row); rows grow southwards: swap two corners.
     triangles = out.pop("triangles")
-    triangles[:, [1, 2]] = triangles[:, [2, 1]]
+    for start in range(0, len(triangles), SWAP_BLOCK):  # in blocks: a whole-array swap copies 2/3 of it
+        block = triangles[start : start + SWAP_BLOCK]
+        block[:, [1, 2]] = block[:, [2, 1]]
     r = out["report"]
     report = Report(
         vertices=r["vertices"],
