@@ -17,10 +17,10 @@ tolerance, each engine meshes the raster from scratch:
   outside the timer (its time is printed in the notes). pymartini only meshes (2^k+1)²
   rasters: it is skipped on the others.
 
-Wall time is the median of ``--repeat`` runs (default 3; ``--repeat-large``, default 1, for
-fBm ≥ 2049²), each run after a ``gc.collect()`` with the collector off, timed with
-``time.perf_counter``; the rounds interleave the engines so that a change of machine load hits
-them alike. Every engine gets the same float32 raster (exact for the int16 DEM).
+Wall time is the median of ``--repeat`` runs (default 5: shared 2-core machines swing by
+±20 %; ``--repeat-large``, default 1, for fBm ≥ 2049²), each run after a ``gc.collect()``
+with the collector off, timed with ``time.perf_counter``; the rounds interleave the engines so
+that a change of machine load hits them alike. Every engine gets the same float32 raster (exact for the int16 DEM).
 
 The true max error of each mesh is measured by ONE oracle, written here and applied identically
 to the three engines' meshes (it shares no code with any of them, and ignores the errors they
@@ -744,7 +744,7 @@ def parse_args(argv=None):
     ap.add_argument("--quick", action="store_true", help="smoke run: fBm 257², the real DEMs, 1%% and 2 m, 1 run")
     ap.add_argument("--big", action="store_true", help=f"also fBm {BIG_SIZE}² (and its memory probe)")
     ap.add_argument("--sizes", help="comma-separated fBm sizes (default 1025,2049; quick 257)")
-    ap.add_argument("--repeat", type=int, default=None, help="runs per cell, median reported (default 3; quick 1)")
+    ap.add_argument("--repeat", type=int, default=None, help="runs per cell, median reported (default 5; quick 1)")
     ap.add_argument("--repeat-large", type=int, default=1, help=f"runs per cell for fBm ≥ {LARGE_FBM}² (default 1)")
     ap.add_argument("--engines", default=",".join(ENGINE_KEYS), help="comma-separated subset of " + ",".join(ENGINE_KEYS))
     ap.add_argument("--cases", default=None, help="comma-separated subset of fbm,jacksboro,topobathy")
@@ -755,7 +755,7 @@ def parse_args(argv=None):
     ap.add_argument("--raster", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.repeat is None:
-        args.repeat = 1 if args.quick else 3
+        args.repeat = 1 if args.quick else 5
     if args.repeat < 1 or args.repeat_large < 1:
         ap.error("--repeat and --repeat-large must be ≥ 1")
     if args.sizes:
