@@ -21,8 +21,9 @@ from tinfit import _core
 from tinfit.errors import TinfitError
 from tinfit.raster import Raster, Transform, valid_mask, world_transform
 
-# Rows of triangles reoriented at a time (a bounded temporary, not one the size of the mesh).
-SWAP_BLOCK = 1 << 20
+# Output rows built at a time: bounded temporaries, not ones the size of the mesh (which
+# would set the peak memory of a big fit).
+BLOCK_ROWS = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -254,14 +255,16 @@ def fit(
 
     grid = out.pop("points")  # (N, 2) uint32 (column, row)
     vertices = np.empty((len(grid), 3))
-    vertices[:, 0] = tf.x(grid[:, 0])  # from the global sample index: tiles agree bit for bit
-    vertices[:, 1] = tf.y(grid[:, 1])
-    vertices[:, 2] = z[grid[:, 1], grid[:, 0]]
+    for start in range(0, len(grid), BLOCK_ROWS):
+        g, v = grid[start : start + BLOCK_ROWS], vertices[start : start + BLOCK_ROWS]
+        v[:, 0] = tf.x(g[:, 0])  # from the global sample index: tiles agree bit for bit
+        v[:, 1] = tf.y(g[:, 1])
+        v[:, 2] = z[g[:, 1], g[:, 0]]
     vertices[:, 2] *= z_scale
     # The core's triangles are CCW in (column, row); rows grow southwards: swap two corners.
     triangles = out.pop("triangles")
-    for start in range(0, len(triangles), SWAP_BLOCK):  # in blocks: a whole-array swap copies 2/3 of it
-        block = triangles[start : start + SWAP_BLOCK]
+    for start in range(0, len(triangles), BLOCK_ROWS):
+        block = triangles[start : start + BLOCK_ROWS]
         block[:, [1, 2]] = block[:, [2, 1]]
     r = out["report"]
     report = Report(

@@ -13,6 +13,9 @@ const ABSENT: u32 = u32::MAX;
 /// share a cache line or two (entries are 16 bytes).
 const ARITY: usize = 4;
 
+/// Heap capacity (entries) from which a draining heap is shrunk.
+const SHRINK_FROM: usize = 1 << 16;
+
 #[derive(Clone, Copy)]
 struct Entry {
     key: f64,
@@ -26,6 +29,8 @@ struct Entry {
 pub struct Queue {
     heap: Vec<Entry>,
     pos: Vec<u32>,
+    /// The most entries the heap held since it was last shrunk.
+    most: usize,
 }
 
 /// Whether entry `a` must sit above entry `b`.
@@ -111,6 +116,15 @@ impl Queue {
             self.sift_down(i);
             self.sift_up(i);
         }
+        // The heap peaks mid-refinement and drains while the mesh keeps growing: give its
+        // memory back (a realloc that shrinks unmaps the tail), or the mesh's peak adds to
+        // it. Measured from the most entries held since the last shrink, not from the
+        // capacity, so that a growth never triggers a shrink: a quarter must drain first.
+        let len = self.heap.len();
+        if self.heap.capacity() >= SHRINK_FROM && len < self.most - self.most / 4 {
+            self.heap.shrink_to(len + len / 8);
+            self.most = len;
+        }
     }
 
     /// Sets triangle `t`'s key; a key not above `floor` takes `t` out of the queue (it can
@@ -143,6 +157,7 @@ impl Queue {
         } else {
             self.heap.push(Entry { key, triangle: t, payload });
             let i = self.heap.len() - 1;
+            self.most = self.most.max(i + 1);
             self.pos[ti] = i as u32;
             self.sift_up(i);
         }
