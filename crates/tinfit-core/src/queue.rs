@@ -197,6 +197,30 @@ mod tests {
     }
 
     #[test]
+    fn a_draining_heap_gives_its_memory_back_and_stays_right() {
+        let n = 4 * SHRINK_FROM as u32;
+        let mut q = Queue::default();
+        let key = |t: u32| (t.wrapping_mul(2654435761) % 1_000_003) as f64 + 1.0;
+        for t in 0..n {
+            q.set(t, key(t), 0.0, t);
+        }
+        let full = q.heap.capacity();
+        // Drain all but the last 1000 triangles, checking the top on the way.
+        for t in 0..n - 1000 {
+            q.set(t, 0.0, 0.5, 0);
+            if t % 4096 == 0 {
+                let best = (t + 1..n).map(key).fold(f64::NEG_INFINITY, f64::max);
+                assert_eq!(q.peek().map(|(_, k, _)| k), Some(best), "after {t}");
+            }
+        }
+        assert_eq!(q.len(), 1000);
+        // (Shrinking stops below SHRINK_FROM.)
+        assert!(q.heap.capacity() < SHRINK_FROM && full >= 4 * SHRINK_FROM, "capacity {} of {full}", q.heap.capacity());
+        let best = (n - 1000..n).map(key).fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(q.peek().map(|(_, k, _)| k), Some(best));
+    }
+
+    #[test]
     fn matches_a_sorted_reference() {
         let mut q = Queue::default();
         let mut keys = vec![f64::NEG_INFINITY; 200];
