@@ -1,5 +1,6 @@
 """Terrain fitting: the error guarantee by the independent oracle, on synthetic and real DEMs."""
 
+import importlib
 import os
 
 import numpy as np
@@ -111,6 +112,20 @@ def test_world_coordinates_and_z_scale():
     assert triangles_are_ccw(tin)
     d = tinfit.fit(z, tol=5.0)
     assert d.vertices[:, 1].max() == 32.0  # without georeference, y0 = H − 1
+
+
+def test_outputs_built_in_blocks_match_one_block(monkeypatch):
+    # Big fits build vertices and reorient triangles in blocks of rows; small blocks here make
+    # this small fit take that path: same arrays, and still CCW, georeferenced and within tol.
+    z = hf.fbm(65, seed=9)
+    kw = dict(tol=2.0, transform=(500.0, 900.0, 10.0, 5.0), z_scale=3.0)
+    whole = tinfit.fit(z, **kw)
+    monkeypatch.setattr(importlib.import_module("tinfit.fit"), "BLOCK_ROWS", 7)  # (tinfit.fit is the function)
+    blocks = tinfit.fit(z, **kw)
+    assert len(blocks.vertices) > 7 * 3
+    np.testing.assert_array_equal(blocks.vertices, whole.vertices)
+    np.testing.assert_array_equal(blocks.triangles, whole.triangles)
+    assert triangles_are_ccw(blocks) and max_error(blocks, z) <= 2.0
 
 
 def test_sample_interpolates_the_tin():
