@@ -20,7 +20,8 @@ tolerance, each engine meshes the raster from scratch:
 Wall time is the median of ``--repeat`` runs (default 5: shared 2-core machines swing by
 ±20 %; ``--repeat-large``, default 1, for fBm ≥ 2049²), each run after a ``gc.collect()``
 with the collector off, timed with ``time.perf_counter``; the rounds interleave the engines so
-that a change of machine load hits them alike. Every engine gets the same float32 raster (exact for the int16 DEM).
+that a change of machine load hits them alike. Every engine gets the same float32 raster
+(exact for the int16 DEM).
 
 The true max error of each mesh is measured by ONE oracle, written here and applied identically
 to the three engines' meshes (it shares no code with any of them, and ignores the errors they

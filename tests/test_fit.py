@@ -115,8 +115,8 @@ def test_world_coordinates_and_z_scale():
 
 
 def test_outputs_built_in_blocks_match_one_block(monkeypatch):
-    # Big fits build vertices and reorient triangles in blocks of rows; small blocks here make
-    # this small fit take that path: same arrays, and still CCW, georeferenced and within tol.
+    # Big fits build their vertices in blocks of rows; small blocks here make this small fit
+    # take that path: same arrays, and still CCW, georeferenced and within tol.
     z = hf.fbm(65, seed=9)
     kw = dict(tol=2.0, transform=(500.0, 900.0, 10.0, 5.0), z_scale=3.0)
     whole = tinfit.fit(z, **kw)

@@ -21,8 +21,8 @@ from tinfit import _core
 from tinfit.errors import TinfitError
 from tinfit.raster import Raster, Transform, valid_mask, world_transform
 
-# Output rows built at a time: bounded temporaries, not ones the size of the mesh (which
-# would set the peak memory of a big fit).
+# Vertices built at a time: bounded temporaries, not ones the size of the mesh (which would
+# set the peak memory of a big fit).
 BLOCK_ROWS = 1 << 20
 
 
@@ -261,11 +261,7 @@ def fit(
         v[:, 1] = tf.y(g[:, 1])
         v[:, 2] = z[g[:, 1], g[:, 0]]
     vertices[:, 2] *= z_scale
-    # The core's triangles are CCW in (column, row); rows grow southwards: swap two corners.
-    triangles = out.pop("triangles")
-    for start in range(0, len(triangles), BLOCK_ROWS):
-        block = triangles[start : start + BLOCK_ROWS]
-        block[:, [1, 2]] = block[:, [2, 1]]
+    triangles = out.pop("triangles")  # CCW with Y northwards (the binding swapped two corners)
     r = out["report"]
     report = Report(
         vertices=r["vertices"],

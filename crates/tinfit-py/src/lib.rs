@@ -107,7 +107,8 @@ fn run_refine<Z: Height + numpy::Element>(
 }
 
 /// Greedy TIN refinement of a C-contiguous (H, W) float32 or float64 heightfield whose nodata
-/// samples are 0 in `valid` and already filled with finite stand-in heights.
+/// samples are 0 in `valid` and already filled with finite stand-in heights. Triangles come
+/// back CCW with Y northwards (clockwise in (column, row)).
 #[pyfunction]
 #[pyo3(signature = (heights, *, tol, valid=None, max_vertices=None, max_triangles=None, lock_border=false, seeds=None, segments=None, strict=false, progress=None, threads=None))]
 #[allow(clippy::too_many_arguments)]
@@ -153,7 +154,11 @@ fn refine_grid<'py>(
     };
     let d = PyDict::new(py);
     d.set_item("points", rows(py, fit.points)?)?;
-    d.set_item("triangles", rows(py, fit.triangles)?)?;
+    // The core's triangles are CCW in (column, row); rows grow southwards, so with Y northwards
+    // (DESIGN §2) two corners swap: done here in place, not by a copy in numpy.
+    let mut triangles = fit.triangles;
+    triangles.iter_mut().for_each(|t| t.swap(1, 2));
+    d.set_item("triangles", rows(py, triangles)?)?;
     d.set_item("constrained", rows(py, fit.constrained)?)?;
     let r = fit.report;
     let report = PyDict::new(py);
