@@ -38,6 +38,13 @@ class Report:
     seconds: float
     tol: float
     valid_samples: int
+    # The optimizer (``optimize``): its level, the greedy TIN's vertex count before it, the
+    # moves it kept, and the seconds of each phase (greedy, optimize, measure) in the core.
+    optimize: str = "none"
+    greedy_vertices: int = 0
+    removed: int = 0
+    relocated: int = 0
+    phase_seconds: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -194,6 +201,7 @@ def fit(
     threads: int | None = None,
     features: str = "none",
     feature_options: dict | None = None,
+    optimize: str = "none",
 ) -> Tin:
     """Fits a TIN to a heightfield so that every valid sample is within ``tol`` of it.
 
@@ -220,6 +228,7 @@ def fit(
     """
     z, nodata, raster_transform, offset, full_height = unwrap(heights, nodata)
     tol = positive("tol", tol)
+    optimize = optimize_level(optimize)
     z_scale = _finite("z_scale", z_scale)
     for name, v in (("max_vertices", max_vertices), ("max_triangles", max_triangles)):
         if v is not None and (not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1):
@@ -250,7 +259,7 @@ def fit(
     t0 = time.perf_counter()
     if threads is not None and (not isinstance(threads, (int, np.integer)) or threads < 1):
         raise TinfitError(f"threads: expected a positive integer, got {threads!r}")
-    out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds, threads, segments=segments, lock_border=fixed_border)
+    out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds, threads, segments=segments, lock_border=fixed_border, optimize=optimize)
     seconds = time.perf_counter() - t0
 
     grid = out.pop("points")  # (N, 2) uint32 (column, row)
@@ -272,12 +281,25 @@ def fit(
         seconds=seconds,
         tol=tol,
         valid_samples=r["valid_samples"],
+        optimize=optimize,
+        greedy_vertices=r["greedy_vertices"],
+        removed=r["removed"],
+        relocated=r["relocated"],
+        phase_seconds=dict(r["phase_seconds"]),
     )
     extras = {"constrained": out["constrained"]} if len(segments) else {}
     return Tin(vertices=vertices, triangles=triangles, report=report, grid=grid, transform=tf, z_scale=z_scale, shape=z.shape, extras=extras)
 
 
 FEATURE_MODES = ("none", "extrema", "ridges")
+OPTIMIZE_LEVELS = ("none", "remove", "relocate")
+
+
+def optimize_level(level) -> str:
+    """An ``optimize`` level, or a one-line TinfitError naming the allowed values."""
+    if not isinstance(level, str) or level not in OPTIMIZE_LEVELS:
+        raise TinfitError(f"optimize: expected one of {', '.join(OPTIMIZE_LEVELS)}, got {level!r}")
+    return level
 
 
 def _feature_seeding(z, nodata, mode, options, fixed_border):
@@ -342,8 +364,8 @@ def fill_border_nodata(z: np.ndarray, valid: np.ndarray) -> None:
         zb[~vb] = zb[nearest[~vb]]  # zb is a view into z
 
 
-def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None, threads=None, segments=None, lock_border=False):
-    kw = dict(tol=tol, valid=mask, max_vertices=max_vertices, max_triangles=max_triangles, strict=strict, threads=threads)
+def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None, threads=None, segments=None, lock_border=False, optimize="none"):
+    kw = dict(tol=tol, valid=mask, max_vertices=max_vertices, max_triangles=max_triangles, strict=strict, threads=threads, optimize=optimize)
     if seeds is not None and len(seeds):
         kw.update(seeds=seeds)
     if segments is not None and len(segments):

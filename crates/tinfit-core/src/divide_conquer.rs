@@ -625,7 +625,7 @@ impl<'k, K: Kernel> Builder<'k, K> {
         if t != n_real {
             return Err(internal(format!("{t} triangles, expected {n_real}")));
         }
-        let mut mesh = Mesh { verts, twins };
+        let mut mesh = Mesh::from_arrays(verts, twins);
         // Ghost (b, a, G): its edge a→G meets the next ghost's (a, z, G) edge G→a.
         for j in 0..n_hull {
             let (g, h) = (3 * (n_real + j), 3 * (n_real + (j + 1) % n_hull));

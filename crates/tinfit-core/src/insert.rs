@@ -43,12 +43,31 @@ pub struct Inserter<K: Kernel> {
     /// split and swap), so that segments find their way around a vertex without a search.
     pub out_edge: Vec<u32>,
     stack: Vec<u32>,
+    /// While a tentative change is open (see [`Inserter::begin`]): the overwritten constraint
+    /// flags and out-edges, in order, and the number of points when it began.
+    tentative: bool,
+    undo_fixed: Vec<(u32, bool)>,
+    undo_out_edge: Vec<(u32, u32)>,
+    points_at_begin: usize,
 }
 
 impl<K: Kernel> Inserter<K> {
     pub fn new(kernel: K, mesh: Mesh) -> Self {
         let last = (0..mesh.len() as u32).find(|&t| !mesh.is_ghost(t)).unwrap_or(0);
-        Inserter { kernel, mesh, last, touched: Vec::new(), swaps: 0, fixed: Vec::new(), out_edge: Vec::new(), stack: Vec::with_capacity(64) }
+        Inserter {
+            kernel,
+            mesh,
+            last,
+            touched: Vec::new(),
+            swaps: 0,
+            fixed: Vec::new(),
+            out_edge: Vec::new(),
+            stack: Vec::with_capacity(64),
+            tentative: false,
+            undo_fixed: Vec::new(),
+            undo_out_edge: Vec::new(),
+            points_at_begin: 0,
+        }
     }
 
     /// Whether half-edge `e` is constrained.
@@ -59,10 +78,13 @@ impl<K: Kernel> Inserter<K> {
 
     /// Records that half-edge `e` starts at vertex `v` (with constraints on).
     #[inline(always)]
-    fn set_out_edge(&mut self, v: u32, e: u32) {
+    pub(crate) fn set_out_edge(&mut self, v: u32, e: u32) {
         let i = v as usize;
         if i >= self.out_edge.len() {
             self.out_edge.resize(i + 1, u32::MAX);
+        }
+        if self.tentative {
+            self.undo_out_edge.push((v, self.out_edge[i]));
         }
         self.out_edge[i] = e;
     }
@@ -71,7 +93,7 @@ impl<K: Kernel> Inserter<K> {
     #[inline(always)]
     fn moved_out_edge(&mut self, v: u32, e: u32, instead: u32) {
         if self.out_edge.get(v as usize) == Some(&e) {
-            self.out_edge[v as usize] = instead;
+            self.set_out_edge(v, instead);
         }
     }
 
@@ -82,8 +104,45 @@ impl<K: Kernel> Inserter<K> {
             if self.fixed.len() < self.mesh.verts.len() {
                 self.fixed.resize(self.mesh.verts.len(), false);
             }
+            if self.tentative {
+                self.undo_fixed.push((e, self.fixed[e as usize]));
+            }
             self.fixed[e as usize] = on;
         }
+    }
+
+    /// Opens a tentative change: every later write to the mesh, the constraint flags and the
+    /// out-edges can be taken back by [`Inserter::rollback`] (points added since are dropped
+    /// by the caller, which owns the kernel's type), or kept by [`Inserter::commit`].
+    pub fn begin(&mut self) {
+        self.mesh.begin();
+        self.undo_fixed.clear();
+        self.undo_out_edge.clear();
+        self.points_at_begin = self.kernel.len();
+        self.tentative = true;
+    }
+
+    /// Keeps the tentative change.
+    pub fn commit(&mut self) {
+        self.mesh.commit();
+        self.tentative = false;
+    }
+
+    /// Takes the tentative change back; returns the number of points when it began.
+    pub fn rollback(&mut self) -> usize {
+        self.mesh.rollback();
+        self.tentative = false;
+        for &(e, on) in self.undo_fixed.iter().rev() {
+            self.fixed[e as usize] = on;
+        }
+        for &(v, e) in self.undo_out_edge.iter().rev() {
+            self.out_edge[v as usize] = e;
+        }
+        if !self.fixed.is_empty() {
+            self.fixed.truncate(self.mesh.verts.len());
+        }
+        self.out_edge.truncate(self.out_edge.len().min(self.points_at_begin));
+        self.points_at_begin
     }
 
     /// TRIFIND: walks from the last triangle towards `p`, crossing any edge that has `p`
@@ -198,7 +257,7 @@ impl<K: Kernel> Inserter<K> {
     fn relabel(&mut self, e: u32, p: u32) -> Result<()> {
         let mut h = e;
         for _ in 0..self.mesh.len() {
-            self.mesh.verts[h as usize] = p;
+            self.mesh.set_vert(h, p);
             h = self.mesh.twin(prev(h));
             if h == e {
                 return Ok(());
@@ -214,7 +273,7 @@ impl<K: Kernel> Inserter<K> {
         let m = &mut self.mesh;
         let [a, b, c] = m.corners(t);
         let (t1, t2) = (m.twin(e0 + 1), m.twin(e0 + 2));
-        m.verts[e0 as usize + 2] = p;
+        m.set_vert(e0 + 2, p);
         let n1 = m.add_triangle(b, c, p);
         let n2 = m.add_triangle(c, a, p);
         m.link(n1, t1);
@@ -250,8 +309,8 @@ impl<K: Kernel> Inserter<K> {
         let m = &mut self.mesh;
         let (a, b, c, d) = (m.vert(e), m.vert(f), m.vert(e2), m.vert(f2));
         let (te1, tf1) = (m.twin(e1), m.twin(f1));
-        m.verts[e1 as usize] = p;
-        m.verts[f1 as usize] = p;
+        m.set_vert(e1, p);
+        m.set_vert(f1, p);
         let n1 = m.add_triangle(p, b, c);
         let n2 = m.add_triangle(p, a, d);
         m.link(n1 + 1, te1);
@@ -354,8 +413,8 @@ impl<K: Kernel> Inserter<K> {
         let (p0, p1) = (m.vert(ar), m.vert(bl));
         let (pr, pl) = (m.vert(a), m.vert(b));
         let (hbl, har) = (m.twin(bl), m.twin(ar));
-        m.verts[a as usize] = p1;
-        m.verts[b as usize] = p0;
+        m.set_vert(a, p1);
+        m.set_vert(b, p0);
         m.link(a, hbl);
         m.link(b, har);
         m.link(ar, bl);

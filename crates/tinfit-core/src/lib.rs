@@ -6,6 +6,7 @@
 //! predicates → mesh → insert (locate, split, legalize) → tribuild, divide_conquer → api
 //!                  ↘ check (invariants)        ↘ constrain (segments kept as edges)
 //! raster (heightfield, triangle scan) → queue → refine (greedy insertion on `insert`)
+//!                  insert → remove (vertex removal, Delaunay refill) → optimize (after refine)
 //! ```
 //!
 //! No pyo3 here: the crate builds and tests without Python (`cargo test -p tinfit-core`).
@@ -19,10 +20,12 @@ pub mod error;
 pub mod exact;
 pub mod insert;
 pub mod mesh;
+pub mod optimize;
 pub mod predicates;
 pub mod queue;
 pub mod raster;
 pub mod refine;
+pub mod remove;
 pub mod sample;
 pub mod tribuild;
 

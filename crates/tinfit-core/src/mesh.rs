@@ -13,7 +13,12 @@
 //! Every hull edge is closed off by a *ghost triangle* whose third vertex is [`GHOST`], a vertex
 //! "at infinity". The surface is then closed: every half-edge has a twin, and points outside the
 //! hull are inserted by the same split-and-swap code as points inside it. Only [`Mesh::link`]
-//! writes twins.
+//! writes twins, only [`Mesh::set_vert`] and [`Mesh::add_triangle`] write vertices; while an
+//! undo log is open ([`Mesh::begin`]), every write is logged so that [`Mesh::rollback`] can
+//! restore the mesh as it was (the optimizer's tentative moves).
+//!
+//! A triangle whose three corners are all [`GHOST`] is *dead*: a slot freed by a vertex
+//! removal, owned by no one, skipped like a ghost, and dropped by [`Mesh::compact`].
 
 pub const GHOST: u32 = u32::MAX;
 
@@ -46,11 +51,28 @@ pub struct Mesh {
     pub verts: Vec<u32>,
     /// Twin of each half-edge.
     pub twins: Vec<u32>,
+    /// The undo log of a tentative change (see [`Mesh::begin`]).
+    undo: Undo,
+}
+
+#[derive(Clone, Debug, Default)]
+struct Undo {
+    open: bool,
+    /// Half-edges when the change began: later triangles are dropped by a rollback.
+    len: usize,
+    /// Every overwritten (half-edge, old value), in order.
+    verts: Vec<(u32, u32)>,
+    twins: Vec<(u32, u32)>,
 }
 
 impl Mesh {
     pub fn with_capacity(triangles: usize) -> Self {
-        Mesh { verts: Vec::with_capacity(3 * triangles), twins: Vec::with_capacity(3 * triangles) }
+        Mesh { verts: Vec::with_capacity(3 * triangles), twins: Vec::with_capacity(3 * triangles), undo: Undo::default() }
+    }
+
+    /// A mesh of the given half-edge arrays (3 per triangle).
+    pub fn from_arrays(verts: Vec<u32>, twins: Vec<u32>) -> Self {
+        Mesh { verts, twins, undo: Undo::default() }
     }
 
     /// Number of triangles, ghosts included.
@@ -76,8 +98,95 @@ impl Mesh {
     /// Makes `a` and `b` twins. The only writer of `twins`.
     #[inline(always)]
     pub fn link(&mut self, a: u32, b: u32) {
+        if self.undo.open {
+            self.undo.twins.push((a, self.twins[a as usize]));
+            self.undo.twins.push((b, self.twins[b as usize]));
+        }
         self.twins[a as usize] = b;
         self.twins[b as usize] = a;
+    }
+
+    /// Makes half-edge `e` start at vertex `v`.
+    #[inline(always)]
+    pub fn set_vert(&mut self, e: u32, v: u32) {
+        if self.undo.open {
+            self.undo.verts.push((e, self.verts[e as usize]));
+        }
+        self.verts[e as usize] = v;
+    }
+
+    /// Opens an undo log: from here every write can be taken back by [`Mesh::rollback`], or
+    /// kept by [`Mesh::commit`]. Not nested.
+    pub fn begin(&mut self) {
+        let u = &mut self.undo;
+        u.verts.clear();
+        u.twins.clear();
+        u.len = self.verts.len();
+        u.open = true;
+    }
+
+    /// Keeps every write since [`Mesh::begin`] and closes the log.
+    pub fn commit(&mut self) {
+        self.undo.open = false;
+    }
+
+    /// Takes back every write since [`Mesh::begin`], latest first, drops the triangles added
+    /// since, and closes the log.
+    pub fn rollback(&mut self) {
+        let u = &mut self.undo;
+        u.open = false;
+        for &(e, v) in u.verts.iter().rev() {
+            self.verts[e as usize] = v;
+        }
+        for &(e, t) in u.twins.iter().rev() {
+            self.twins[e as usize] = t;
+        }
+        self.verts.truncate(u.len);
+        self.twins.truncate(u.len);
+    }
+
+    /// Whether triangle `t` is a freed slot (see the module doc).
+    #[inline(always)]
+    pub fn is_dead(&self, t: u32) -> bool {
+        self.verts[3 * t as usize] == GHOST && self.verts[3 * t as usize + 1] == GHOST
+    }
+
+    /// Frees triangle `t`'s slot: its corners become [`GHOST`] (its twins are stale).
+    pub fn kill(&mut self, t: u32) {
+        for e in 3 * t..3 * t + 3 {
+            self.set_vert(e, GHOST);
+        }
+    }
+
+    /// Drops the dead triangles, renumbering the others in order; returns, for each old
+    /// triangle, its new index (`u32::MAX` for a dead one), so that per-half-edge state can
+    /// follow.
+    pub fn compact(&mut self) -> Vec<u32> {
+        debug_assert!(!self.undo.open);
+        let n = self.len();
+        let mut index = vec![u32::MAX; n];
+        let mut kept = 0u32;
+        for t in 0..n as u32 {
+            if !self.is_dead(t) {
+                index[t as usize] = kept;
+                kept += 1;
+            }
+        }
+        let moved = |e: u32| 3 * index[triangle(e) as usize] + e % 3;
+        for t in 0..n {
+            let to = index[t];
+            if to == u32::MAX {
+                continue;
+            }
+            for i in 0..3 {
+                let (v, tw) = (self.verts[3 * t + i], self.twins[3 * t + i]);
+                self.verts[3 * to as usize + i] = v;
+                self.twins[3 * to as usize + i] = moved(tw);
+            }
+        }
+        self.verts.truncate(3 * kept as usize);
+        self.twins.truncate(3 * kept as usize);
+        index
     }
 
     #[inline(always)]

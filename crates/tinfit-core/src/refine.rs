@@ -15,6 +15,7 @@ use crate::check;
 use crate::error::{Error, Result};
 use crate::insert::{Inserter, Location};
 use crate::mesh::{next, triangle, Mesh, GHOST};
+use crate::optimize::{compact, optimize, Moves, Optimize};
 use crate::predicates::{IntKernel, Kernel};
 use crate::queue::Queue;
 use crate::raster::{doubled_area, extent, for_each_sample, lone_midpoint, scan, scan_rows, Height, Raster, Test, Worst};
@@ -39,6 +40,8 @@ pub struct Params {
     /// Threads for scanning big triangles: `Some(1)` runs on the caller's thread only; `None`
     /// uses rayon's pool. The TIN is the same either way.
     pub threads: Option<usize>,
+    /// What the optimizer does after the greedy fit (see [`crate::optimize`]).
+    pub optimize: Optimize,
 }
 
 /// Live progress of a refinement: vertices so far and the current worst error (as f64 bits).
@@ -66,6 +69,7 @@ impl Params {
             strict: false,
             progress: None,
             threads: None,
+            optimize: Optimize::None,
         }
     }
 }
@@ -99,6 +103,18 @@ pub struct Report {
     pub valid_samples: usize,
     pub stop: Stop,
     pub swaps: u64,
+    /// Vertices of the greedy TIN, before the optimizer.
+    pub greedy_vertices: usize,
+    pub moves: Moves,
+    /// Seconds of each phase: the greedy refinement, the optimizer, the final measurement.
+    pub seconds: Phases,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Phases {
+    pub greedy: f64,
+    pub optimize: f64,
+    pub measure: f64,
 }
 
 /// A fitted TIN in grid coordinates: vertex (x = column, y = row) pairs and triangles that are
@@ -296,6 +312,7 @@ pub fn refine<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
 }
 
 fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
+    let started = std::time::Instant::now();
     if !(params.tol.is_finite() && params.tol > 0.0) {
         return Err(Error::Parameter(format!("tol: expected a positive finite tolerance, got {}", params.tol)));
     }
@@ -367,18 +384,19 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
     }
 
     let mut round = 0u32;
-    let stop = loop {
-        let Some((t, key, sample)) = r.queue.peek() else { break Stop::Tolerance };
+    // Why the loop stopped, and the worst error it left (the key on top of the queue).
+    let (stop, achieved) = loop {
+        let Some((t, key, sample)) = r.queue.peek() else { break (Stop::Tolerance, params.tol) };
         if key <= params.tol {
-            break Stop::Tolerance;
+            break (Stop::Tolerance, params.tol);
         }
         let vertices = r.ins.kernel.len();
         if params.max_vertices.is_some_and(|m| vertices >= m) {
-            break Stop::MaxVertices;
+            break (Stop::MaxVertices, key);
         }
         let triangles = 2 * vertices - 2 - r.hull;
         if params.max_triangles.is_some_and(|m| triangles + 2 > m) {
-            break Stop::MaxTriangles;
+            break (Stop::MaxTriangles, key);
         }
         let s = sample as usize;
         let (x, y) = ((s % raster.width) as i64, (s / raster.width) as i64);
@@ -395,10 +413,39 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         }
     };
 
+    let greedy_vertices = r.ins.kernel.len();
+    let greedy_seconds = started.elapsed().as_secs_f64();
+    let mut moves = Moves::default();
+    if params.optimize != Optimize::None {
+        // The queue is the greedy loop's: free it before the optimizer's own state grows.
+        r.queue = Queue::default();
+        // Never moved: the rectangle's corners, the seeds, and with a locked border its vertices.
+        let mut keep = vec![false; r.ins.kernel.len()];
+        keep[..4].fill(true);
+        for &v in &seed_vertex {
+            keep[v as usize] = true;
+        }
+        if r.lock_border {
+            for (v, kept) in keep.iter_mut().enumerate() {
+                let [x, y] = r.ins.kernel.get(v as u32);
+                *kept |= x == 0 || y == 0 || x == w - 1 || y == h - 1;
+            }
+        }
+        // A budget stop keeps the error it achieved: the optimizer works to that, not to tol.
+        let test = Test { tol: achieved.max(params.tol), ..r.test() };
+        moves = optimize(raster, &mut r.ins, keep, test, params.optimize)?;
+        compact(&mut r.ins);
+    }
+    let optimize_seconds = started.elapsed().as_secs_f64() - greedy_seconds;
+
     if params.strict {
         check::check_constrained(&r.ins.mesh, &r.ins.kernel, &r.ins.fixed)?;
     }
-    Ok(finish(r, stop, valid_samples))
+    let mut fit = finish(r, stop, valid_samples);
+    fit.report.greedy_vertices = greedy_vertices;
+    fit.report.moves = moves;
+    fit.report.seconds = Phases { greedy: greedy_seconds, optimize: optimize_seconds, measure: started.elapsed().as_secs_f64() - greedy_seconds - optimize_seconds };
+    Ok(fit)
 }
 
 /// Measures the final errors over every valid sample exactly once, drops the triangles that
@@ -419,7 +466,7 @@ fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
         .collect();
     // Only the corners are needed from here: free the twins, and compact the kept triangles
     // into the front of the corner array itself (write position ≤ read position).
-    let Mesh { verts: mut corners, twins } = ins.mesh;
+    let Mesh { verts: mut corners, twins, .. } = ins.mesh;
     drop(twins);
     // Fixed chunks of triangles, summed in chunk order: the same figures for any thread count.
     let mut keep = vec![false; corners.len() / 3];
@@ -514,6 +561,9 @@ fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
         valid_samples,
         stop,
         swaps,
+        greedy_vertices: 0,
+        moves: Moves::default(),
+        seconds: Phases::default(),
     };
     Fit { points, triangles, constrained, report }
 }

@@ -6,6 +6,7 @@ use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use std::sync::atomic::Ordering::Relaxed;
 use std::sync::Arc;
 use tinfit_core::raster::{Height, Raster};
+use tinfit_core::optimize::Optimize;
 use tinfit_core::refine::{refine, Params, Progress};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -110,7 +111,7 @@ fn run_refine<Z: Height + numpy::Element>(
 /// samples are 0 in `valid` and already filled with finite stand-in heights. Triangles come
 /// back CCW with Y northwards (clockwise in (column, row)).
 #[pyfunction]
-#[pyo3(signature = (heights, *, tol, valid=None, max_vertices=None, max_triangles=None, lock_border=false, seeds=None, segments=None, strict=false, progress=None, threads=None))]
+#[pyo3(signature = (heights, *, tol, valid=None, max_vertices=None, max_triangles=None, lock_border=false, seeds=None, segments=None, strict=false, progress=None, threads=None, optimize="none"))]
 #[allow(clippy::too_many_arguments)]
 fn refine_grid<'py>(
     py: Python<'py>,
@@ -125,7 +126,9 @@ fn refine_grid<'py>(
     strict: bool,
     progress: Option<&FitProgress>,
     threads: Option<usize>,
+    optimize: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let optimize = Optimize::parse(optimize).map_err(to_py)?;
     let pairs = |a: Option<PyReadonlyArray2<'py, u32>>, name: &str| -> PyResult<Vec<[u32; 2]>> {
         match a {
             Some(a) if a.as_array().ncols() != 2 => Err(TinfitError::new_err(format!("{name}: expected an (N, 2) array"))),
@@ -144,6 +147,7 @@ fn refine_grid<'py>(
         strict,
         progress: progress.map(|p| p.inner.clone()),
         threads,
+        optimize,
     };
     let fit = if let Ok(z) = heights.extract::<PyReadonlyArray2<'py, f32>>() {
         run_refine(py, z, valid, params)?
@@ -169,6 +173,15 @@ fn refine_grid<'py>(
     report.set_item("valid_samples", r.valid_samples)?;
     report.set_item("stop_reason", r.stop.as_str())?;
     report.set_item("swaps", r.swaps)?;
+    report.set_item("greedy_vertices", r.greedy_vertices)?;
+    report.set_item("removed", r.moves.removed)?;
+    report.set_item("relocated", r.moves.relocated)?;
+    report.set_item("optimize_rounds", r.moves.rounds)?;
+    let phases = PyDict::new(py);
+    phases.set_item("greedy", r.seconds.greedy)?;
+    phases.set_item("optimize", r.seconds.optimize)?;
+    phases.set_item("measure", r.seconds.measure)?;
+    report.set_item("phase_seconds", phases)?;
     d.set_item("report", report)?;
     Ok(d)
 }

@@ -1,0 +1,261 @@
+//! Vertex removal: take a vertex's star out of the triangulation and refill the hole with the
+//! Delaunay triangulation of its link polygon, so that the mesh stays (constrained) Delaunay.
+//!
+//! Removal is planned first and written later: [`Inserter::hole`] gathers the star and
+//! computes the refill without touching the mesh, so that the caller can judge the refill (the
+//! optimizer scans the samples under it) and write it with [`Inserter::fill`] only if it
+//! keeps it.
+//!
+//! The refill is found by ear cutting: an ear (a, b, c) of the polygon is cut when it turns
+//! counter-clockwise and no vertex of the link lies strictly inside its circumcircle. The
+//! triangles of the new Delaunay triangulation inside the hole have empty circumcircles, so
+//! such an ear always exists (a triangulation of a polygon has two ears), and every ear cut is
+//! a triangle of some Delaunay triangulation of the remaining points; of cocircular choices
+//! the first ear in polygon order wins, so ties are broken the same way every run.
+//!
+//! A vertex on the hull may be removed when it lies on the straight hull edge between its two
+//! hull neighbours (the rectangle keeps its shape): the polygon is then its real fan closed by
+//! that edge, and its two ghost triangles merge into one.
+//!
+//! ```text
+//!        p2 ------ p1                 p2 ------ p1
+//!       /  \      /  \               /  `-.     \
+//!      /    \    /    \             /      `-.   \
+//!    p3 ---- v ------- p0   ==>   p3 --------- `- p0      (interior: k star triangles
+//!      \    /    \    /             \      .-'   /         become k − 2)
+//!       \  /      \  /               \  .-'     /
+//!        p4 ------ p5                 p4 ------ p5
+//! ```
+
+use crate::error::{Error, Result};
+use crate::insert::Inserter;
+use crate::mesh::{next, prev, triangle, GHOST};
+use crate::predicates::Kernel;
+
+/// The star of a vertex and the Delaunay refill of its hole, ready to be written.
+#[derive(Clone, Debug, Default)]
+pub struct Hole {
+    /// The vertex to remove.
+    pub vertex: u32,
+    /// The link polygon, counter-clockwise: edge i runs from `polygon[i]` to `polygon[i + 1]`.
+    pub polygon: Vec<u32>,
+    /// For each polygon edge, the half-edge across it outside the hole (for a hull vertex, the
+    /// closing edge has none yet: `u32::MAX`), and whether the edge is constrained.
+    outer: Vec<u32>,
+    outer_fixed: Vec<bool>,
+    /// The star's real triangles, whose slots the refill reuses: refill triangle j is written
+    /// into `slots[j]`.
+    pub slots: Vec<u32>,
+    /// A hull vertex's two ghost triangles: (v, p_last, G) and (p0, v, G).
+    ghosts: Option<[u32; 2]>,
+    /// The refill: counter-clockwise vertex triples (`polygon.len() − 2` of them).
+    pub refill: Vec<[u32; 3]>,
+}
+
+impl Hole {
+    /// Whether the directed edge a→b is an edge of the polygon (then it has an outer twin).
+    fn polygon_edge(&self, a: u32, b: u32) -> Option<usize> {
+        let n = self.polygon.len();
+        (0..n).find(|&i| self.polygon[i] == a && self.polygon[(i + 1) % n] == b)
+    }
+
+    /// Whether refill triangles `i` and `j` share an edge that is a diagonal of the polygon;
+    /// the edge's position in triangle `i` if so.
+    pub fn shared_diagonal(&self, i: usize, j: usize) -> Option<usize> {
+        let (s, t) = (self.refill[i], self.refill[j]);
+        (0..3).find(|&k| {
+            let (a, b) = (s[k], s[(k + 1) % 3]);
+            (0..3).any(|l| t[l] == b && t[(l + 1) % 3] == a) && self.polygon_edge(a, b).is_none()
+        })
+    }
+}
+
+impl<K: Kernel> Inserter<K> {
+    /// Plans the removal of vertex `v`, reached by `out` (a half-edge leaving it), into `hole`:
+    /// its star, its link polygon and the Delaunay refill. False when `v` may not go: an edge
+    /// at `v` is constrained, or `v` is a corner of the hull.
+    pub fn hole(&self, v: u32, out: u32, hole: &mut Hole) -> Result<bool> {
+        let m = &self.mesh;
+        hole.vertex = v;
+        hole.polygon.clear();
+        hole.outer.clear();
+        hole.outer_fixed.clear();
+        hole.slots.clear();
+        hole.ghosts = None;
+        hole.refill.clear();
+        if m.vert(out) != v {
+            return Err(Error::Internal { function: "hole", detail: format!("half-edge {out} does not leave vertex {v}") });
+        }
+        // Rotate counter-clockwise around v: from h leaving v, the next is twin(prev(h)).
+        // Start just after a ghost, if any, so that a hull vertex's real fan comes in one run.
+        let bound = m.len();
+        let mut start = out;
+        let mut h = out;
+        for step in 0.. {
+            if step > bound {
+                return Err(Error::Internal { function: "hole", detail: format!("star of vertex {v} does not close") });
+            }
+            if self.is_fixed(h) {
+                return Ok(false);
+            }
+            let after = m.twin(prev(h));
+            if m.is_ghost(triangle(h)) && !m.is_ghost(triangle(after)) {
+                start = after;
+            }
+            h = after;
+            if h == out {
+                break;
+            }
+        }
+        let mut ghosts = Vec::new();
+        h = start;
+        loop {
+            let t = triangle(h);
+            if m.is_ghost(t) {
+                ghosts.push(t);
+            } else {
+                if !ghosts.is_empty() {
+                    return Ok(false); // real triangles on both sides of the ghosts: not a fan
+                }
+                hole.polygon.push(m.vert(next(h)));
+                hole.outer.push(m.twin(next(h)));
+                hole.outer_fixed.push(self.is_fixed(next(h)));
+                hole.slots.push(t);
+            }
+            h = m.twin(prev(h));
+            if h == start {
+                break;
+            }
+        }
+        let k = &self.kernel;
+        match ghosts.len() {
+            0 => {}
+            2 => {
+                // The last real triangle (v, p_last, ·) closes the fan at p_last: v must lie on
+                // the straight hull edge p_last → p0 (the hull keeps its shape).
+                let last = *hole.slots.last().unwrap_or(&0);
+                let e = (3 * last..3 * last + 3).find(|&e| m.vert(e) == v).unwrap_or(3 * last);
+                let p_last = m.vert(prev(e));
+                let p0 = hole.polygon[0];
+                if k.orient(p_last, v, p0) != 0 {
+                    return Ok(false); // a corner
+                }
+                hole.polygon.push(p_last);
+                hole.outer.push(u32::MAX);
+                hole.outer_fixed.push(false);
+                // In rotation order the ghost after the fan is (v, p_last, G), then (p0, v, G).
+                hole.ghosts = Some([ghosts[0], ghosts[1]]);
+            }
+            _ => return Ok(false),
+        }
+        if hole.polygon.len() < 3 {
+            return Ok(false);
+        }
+        delaunay_refill(k, &hole.polygon, &mut hole.refill)?;
+        Ok(true)
+    }
+
+    /// Writes a planned removal: the refill takes the first of the star's triangle slots, the
+    /// others are freed (see [`crate::mesh`]), a hull vertex's two ghosts become one. The mesh
+    /// must not have changed since [`Inserter::hole`] planned it.
+    pub fn fill(&mut self, hole: &Hole) -> Result<()> {
+        let n = hole.refill.len();
+        let slots = &hole.slots;
+        // An interior star of k triangles becomes k − 2; a hull vertex's fan of m, m − 1.
+        if n > slots.len() {
+            return Err(Error::Internal { function: "fill", detail: format!("{n} triangles for {} slots", slots.len()) });
+        }
+        // The new ghost (p0, p_last, G) in the slot of (p0, v, G); its edge p0 → p_last is the
+        // twin of the refill's closing edge.
+        let mut closing_twin = u32::MAX;
+        if let Some([after, before]) = hole.ghosts {
+            let m = &self.mesh;
+            let (p0, p_last) = (hole.polygon[0], *hole.polygon.last().unwrap_or(&0));
+            // In (v, p_last, G): p_last → G meets the next ghost; in (p0, v, G): G → p0 the
+            // previous one.
+            let e_last = (3 * after..3 * after + 3).find(|&e| m.vert(e) == p_last).unwrap_or(3 * after);
+            let e_first = (3 * before..3 * before + 3).find(|&e| m.vert(e) == GHOST).unwrap_or(3 * before);
+            let (tw_last, tw_first) = (m.twin(e_last), m.twin(e_first));
+            let g = 3 * before;
+            self.mesh.set_vert(g, p0);
+            self.mesh.set_vert(g + 1, p_last);
+            self.mesh.set_vert(g + 2, GHOST);
+            self.mesh.link(g + 1, tw_last);
+            self.mesh.link(g + 2, tw_first);
+            for e in g..g + 3 {
+                self.set_fixed(e, false);
+            }
+            self.mesh.kill(after);
+            for e in 3 * after..3 * after + 3 {
+                self.set_fixed(e, false);
+            }
+            self.set_out_edge(p_last, g + 1);
+            closing_twin = g;
+        }
+        for (j, tri) in hole.refill.iter().enumerate() {
+            let e0 = 3 * slots[j];
+            for (i, &c) in tri.iter().enumerate() {
+                self.mesh.set_vert(e0 + i as u32, c);
+            }
+        }
+        for &t in &slots[n..] {
+            self.mesh.kill(t);
+            for e in 3 * t..3 * t + 3 {
+                self.set_fixed(e, false);
+            }
+        }
+        // Twins: polygon edges meet their outer half-edges, diagonals each other.
+        for j in 0..n {
+            let e0 = 3 * slots[j];
+            for i in 0..3u32 {
+                let e = e0 + i;
+                let (a, b) = (hole.refill[j][i as usize], hole.refill[j][(i as usize + 1) % 3]);
+                if let Some(p) = hole.polygon_edge(a, b) {
+                    let twin = if hole.outer[p] == u32::MAX { closing_twin } else { hole.outer[p] };
+                    self.mesh.link(e, twin);
+                    self.set_fixed(e, hole.outer_fixed[p]);
+                } else {
+                    let Some((jj, ii)) = (0..n).find_map(|jj| {
+                        let t = hole.refill[jj];
+                        (0..3).find(|&ii| t[ii] == b && t[(ii + 1) % 3] == a).map(|ii| (jj, ii))
+                    }) else {
+                        return Err(Error::Internal { function: "fill", detail: format!("diagonal {a}–{b} of the refill has no twin") });
+                    };
+                    self.mesh.link(e, 3 * slots[jj] + ii as u32);
+                    self.set_fixed(e, false);
+                }
+                self.set_out_edge(a, e);
+            }
+        }
+        if (hole.vertex as usize) < self.out_edge.len() {
+            self.set_out_edge(hole.vertex, u32::MAX);
+        }
+        self.last = slots[0];
+        Ok(())
+    }
+}
+
+/// The Delaunay triangulation of the simple, counter-clockwise `polygon` (a removed vertex's
+/// link) by ear cutting: the first ear in polygon order that turns counter-clockwise and has no
+/// polygon vertex strictly inside its circumcircle.
+pub fn delaunay_refill<K: Kernel>(k: &K, polygon: &[u32], out: &mut Vec<[u32; 3]>) -> Result<()> {
+    out.clear();
+    let mut left: Vec<u32> = polygon.to_vec();
+    while left.len() > 3 {
+        let n = left.len();
+        let ear = (0..n).find(|&i| {
+            let (a, b, c) = (left[(i + n - 1) % n], left[i], left[(i + 1) % n]);
+            k.orient(a, b, c) > 0 && polygon.iter().all(|&d| d == a || d == b || d == c || k.incircle(a, b, c, d) <= 0)
+        });
+        let Some(i) = ear else {
+            return Err(Error::Internal { function: "delaunay_refill", detail: format!("no Delaunay ear in a hole of {n} vertices") });
+        };
+        out.push([left[(i + n - 1) % n], left[i], left[(i + 1) % n]]);
+        left.remove(i);
+    }
+    if k.orient(left[0], left[1], left[2]) <= 0 {
+        return Err(Error::Internal { function: "delaunay_refill", detail: "the last triangle of a hole is not counter-clockwise".into() });
+    }
+    out.push([left[0], left[1], left[2]]);
+    Ok(())
+}
