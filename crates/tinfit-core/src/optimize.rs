@@ -27,7 +27,7 @@ use crate::error::{Error, Result};
 use crate::insert::{Inserter, Location};
 use crate::mesh::{next, prev, triangle};
 use crate::predicates::{IntKernel, Kernel};
-use crate::raster::{scan, Height, Raster, Test, Worst};
+use crate::raster::{samples_over, scan_sse, Height, Raster, Test, Worst};
 use crate::remove::Hole;
 
 /// How hard the optimizer works (one knob: `optimize` in Python, TOML and on the CLI).
@@ -79,9 +79,17 @@ struct Optimizer<'a, 'r, Z: Height> {
     /// Per vertex: never removed nor moved.
     keep: Vec<bool>,
     test: Test,
-    /// Scratch: the hole being judged, the worst failing sample of each refill triangle.
+    /// Scratch: the hole being judged; the worst failing sample and the squared-error sum of
+    /// each refill triangle.
     hole: Hole,
+    /// A second hole, for the pair move.
+    hole2: Hole,
     worst: Vec<Worst>,
+    hole_sse: Vec<f64>,
+    /// Per triangle slot: the sum of squared errors of its samples (kept for live triangles).
+    sse: Vec<f64>,
+    /// Per vertex: its star changed since its last relocation was tried.
+    dirty: Vec<bool>,
     /// Vertices whose removal is to be tried, first in first out.
     queue: VecDeque<u32>,
     queued: Vec<bool>,
@@ -98,23 +106,50 @@ pub fn optimize<Z: Height>(raster: &Raster<Z>, ins: &mut Inserter<IntKernel>, ke
     // machinery: switch it on (no edge is flagged by this alone).
     ins.enable_constraints();
     let n = ins.kernel.len();
-    let mut o = Optimizer { raster, ins, keep, test, hole: Hole::default(), worst: Vec::new(), queue: VecDeque::new(), queued: vec![false; n], moves: Moves::default() };
+    let mut o = Optimizer {
+        raster,
+        ins,
+        keep,
+        test,
+        hole: Hole::default(),
+        hole2: Hole::default(),
+        worst: Vec::new(),
+        hole_sse: Vec::new(),
+        sse: Vec::new(),
+        dirty: vec![true; n],
+        queue: VecDeque::new(),
+        queued: vec![false; n],
+        moves: Moves::default(),
+    };
     o.keep.resize(n, false);
-    for v in 0..n as u32 {
+    if level == Optimize::Relocate {
+        o.sse = (0..o.ins.mesh.len() as u32).map(|t| if o.ins.mesh.is_ghost(t) { 0.0 } else { o.scan(o.ins.mesh.corners(t)).1 }).collect();
+    }
+    // In raster order: consecutive stars share triangles, which then come from the cache.
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    order.sort_unstable_by_key(|&v| {
+        let [x, y] = o.ins.kernel.get(v);
+        (y, x)
+    });
+    for v in order {
         o.enqueue(v);
     }
     o.drain()?;
     if level == Optimize::Relocate {
-        for _ in 0..MAX_ROUNDS {
+        for _ in 0..std::env::var("TINFIT_ROUNDS").ok().and_then(|v| v.parse().ok()).unwrap_or(MAX_ROUNDS) {
             o.moves.rounds += 1;
             let before = o.moves.removed;
-            let live: Vec<u32> = (0..o.ins.kernel.len() as u32).filter(|&v| o.movable(v)).collect();
+            let live: Vec<u32> = (0..o.ins.kernel.len() as u32).filter(|&v| o.movable(v) && o.dirty[v as usize]).collect();
+            if live.is_empty() {
+                break;
+            }
             for v in live {
-                if o.movable(v) && o.relocate(v)? {
+                if o.movable(v) && o.dirty[v as usize] && (o.relocate(v)? || (std::env::var("TINFIT_PAIR").is_ok() && o.pair(v)?)) {
                     o.drain()?;
                 }
             }
-            if ((o.moves.removed - before) as f64) < ROUND_GAIN * live_count(o.ins) as f64 {
+            if std::env::var("TINFIT_DEBUG_ROUNDS").is_ok() { eprintln!("round {} removed {} relocated {} live {}", o.moves.rounds, o.moves.removed - before, o.moves.relocated, live_count(o.ins)); }
+            if ((o.moves.removed - before) as f64) < std::env::var("TINFIT_GAIN").ok().and_then(|v| v.parse().ok()).unwrap_or(ROUND_GAIN) * live_count(o.ins) as f64 {
                 break;
             }
         }
@@ -153,14 +188,35 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
         while let Some(v) = self.queue.pop_front() {
             self.queued[v as usize] = false;
             if self.movable(v) && self.plan(v)? && self.judge_removal() {
-                self.ins.fill(&self.hole)?;
-                self.moves.removed += 1;
-                for i in 0..self.hole.polygon.len() {
-                    self.enqueue(self.hole.polygon[i]);
-                }
+                self.fill_hole()?;
             }
         }
         Ok(())
+    }
+
+    /// Writes the judged hole (`hole_sse` holds its triangles' squared errors) and puts the
+    /// link's vertices on the removal list.
+    fn fill_hole(&mut self) -> Result<()> {
+        self.ins.fill(&self.hole)?;
+        self.moves.removed += 1;
+        if !self.sse.is_empty() {
+            for j in 0..self.hole.refill.len() {
+                self.sse[self.hole.slots[j] as usize] = self.hole_sse[j];
+            }
+        }
+        for i in 0..self.hole.polygon.len() {
+            let p = self.hole.polygon[i];
+            self.touch(p);
+            self.enqueue(p);
+        }
+        Ok(())
+    }
+
+    /// Vertex `v`'s star changed: its relocation is worth trying again.
+    fn touch(&mut self, v: u32) {
+        if let Some(d) = self.dirty.get_mut(v as usize) {
+            *d = true;
+        }
     }
 
     /// Plans the removal of `v` into `self.hole`; false if `v` may not go.
@@ -174,9 +230,11 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
         [k.get(tri[0]), k.get(tri[1]), k.get(tri[2])]
     }
 
-    fn scan(&self, tri: [u32; 3]) -> Worst {
-        scan(self.raster, self.corners(tri), self.test)
+    /// The worst failing sample of triangle `tri` and its squared-error sum.
+    fn scan(&self, tri: [u32; 3]) -> (Worst, f64) {
+        scan_sse(self.raster, self.corners(tri), self.test)
     }
+
 
     /// Whether the planned refill keeps every sample within the tolerance, taking the other
     /// diagonal of a tied (cocircular) pair where that mends a failing triangle. Stops at the
@@ -184,12 +242,16 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
     fn judge_removal(&mut self) -> bool {
         let n = self.hole.refill.len();
         let mut passed = vec![false; n];
+        self.hole_sse.clear();
+        self.hole_sse.resize(n, 0.0);
         for i in 0..n {
             if passed[i] {
                 continue;
             }
-            if self.scan(self.hole.refill[i]).sample == usize::MAX {
+            let (w, sse) = self.scan(self.hole.refill[i]);
+            if w.sample == usize::MAX {
                 passed[i] = true;
+                self.hole_sse[i] = sse;
                 continue;
             }
             match self.mend_by_tie(i) {
@@ -221,34 +283,39 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
             }
             // The quadrilateral a, d, b, c (counter-clockwise, strictly convex: cocircular).
             let (s, r) = ([a, d, c], [d, b, c]);
-            if self.scan(s).sample == usize::MAX && self.scan(r).sample == usize::MAX {
+            let ((ws, sse_s), (wr, sse_r)) = (self.scan(s), self.scan(r));
+            if ws.sample == usize::MAX && wr.sample == usize::MAX {
                 self.hole.refill[i] = s;
                 self.hole.refill[j] = r;
+                self.hole_sse[i] = sse_s;
+                self.hole_sse[j] = sse_r;
                 return Some(j);
             }
         }
         None
     }
 
-    /// Tries to move vertex `v` to one of the worst samples of its hole; true if it moved.
+    /// Tries to move vertex `v` to one of the worst samples of its hole: kept if every sample
+    /// stays within the tolerance and the squared errors of the triangles it changed sum to
+    /// less than before (a descent, so relocations cannot cycle). True if it moved (or could
+    /// simply go).
     fn relocate(&mut self, v: u32) -> Result<bool> {
+        self.dirty[v as usize] = false;
         if !self.plan(v)? {
             return Ok(false);
         }
+        let n = self.hole.refill.len();
         self.worst.clear();
-        for i in 0..self.hole.refill.len() {
-            let w = self.scan(self.hole.refill[i]);
+        self.hole_sse.clear();
+        for i in 0..n {
+            let (w, sse) = self.scan(self.hole.refill[i]);
             self.worst.push(w);
+            self.hole_sse.push(sse);
         }
-        let mut failing: Vec<usize> = (0..self.worst.len()).filter(|&i| self.worst[i].sample != usize::MAX).collect();
+        let mut failing: Vec<usize> = (0..n).filter(|&i| self.worst[i].sample != usize::MAX).collect();
         if failing.is_empty() {
             // Its removal passes now (a relocation nearby changed its hole): take it.
-            self.ins.fill(&self.hole)?;
-            self.moves.removed += 1;
-            for i in 0..self.hole.polygon.len() {
-                self.enqueue(self.hole.polygon[i]);
-            }
-            return Ok(true);
+            return self.fill_hole().map(|_| true);
         }
         // Worst first; of equal errors the lower sample (a fixed order).
         failing.sort_by(|&i, &j| {
@@ -256,30 +323,63 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
             b.error.total_cmp(&a.error).then(a.sample.cmp(&b.sample))
         });
         let failing_slots: Vec<u32> = failing.iter().map(|&i| self.hole.slots[i]).collect();
-        for &i in failing.iter().take(RELOCATE_CANDIDATES) {
-            let s = self.worst[i].sample;
+        let before: f64 = self.hole.slots.iter().map(|&t| self.sse[t as usize]).sum();
+        let k = std::env::var("TINFIT_CANDS").ok().and_then(|v| v.parse().ok()).unwrap_or(RELOCATE_CANDIDATES);
+        let mut cands: Vec<(usize, Worst)> = Vec::new();
+        if std::env::var("TINFIT_TOPK").is_ok() {
+            let mut found = Vec::new();
+            for &i in &failing {
+                found.clear();
+                samples_over(self.raster, self.corners(self.hole.refill[i]), self.test.tol, self.test.skip_border, &mut found);
+                cands.extend(found.iter().map(|&w| (i, w)));
+            }
+            cands.sort_by(|a, b| b.1.error.total_cmp(&a.1.error).then(a.1.sample.cmp(&b.1.sample)));
+            cands.dedup_by_key(|c| c.1.sample);
+        } else {
+            cands = failing.iter().map(|&i| (i, self.worst[i])).collect();
+        }
+        for &(i, w) in cands.iter().take(k) {
+            let s = w.sample;
             let (x, y) = ((s % self.raster.width) as i64, (s / self.raster.width) as i64);
+            let old_len = self.ins.mesh.len();
             self.ins.begin();
             self.ins.fill(&self.hole)?;
             let p = self.ins.kernel.push(x, y);
             self.ins.last = self.hole.slots[i];
             let kept = match self.ins.locate(p)? {
-                Location::Vertex(_) => false,
+                Location::Vertex(_) => None,
                 loc => {
                     self.ins.insert_at(p, loc)?;
-                    self.insertion_passes(&failing_slots)
+                    self.judge_insertion(&failing_slots, Some((old_len, before)))
                 }
             };
-            if kept {
+            if let Some(changed) = kept {
                 self.ins.commit();
                 self.moves.relocated += 1;
                 self.keep.resize(self.ins.kernel.len(), false);
+                self.dirty.resize(self.ins.kernel.len(), false);
+                self.sse.resize(self.ins.mesh.len(), 0.0);
+                for j in 0..n {
+                    self.sse[self.hole.slots[j] as usize] = self.hole_sse[j];
+                }
+                for (t, sse) in changed {
+                    self.sse[t as usize] = sse;
+                    for c in self.ins.mesh.corners(t) {
+                        self.touch(c);
+                        if std::env::var("TINFIT_WIDE").is_ok() { self.enqueue(c); }
+                    }
+                }
+                for i in 0..self.hole.polygon.len() {
+                    self.touch(self.hole.polygon[i]);
+                    if std::env::var("TINFIT_WIDE").is_ok() { self.enqueue(self.hole.polygon[i]); }
+                }
                 // Retry the removals around the new vertex, and of the vertex itself.
-                let mut h = self.ins.out_edge[p as usize];
+                let start = self.ins.out_edge[p as usize];
+                let mut h = start;
                 for _ in 0..self.ins.mesh.len() {
                     self.enqueue(self.ins.mesh.vert(next(h)));
                     h = self.ins.mesh.twin(prev(h));
-                    if h == self.ins.out_edge[p as usize] {
+                    if h == start {
                         break;
                     }
                 }
@@ -295,16 +395,123 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
         Ok(false)
     }
 
-    /// After a relocation's insertion: every refill triangle that failed was changed by it, and
-    /// every triangle it changed passes.
-    fn insertion_passes(&mut self, failing_slots: &[u32]) -> bool {
+    /// The pair move: remove `v` and one of its neighbours u, and insert instead the worst
+    /// sample of their joint hole; kept if every sample stays within the tolerance (one vertex
+    /// fewer). True if one was kept.
+    fn pair(&mut self, v: u32) -> Result<bool> {
+        if !self.plan(v)? {
+            return Ok(false);
+        }
+        let link = self.hole.polygon.clone();
+        for u in link {
+            if !self.movable(u) {
+                continue;
+            }
+            self.ins.begin();
+            self.ins.touched.clear();
+            self.ins.fill(&self.hole)?;
+            let out = self.ins.out_edge[u as usize];
+            let mut kept = false;
+            if self.ins.hole(u, out, &mut self.hole2)? {
+                self.ins.fill(&self.hole2)?;
+                // The joint hole: v's refill triangles that u's star did not take, and u's.
+                let mut region: Vec<u32> = self.hole.slots[..self.hole.refill.len()].to_vec();
+                region.extend_from_slice(&self.hole2.slots[..self.hole2.refill.len()]);
+                region.sort_unstable();
+                region.dedup();
+                region.retain(|&t| !self.ins.mesh.is_ghost(t));
+                let mut worst: Option<(Worst, u32)> = None;
+                let mut failing = Vec::new();
+                for &t in &region {
+                    let (w, _) = self.scan(self.ins.mesh.corners(t));
+                    if w.sample != usize::MAX {
+                        failing.push(t);
+                        if worst.is_none_or(|(b, _)| w.error > b.error || (w.error == b.error && w.sample < b.sample)) {
+                            worst = Some((w, t));
+                        }
+                    }
+                }
+                if let Some((w, t)) = worst {
+                    let (x, y) = ((w.sample % self.raster.width) as i64, (w.sample / self.raster.width) as i64);
+                    let p = self.ins.kernel.push(x, y);
+                    self.ins.last = t;
+                    if let loc @ (Location::Face(_) | Location::Edge(_) | Location::Outside(_)) = self.ins.locate(p)? {
+                        self.ins.insert_at(p, loc)?;
+                        kept = self.judge_insertion(&failing, None).is_some();
+                    }
+                } else {
+                    kept = true;
+                }
+            }
+            if kept {
+                self.ins.commit();
+                self.moves.removed += 2;
+                self.moves.relocated += 1;
+                self.keep.resize(self.ins.kernel.len(), false);
+                self.dirty.resize(self.ins.kernel.len(), true);
+                self.sse.resize(self.ins.mesh.len(), 0.0);
+                let touched = self.ins.touched.clone();
+                for t in touched.into_iter().chain(self.hole.slots.clone()).chain(self.hole2.slots.clone()) {
+                    if !self.ins.mesh.is_ghost(t) {
+                        if !self.sse.is_empty() {
+                            self.sse[t as usize] = self.scan(self.ins.mesh.corners(t)).1;
+                        }
+                        for c in self.ins.mesh.corners(t) {
+                            self.touch(c);
+                            self.enqueue(c);
+                        }
+                    }
+                }
+                return Ok(true);
+            }
+            let points = self.ins.rollback();
+            while self.ins.kernel.len() > points {
+                self.ins.kernel.pop();
+            }
+            self.ins.last = self.hole.slots[0];
+        }
+        Ok(false)
+    }
+
+    /// After a relocation's insertion: whether every refill triangle that failed was changed
+    /// by it, every triangle it changed passes, and the squared errors of the region dropped
+    /// below `before` (the star's, to which the triangles beyond the star that the insertion
+    /// changed add theirs). The changed live triangles and their squared errors if so.
+    fn judge_insertion(&mut self, failing_slots: &[u32], descent: Option<(usize, f64)>) -> Option<Vec<(u32, f64)>> {
+        let (old_len, mut before) = descent.unwrap_or((0, f64::INFINITY));
         let mut touched = std::mem::take(&mut self.ins.touched);
         touched.sort_unstable();
         touched.dedup();
-        let ok = failing_slots.iter().all(|t| touched.binary_search(t).is_ok())
-            && touched.iter().all(|&t| self.ins.mesh.is_ghost(t) || self.scan(self.ins.mesh.corners(t)).sample == usize::MAX);
+        let mut changed = Vec::with_capacity(touched.len());
+        let mut ok = failing_slots.iter().all(|t| touched.binary_search(t).is_ok());
+        if ok {
+            let mut after = 0.0;
+            if descent.is_some() {
+                for (j, &slot) in self.hole.slots.iter().enumerate() {
+                    if j < self.hole.refill.len() && touched.binary_search(&slot).is_err() {
+                        after += self.hole_sse[j];
+                    }
+                }
+            }
+            for &t in &touched {
+                if (t as usize) < old_len && !self.hole.slots.contains(&t) {
+                    before += self.sse[t as usize];
+                }
+                if self.ins.mesh.is_ghost(t) {
+                    continue;
+                }
+                let (w, sse) = self.scan(self.ins.mesh.corners(t));
+                if w.sample != usize::MAX {
+                    ok = false;
+                    break;
+                }
+                after += sse;
+                changed.push((t, sse));
+            }
+            ok &= after < before || std::env::var("TINFIT_DESCENT").is_ok_and(|v| v == "0");
+        }
         self.ins.touched = touched;
-        ok
+        ok.then_some(changed)
     }
 }
 

@@ -32,6 +32,12 @@ pub trait Kernel: Sync {
     fn is_empty(&self) -> bool {
         self.len() == 0
     }
+    /// The exact values of the orientation and in-circle determinants of a, b, c (and d), when
+    /// the kernel can give them cheaply in `i128` with room for products of two (see
+    /// [`crate::remove::delaunay_refill`]); `None` otherwise.
+    fn exact_power(&self, _a: u32, _b: u32, _c: u32, _d: u32) -> Option<(i128, i128)> {
+        None
+    }
     /// Lexicographic order (x, then y).
     fn lex_cmp(&self, a: u32, b: u32) -> Ordering {
         let (p, q) = (self.xy(a), self.xy(b));
@@ -65,6 +71,9 @@ impl<K: Kernel + ?Sized> Kernel for &K {
     }
     fn same(&self, a: u32, b: u32) -> bool {
         (**self).same(a, b)
+    }
+    fn exact_power(&self, a: u32, b: u32, c: u32, d: u32) -> Option<(i128, i128)> {
+        (**self).exact_power(a, b, c, d)
     }
 }
 
@@ -178,6 +187,21 @@ impl Kernel for IntKernel {
     }
     fn same(&self, a: u32, b: u32) -> bool {
         self.get(a) == self.get(b)
+    }
+    /// On small coordinates the orientation is below 2^27 and the in-circle value below 2^60
+    /// in magnitude, so products of one with the other fit an `i128`.
+    fn exact_power(&self, a: u32, b: u32, c: u32, d: u32) -> Option<(i128, i128)> {
+        if !self.small {
+            return None;
+        }
+        let (pa, pb, pc, pd) = (self.get(a), self.get(b), self.get(c), self.get(d));
+        let orient = (pb[0] - pa[0]) * (pc[1] - pa[1]) - (pb[1] - pa[1]) * (pc[0] - pa[0]);
+        let (adx, ady) = (pa[0] - pd[0], pa[1] - pd[1]);
+        let (bdx, bdy) = (pb[0] - pd[0], pb[1] - pd[1]);
+        let (cdx, cdy) = (pc[0] - pd[0], pc[1] - pd[1]);
+        let (alift, blift, clift) = (adx * adx + ady * ady, bdx * bdx + bdy * bdy, cdx * cdx + cdy * cdy);
+        let incircle = alift * (bdx * cdy - cdx * bdy) + blift * (cdx * ady - adx * cdy) + clift * (adx * bdy - bdx * ady);
+        Some((orient as i128, incircle as i128))
     }
 }
 

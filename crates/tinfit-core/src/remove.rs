@@ -151,7 +151,10 @@ impl<K: Kernel> Inserter<K> {
         if hole.polygon.len() < 3 {
             return Ok(false);
         }
-        delaunay_refill(k, &hole.polygon, &mut hole.refill)?;
+        match hole.ghosts {
+            None => devillers_refill(k, v, &hole.polygon, &mut hole.refill)?,
+            Some(_) => delaunay_refill(k, &hole.polygon, &mut hole.refill)?,
+        }
         Ok(true)
     }
 
@@ -233,6 +236,59 @@ impl<K: Kernel> Inserter<K> {
         self.last = slots[0];
         Ok(())
     }
+}
+
+/// The Delaunay refill of an interior vertex `v`'s hole after Devillers ("On deletion in
+/// Delaunay triangulations", 1999): every ear of the refill has `v` inside its circumcircle
+/// (or its triangle would have been Delaunay with v present), and of the ears that turn
+/// counter-clockwise, the one whose circle holds v least deeply — the highest power of v,
+/// −incircle(a, b, c, v) / orient(a, b, c) for the CCW ear (a, b, c) — is Delaunay. Two ears
+/// compare by cross multiplication, exactly (ties: the first in polygon order). O(k²) exact tests for a link of
+/// k vertices, against O(k³) for the empty-circle rule, to which kernels without exact values
+/// fall back ([`delaunay_refill`]).
+pub fn devillers_refill<K: Kernel>(k: &K, v: u32, polygon: &[u32], out: &mut Vec<[u32; 3]>) -> Result<()> {
+    let n = polygon.len();
+    if n < 4 || k.exact_power(polygon[0], polygon[1], polygon[2], v).is_none() {
+        return delaunay_refill(k, polygon, out);
+    }
+    out.clear();
+    let mut left: Vec<u32> = polygon.to_vec();
+    // Per position i of `left`: the ear (i − 1, i, i + 1) as (orient, incircle of v).
+    let ear = |left: &[u32], i: usize| {
+        let m = left.len();
+        k.exact_power(left[(i + m - 1) % m], left[i], left[(i + 1) % m], v).unwrap_or((0, 0))
+    };
+    let mut ears: Vec<(i128, i128)> = (0..n).map(|i| ear(&left, i)).collect();
+    while left.len() > 3 {
+        let m = left.len();
+        // Highest power −I/O (O > 0): ear i beats best b when −I_i/O_i > −I_b/O_b, i.e.
+        // I_i·O_b < I_b·O_i.
+        let mut best: Option<usize> = None;
+        for i in 0..m {
+            let (o, c) = ears[i];
+            if o <= 0 {
+                continue;
+            }
+            if best.is_none_or(|b| c * ears[b].0 < ears[b].1 * o) {
+                best = Some(i);
+            }
+        }
+        let Some(i) = best else {
+            return Err(Error::Internal { function: "devillers_refill", detail: format!("no convex ear in a hole of {m} vertices") });
+        };
+        out.push([left[(i + m - 1) % m], left[i], left[(i + 1) % m]]);
+        left.remove(i);
+        ears.remove(i);
+        let m = left.len();
+        let (before, after) = ((i + m - 1) % m, i % m);
+        ears[before] = ear(&left, before);
+        ears[after] = ear(&left, after);
+    }
+    if k.orient(left[0], left[1], left[2]) <= 0 {
+        return Err(Error::Internal { function: "devillers_refill", detail: "the last triangle of a hole is not counter-clockwise".into() });
+    }
+    out.push([left[0], left[1], left[2]]);
+    Ok(())
 }
 
 /// The Delaunay triangulation of the simple, counter-clockwise `polygon` (a removed vertex's
