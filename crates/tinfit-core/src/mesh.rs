@@ -162,30 +162,30 @@ impl Mesh {
     /// triangle, its new index (`u32::MAX` for a dead one), so that per-half-edge state can
     /// follow.
     pub fn compact(&mut self) -> Vec<u32> {
+        let n = self.len() as u32;
+        self.renumber((0..n).filter(|&t| !self.is_dead(t)).collect())
+    }
+
+    /// Renumbers the triangles: `order[i]` is the old index of new triangle i; triangles not in
+    /// `order` are dropped (they must be dead: nothing live may point at them). Returns, for
+    /// each old triangle, its new index (`u32::MAX` if dropped).
+    pub fn renumber(&mut self, order: Vec<u32>) -> Vec<u32> {
         debug_assert!(!self.undo.open);
-        let n = self.len();
-        let mut index = vec![u32::MAX; n];
-        let mut kept = 0u32;
-        for t in 0..n as u32 {
-            if !self.is_dead(t) {
-                index[t as usize] = kept;
-                kept += 1;
-            }
+        let mut index = vec![u32::MAX; self.len()];
+        for (new, &old) in order.iter().enumerate() {
+            index[old as usize] = new as u32;
         }
         let moved = |e: u32| 3 * index[triangle(e) as usize] + e % 3;
-        for t in 0..n {
-            let to = index[t];
-            if to == u32::MAX {
-                continue;
-            }
-            for i in 0..3 {
-                let (v, tw) = (self.verts[3 * t + i], self.twins[3 * t + i]);
-                self.verts[3 * to as usize + i] = v;
-                self.twins[3 * to as usize + i] = moved(tw);
+        let mut verts = Vec::with_capacity(3 * order.len());
+        let mut twins = Vec::with_capacity(3 * order.len());
+        for &old in &order {
+            for e in 3 * old..3 * old + 3 {
+                verts.push(self.verts[e as usize]);
+                twins.push(moved(self.twins[e as usize]));
             }
         }
-        self.verts.truncate(3 * kept as usize);
-        self.twins.truncate(3 * kept as usize);
+        self.verts = verts;
+        self.twins = twins;
         index
     }
 

@@ -7,14 +7,16 @@
 //! * **remove** a vertex: its hole is refilled with the Delaunay triangulation of its link
 //!   ([`crate::remove`]); where the refill has cocircular (tied) diagonals, a failing triangle
 //!   may take the other diagonal instead, which is just as Delaunay;
-//! * **relocate** a vertex: remove it and insert instead one of the worst samples of its hole
-//!   (by TRIBUILD's insertion and Lawson's swaps, which may reach beyond the hole); the vertex
-//!   count stays, but the neighbourhood may then lose a vertex.
+//! * **relocate** a vertex: remove it and insert instead the worst sample of one of the failing
+//!   triangles of its refill (by TRIBUILD's insertion and Lawson's swaps, which may reach beyond
+//!   the hole); the vertex count stays, but the neighbourhood may then lose a vertex.
 //!
 //! [`Optimize::Remove`] removes vertices until none can go (a vertex whose removal was kept
-//! puts its link's vertices back on the list). [`Optimize::Relocate`] then runs rounds: try to
-//! relocate each vertex once, and after every relocation retry the removals nearby; stop when a
-//! round removes less than [`ROUND_GAIN`] of the vertices or after [`MAX_ROUNDS`].
+//! puts its link's vertices back on the list), in raster order. [`Optimize::Relocate`] then runs
+//! rounds: try to relocate each vertex whose star changed since its last try, and after every
+//! relocation retry the removals nearby; stop when a round removes less than [`ROUND_GAIN`] of
+//! the vertices, or after [`MAX_ROUNDS`] (the later rounds gain little: on jacksboro at 1 % the
+//! rounds removed 1819, 340, 111, 36, 2 … vertices of 26,000).
 //!
 //! The corners, the seeds (feature vertices, tile borders) and vertices with a constrained
 //! edge never move, and with a locked border no border vertex does. The order of moves is a
@@ -27,7 +29,7 @@ use crate::error::{Error, Result};
 use crate::insert::{Inserter, Location};
 use crate::mesh::{next, prev, triangle};
 use crate::predicates::{IntKernel, Kernel};
-use crate::raster::{samples_over, scan_sse, Height, Raster, Test, Worst};
+use crate::raster::{sample_fails, scan, Height, Raster, Test, Worst};
 use crate::remove::Hole;
 
 /// How hard the optimizer works (one knob: `optimize` in Python, TOML and on the CLI).
@@ -59,10 +61,10 @@ impl Optimize {
 }
 
 /// Relocation rounds stop once a round removes fewer than this fraction of the vertices.
-pub const ROUND_GAIN: f64 = 0.002;
+pub const ROUND_GAIN: f64 = 0.01;
 /// And after this many rounds at most.
-pub const MAX_ROUNDS: usize = 6;
-/// The worst samples of a hole tried as a relocated vertex.
+pub const MAX_ROUNDS: usize = 3;
+/// The failing refill triangles whose worst sample is tried as the relocated vertex.
 const RELOCATE_CANDIDATES: usize = 2;
 
 /// What the optimizer did.
@@ -79,15 +81,11 @@ struct Optimizer<'a, 'r, Z: Height> {
     /// Per vertex: never removed nor moved.
     keep: Vec<bool>,
     test: Test,
-    /// Scratch: the hole being judged; the worst failing sample and the squared-error sum of
-    /// each refill triangle.
+    /// Scratch: the hole being judged, the worst failing sample of each refill triangle, and
+    /// which refill triangles passed.
     hole: Hole,
-    /// A second hole, for the pair move.
-    hole2: Hole,
     worst: Vec<Worst>,
-    hole_sse: Vec<f64>,
-    /// Per triangle slot: the sum of squared errors of its samples (kept for live triangles).
-    sse: Vec<f64>,
+    passed: Vec<bool>,
     /// Per vertex: its star changed since its last relocation was tried.
     dirty: Vec<bool>,
     /// Vertices whose removal is to be tried, first in first out.
@@ -105,6 +103,7 @@ pub fn optimize<Z: Height>(raster: &Raster<Z>, ins: &mut Inserter<IntKernel>, ke
     // Out-edges (a half-edge leaving each vertex) are kept current by the constraint
     // machinery: switch it on (no edge is flagged by this alone).
     ins.enable_constraints();
+    sort_triangles(ins);
     let n = ins.kernel.len();
     let mut o = Optimizer {
         raster,
@@ -112,44 +111,33 @@ pub fn optimize<Z: Height>(raster: &Raster<Z>, ins: &mut Inserter<IntKernel>, ke
         keep,
         test,
         hole: Hole::default(),
-        hole2: Hole::default(),
         worst: Vec::new(),
-        hole_sse: Vec::new(),
-        sse: Vec::new(),
+        passed: Vec::new(),
         dirty: vec![true; n],
         queue: VecDeque::new(),
         queued: vec![false; n],
         moves: Moves::default(),
     };
     o.keep.resize(n, false);
-    if level == Optimize::Relocate {
-        o.sse = (0..o.ins.mesh.len() as u32).map(|t| if o.ins.mesh.is_ghost(t) { 0.0 } else { o.scan(o.ins.mesh.corners(t)).1 }).collect();
-    }
-    // In raster order: consecutive stars share triangles, which then come from the cache.
-    let mut order: Vec<u32> = (0..n as u32).collect();
-    order.sort_unstable_by_key(|&v| {
-        let [x, y] = o.ins.kernel.get(v);
-        (y, x)
-    });
-    for v in order {
+    for v in o.in_raster_order(|_, _| true) {
         o.enqueue(v);
     }
     o.drain()?;
     if level == Optimize::Relocate {
-        for _ in 0..std::env::var("TINFIT_ROUNDS").ok().and_then(|v| v.parse().ok()).unwrap_or(MAX_ROUNDS) {
-            o.moves.rounds += 1;
-            let before = o.moves.removed;
-            let live: Vec<u32> = (0..o.ins.kernel.len() as u32).filter(|&v| o.movable(v) && o.dirty[v as usize]).collect();
-            if live.is_empty() {
+        for _ in 0..MAX_ROUNDS {
+            let candidates = o.in_raster_order(|o, v| o.dirty[v as usize]);
+            if candidates.is_empty() {
                 break;
             }
-            for v in live {
-                if o.movable(v) && o.dirty[v as usize] && (o.relocate(v)? || (std::env::var("TINFIT_PAIR").is_ok() && o.pair(v)?)) {
+            o.moves.rounds += 1;
+            let before = o.moves.removed;
+            for v in candidates {
+                if o.movable(v) && o.dirty[v as usize] && o.relocate(v)? {
                     o.drain()?;
                 }
             }
-            if std::env::var("TINFIT_DEBUG_ROUNDS").is_ok() { eprintln!("round {} removed {} relocated {} live {}", o.moves.rounds, o.moves.removed - before, o.moves.relocated, live_count(o.ins)); }
-            if ((o.moves.removed - before) as f64) < std::env::var("TINFIT_GAIN").ok().and_then(|v| v.parse().ok()).unwrap_or(ROUND_GAIN) * live_count(o.ins) as f64 {
+            let live = o.ins.out_edge.iter().filter(|&&e| e != u32::MAX).count();
+            if ((o.moves.removed - before) as f64) < ROUND_GAIN * live as f64 {
                 break;
             }
         }
@@ -157,12 +145,18 @@ pub fn optimize<Z: Height>(raster: &Raster<Z>, ins: &mut Inserter<IntKernel>, ke
     Ok(o.moves)
 }
 
-/// Vertices in the mesh (a removed one has no out-edge).
-fn live_count(ins: &Inserter<IntKernel>) -> usize {
-    ins.out_edge.iter().filter(|&&e| e != u32::MAX).count()
-}
-
 impl<Z: Height> Optimizer<'_, '_, Z> {
+    /// The movable vertices that pass `filter`, in raster order: consecutive stars share
+    /// triangles, which then come from the cache.
+    fn in_raster_order(&self, filter: impl Fn(&Self, u32) -> bool) -> Vec<u32> {
+        let mut order: Vec<u32> = (0..self.ins.kernel.len() as u32).filter(|&v| self.movable(v) && filter(self, v)).collect();
+        order.sort_unstable_by_key(|&v| {
+            let [x, y] = self.ins.kernel.get(v);
+            (y, x)
+        });
+        order
+    }
+
     /// Whether vertex `v` is in the mesh and may move.
     fn movable(&self, v: u32) -> bool {
         let i = v as usize;
@@ -183,6 +177,13 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
         }
     }
 
+    /// Vertex `v`'s star changed: its relocation is worth trying again.
+    fn touch(&mut self, v: u32) {
+        if let Some(d) = self.dirty.get_mut(v as usize) {
+            *d = true;
+        }
+    }
+
     /// Tries the removals on the list until it is empty.
     fn drain(&mut self) -> Result<()> {
         while let Some(v) = self.queue.pop_front() {
@@ -194,16 +195,16 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
         Ok(())
     }
 
-    /// Writes the judged hole (`hole_sse` holds its triangles' squared errors) and puts the
-    /// link's vertices on the removal list.
+    /// Plans the removal of `v` into `self.hole`; false if `v` may not go.
+    fn plan(&mut self, v: u32) -> Result<bool> {
+        let out = self.ins.out_edge[v as usize];
+        self.ins.hole(v, out, &mut self.hole)
+    }
+
+    /// Writes the planned hole and puts the link's vertices on the removal list.
     fn fill_hole(&mut self) -> Result<()> {
         self.ins.fill(&self.hole)?;
         self.moves.removed += 1;
-        if !self.sse.is_empty() {
-            for j in 0..self.hole.refill.len() {
-                self.sse[self.hole.slots[j] as usize] = self.hole_sse[j];
-            }
-        }
         for i in 0..self.hole.polygon.len() {
             let p = self.hole.polygon[i];
             self.touch(p);
@@ -212,52 +213,47 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
         Ok(())
     }
 
-    /// Vertex `v`'s star changed: its relocation is worth trying again.
-    fn touch(&mut self, v: u32) {
-        if let Some(d) = self.dirty.get_mut(v as usize) {
-            *d = true;
-        }
-    }
-
-    /// Plans the removal of `v` into `self.hole`; false if `v` may not go.
-    fn plan(&mut self, v: u32) -> Result<bool> {
-        let out = self.ins.out_edge[v as usize];
-        self.ins.hole(v, out, &mut self.hole)
-    }
-
     fn corners(&self, tri: [u32; 3]) -> [[i64; 2]; 3] {
         let k = &self.ins.kernel;
         [k.get(tri[0]), k.get(tri[1]), k.get(tri[2])]
     }
 
-    /// The worst failing sample of triangle `tri` and its squared-error sum.
-    fn scan(&self, tri: [u32; 3]) -> (Worst, f64) {
-        scan_sse(self.raster, self.corners(tri), self.test)
+    /// The worst failing sample of triangle `tri` (`Worst::NONE` if it passes).
+    fn scan(&self, tri: [u32; 3]) -> Worst {
+        scan(self.raster, self.corners(tri), self.test)
     }
-
 
     /// Whether the planned refill keeps every sample within the tolerance, taking the other
     /// diagonal of a tied (cocircular) pair where that mends a failing triangle. Stops at the
     /// first triangle nothing mends.
     fn judge_removal(&mut self) -> bool {
         let n = self.hole.refill.len();
-        let mut passed = vec![false; n];
-        self.hole_sse.clear();
-        self.hole_sse.resize(n, 0.0);
+        // First the removed vertex's own sample, the likeliest to fail: one test, not a scan.
+        // (Should it fail only on one side of a tied diagonal, the full judgement decides.)
+        let [x, y] = self.ins.kernel.get(self.hole.vertex);
+        let k = &self.ins.kernel;
+        let v = self.hole.vertex;
+        let holder = self.hole.refill.iter().position(|t| k.orient(t[0], t[1], v) >= 0 && k.orient(t[1], t[2], v) >= 0 && k.orient(t[2], t[0], v) >= 0);
+        if let Some(t) = holder {
+            let p = self.corners(self.hole.refill[t]);
+            if !self.has_tied_diagonal(t) && sample_fails(self.raster, p, x, y, self.test) {
+                return false;
+            }
+        }
+        self.passed.clear();
+        self.passed.resize(n, false);
         for i in 0..n {
-            if passed[i] {
+            if self.passed[i] {
                 continue;
             }
-            let (w, sse) = self.scan(self.hole.refill[i]);
-            if w.sample == usize::MAX {
-                passed[i] = true;
-                self.hole_sse[i] = sse;
+            if self.scan(self.hole.refill[i]).sample == usize::MAX {
+                self.passed[i] = true;
                 continue;
             }
             match self.mend_by_tie(i) {
                 Some(j) => {
-                    passed[i] = true;
-                    passed[j] = true;
+                    self.passed[i] = true;
+                    self.passed[j] = true;
                 }
                 None => return false,
             }
@@ -265,40 +261,42 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
         true
     }
 
+    /// The refill triangle j across a cocircular (tied) diagonal of refill triangle `i`, and
+    /// the corners (a, b, c) of `i` with a→b that diagonal and d the apex of j.
+    fn tied_neighbour(&self, i: usize, from: usize) -> Option<(usize, [u32; 4])> {
+        (from..self.hole.refill.len()).find_map(|j| {
+            let k = if j == i { None } else { self.hole.shared_diagonal(i, j) }?;
+            let t = self.hole.refill[i];
+            let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+            let d = self.hole.refill[j].iter().copied().find(|&x| x != a && x != b)?;
+            (self.ins.kernel.incircle(a, b, c, d) == 0).then_some((j, [a, b, c, d]))
+        })
+    }
+
+    fn has_tied_diagonal(&self, i: usize) -> bool {
+        self.tied_neighbour(i, 0).is_some()
+    }
+
     /// Refill triangle `i` fails: if it shares a cocircular diagonal with another refill
     /// triangle j and both triangles of the other diagonal pass, take them; returns j.
     fn mend_by_tie(&mut self, i: usize) -> Option<usize> {
-        let n = self.hole.refill.len();
-        for j in 0..n {
-            if j == i {
-                continue;
-            }
-            let Some(k) = self.hole.shared_diagonal(i, j) else { continue };
-            let t = self.hole.refill[i];
-            let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
-            let u = self.hole.refill[j];
-            let Some(d) = u.iter().copied().find(|&x| x != a && x != b) else { continue };
-            if self.ins.kernel.incircle(a, b, c, d) != 0 {
-                continue;
-            }
+        let mut from = 0;
+        while let Some((j, [a, b, c, d])) = self.tied_neighbour(i, from) {
+            from = j + 1;
             // The quadrilateral a, d, b, c (counter-clockwise, strictly convex: cocircular).
             let (s, r) = ([a, d, c], [d, b, c]);
-            let ((ws, sse_s), (wr, sse_r)) = (self.scan(s), self.scan(r));
-            if ws.sample == usize::MAX && wr.sample == usize::MAX {
+            if self.scan(s).sample == usize::MAX && self.scan(r).sample == usize::MAX {
                 self.hole.refill[i] = s;
                 self.hole.refill[j] = r;
-                self.hole_sse[i] = sse_s;
-                self.hole_sse[j] = sse_r;
                 return Some(j);
             }
         }
         None
     }
 
-    /// Tries to move vertex `v` to one of the worst samples of its hole: kept if every sample
-    /// stays within the tolerance and the squared errors of the triangles it changed sum to
-    /// less than before (a descent, so relocations cannot cycle). True if it moved (or could
-    /// simply go).
+    /// Tries to move vertex `v` to the worst sample of one of the failing triangles of its
+    /// refill (the worst first): kept if every sample stays within the tolerance. True if it
+    /// moved (or could simply go).
     fn relocate(&mut self, v: u32) -> Result<bool> {
         self.dirty[v as usize] = false;
         if !self.plan(v)? {
@@ -306,11 +304,9 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
         }
         let n = self.hole.refill.len();
         self.worst.clear();
-        self.hole_sse.clear();
         for i in 0..n {
-            let (w, sse) = self.scan(self.hole.refill[i]);
+            let w = self.scan(self.hole.refill[i]);
             self.worst.push(w);
-            self.hole_sse.push(sse);
         }
         let mut failing: Vec<usize> = (0..n).filter(|&i| self.worst[i].sample != usize::MAX).collect();
         if failing.is_empty() {
@@ -323,55 +319,36 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
             b.error.total_cmp(&a.error).then(a.sample.cmp(&b.sample))
         });
         let failing_slots: Vec<u32> = failing.iter().map(|&i| self.hole.slots[i]).collect();
-        let before: f64 = self.hole.slots.iter().map(|&t| self.sse[t as usize]).sum();
-        let k = std::env::var("TINFIT_CANDS").ok().and_then(|v| v.parse().ok()).unwrap_or(RELOCATE_CANDIDATES);
-        let mut cands: Vec<(usize, Worst)> = Vec::new();
-        if std::env::var("TINFIT_TOPK").is_ok() {
-            let mut found = Vec::new();
-            for &i in &failing {
-                found.clear();
-                samples_over(self.raster, self.corners(self.hole.refill[i]), self.test.tol, self.test.skip_border, &mut found);
-                cands.extend(found.iter().map(|&w| (i, w)));
-            }
-            cands.sort_by(|a, b| b.1.error.total_cmp(&a.1.error).then(a.1.sample.cmp(&b.1.sample)));
-            cands.dedup_by_key(|c| c.1.sample);
-        } else {
-            cands = failing.iter().map(|&i| (i, self.worst[i])).collect();
-        }
-        for &(i, w) in cands.iter().take(k) {
-            let s = w.sample;
+        for &i in failing.iter().take(RELOCATE_CANDIDATES) {
+            let s = self.worst[i].sample;
             let (x, y) = ((s % self.raster.width) as i64, (s / self.raster.width) as i64);
-            let old_len = self.ins.mesh.len();
             self.ins.begin();
             self.ins.fill(&self.hole)?;
             let p = self.ins.kernel.push(x, y);
             self.ins.last = self.hole.slots[i];
             let kept = match self.ins.locate(p)? {
-                Location::Vertex(_) => None,
+                Location::Vertex(_) => false,
                 loc => {
                     self.ins.insert_at(p, loc)?;
-                    self.judge_insertion(&failing_slots, Some((old_len, before)))
+                    self.insertion_passes(&failing_slots)
                 }
             };
-            if let Some(changed) = kept {
+            if kept {
                 self.ins.commit();
                 self.moves.relocated += 1;
                 self.keep.resize(self.ins.kernel.len(), false);
                 self.dirty.resize(self.ins.kernel.len(), false);
-                self.sse.resize(self.ins.mesh.len(), 0.0);
-                for j in 0..n {
-                    self.sse[self.hole.slots[j] as usize] = self.hole_sse[j];
-                }
-                for (t, sse) in changed {
-                    self.sse[t as usize] = sse;
-                    for c in self.ins.mesh.corners(t) {
-                        self.touch(c);
-                        if std::env::var("TINFIT_WIDE").is_ok() { self.enqueue(c); }
+                let touched = std::mem::take(&mut self.ins.touched);
+                for &t in &touched {
+                    if !self.ins.mesh.is_ghost(t) {
+                        for c in self.ins.mesh.corners(t) {
+                            self.touch(c);
+                        }
                     }
                 }
+                self.ins.touched = touched;
                 for i in 0..self.hole.polygon.len() {
                     self.touch(self.hole.polygon[i]);
-                    if std::env::var("TINFIT_WIDE").is_ok() { self.enqueue(self.hole.polygon[i]); }
                 }
                 // Retry the removals around the new vertex, and of the vertex itself.
                 let start = self.ins.out_edge[p as usize];
@@ -395,129 +372,49 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
         Ok(false)
     }
 
-    /// The pair move: remove `v` and one of its neighbours u, and insert instead the worst
-    /// sample of their joint hole; kept if every sample stays within the tolerance (one vertex
-    /// fewer). True if one was kept.
-    fn pair(&mut self, v: u32) -> Result<bool> {
-        if !self.plan(v)? {
-            return Ok(false);
-        }
-        let link = self.hole.polygon.clone();
-        for u in link {
-            if !self.movable(u) {
-                continue;
-            }
-            self.ins.begin();
-            self.ins.touched.clear();
-            self.ins.fill(&self.hole)?;
-            let out = self.ins.out_edge[u as usize];
-            let mut kept = false;
-            if self.ins.hole(u, out, &mut self.hole2)? {
-                self.ins.fill(&self.hole2)?;
-                // The joint hole: v's refill triangles that u's star did not take, and u's.
-                let mut region: Vec<u32> = self.hole.slots[..self.hole.refill.len()].to_vec();
-                region.extend_from_slice(&self.hole2.slots[..self.hole2.refill.len()]);
-                region.sort_unstable();
-                region.dedup();
-                region.retain(|&t| !self.ins.mesh.is_ghost(t));
-                let mut worst: Option<(Worst, u32)> = None;
-                let mut failing = Vec::new();
-                for &t in &region {
-                    let (w, _) = self.scan(self.ins.mesh.corners(t));
-                    if w.sample != usize::MAX {
-                        failing.push(t);
-                        if worst.is_none_or(|(b, _)| w.error > b.error || (w.error == b.error && w.sample < b.sample)) {
-                            worst = Some((w, t));
-                        }
-                    }
-                }
-                if let Some((w, t)) = worst {
-                    let (x, y) = ((w.sample % self.raster.width) as i64, (w.sample / self.raster.width) as i64);
-                    let p = self.ins.kernel.push(x, y);
-                    self.ins.last = t;
-                    if let loc @ (Location::Face(_) | Location::Edge(_) | Location::Outside(_)) = self.ins.locate(p)? {
-                        self.ins.insert_at(p, loc)?;
-                        kept = self.judge_insertion(&failing, None).is_some();
-                    }
-                } else {
-                    kept = true;
-                }
-            }
-            if kept {
-                self.ins.commit();
-                self.moves.removed += 2;
-                self.moves.relocated += 1;
-                self.keep.resize(self.ins.kernel.len(), false);
-                self.dirty.resize(self.ins.kernel.len(), true);
-                self.sse.resize(self.ins.mesh.len(), 0.0);
-                let touched = self.ins.touched.clone();
-                for t in touched.into_iter().chain(self.hole.slots.clone()).chain(self.hole2.slots.clone()) {
-                    if !self.ins.mesh.is_ghost(t) {
-                        if !self.sse.is_empty() {
-                            self.sse[t as usize] = self.scan(self.ins.mesh.corners(t)).1;
-                        }
-                        for c in self.ins.mesh.corners(t) {
-                            self.touch(c);
-                            self.enqueue(c);
-                        }
-                    }
-                }
-                return Ok(true);
-            }
-            let points = self.ins.rollback();
-            while self.ins.kernel.len() > points {
-                self.ins.kernel.pop();
-            }
-            self.ins.last = self.hole.slots[0];
-        }
-        Ok(false)
-    }
-
-    /// After a relocation's insertion: whether every refill triangle that failed was changed
-    /// by it, every triangle it changed passes, and the squared errors of the region dropped
-    /// below `before` (the star's, to which the triangles beyond the star that the insertion
-    /// changed add theirs). The changed live triangles and their squared errors if so.
-    fn judge_insertion(&mut self, failing_slots: &[u32], descent: Option<(usize, f64)>) -> Option<Vec<(u32, f64)>> {
-        let (old_len, mut before) = descent.unwrap_or((0, f64::INFINITY));
+    /// After a relocation's insertion: every refill triangle that failed was changed by it, and
+    /// every triangle it changed passes.
+    fn insertion_passes(&mut self, failing_slots: &[u32]) -> bool {
         let mut touched = std::mem::take(&mut self.ins.touched);
         touched.sort_unstable();
         touched.dedup();
-        let mut changed = Vec::with_capacity(touched.len());
-        let mut ok = failing_slots.iter().all(|t| touched.binary_search(t).is_ok());
-        if ok {
-            let mut after = 0.0;
-            if descent.is_some() {
-                for (j, &slot) in self.hole.slots.iter().enumerate() {
-                    if j < self.hole.refill.len() && touched.binary_search(&slot).is_err() {
-                        after += self.hole_sse[j];
-                    }
-                }
-            }
-            for &t in &touched {
-                if (t as usize) < old_len && !self.hole.slots.contains(&t) {
-                    before += self.sse[t as usize];
-                }
-                if self.ins.mesh.is_ghost(t) {
-                    continue;
-                }
-                let (w, sse) = self.scan(self.ins.mesh.corners(t));
-                if w.sample != usize::MAX {
-                    ok = false;
-                    break;
-                }
-                after += sse;
-                changed.push((t, sse));
-            }
-            ok &= after < before || std::env::var("TINFIT_DESCENT").is_ok_and(|v| v == "0");
-        }
+        let ok = failing_slots.iter().all(|t| touched.binary_search(t).is_ok())
+            && touched.iter().all(|&t| self.ins.mesh.is_ghost(t) || self.scan(self.ins.mesh.corners(t)).sample == usize::MAX);
         self.ins.touched = touched;
-        ok.then_some(changed)
+        ok
     }
 }
 
 /// Compacts the mesh after the optimizer freed triangle slots, carrying the constraint flags.
 pub fn compact(ins: &mut Inserter<IntKernel>) {
     let index = ins.mesh.compact();
+    follow_renumbering(ins, &index);
+}
+
+/// Renumbers the triangles in raster order of their lowest corner (ghosts last), so that
+/// neighbours in the raster are neighbours in memory: the greedy loop creates them in the order
+/// of their errors, scattered, and the optimizer's walk over the raster then misses the cache.
+pub fn sort_triangles(ins: &mut Inserter<IntKernel>) {
+    let m = &ins.mesh;
+    let k = &ins.kernel;
+    let key = |t: u32| -> (bool, i64, i64) {
+        let c = m.corners(t);
+        if c.contains(&crate::mesh::GHOST) {
+            return (true, 0, t as i64);
+        }
+        let p = c.map(|v| k.get(v));
+        let low = p.iter().min_by_key(|q| (q[1], q[0])).copied().unwrap_or([0, 0]);
+        (false, low[1], low[0])
+    };
+    let mut order: Vec<u32> = (0..m.len() as u32).filter(|&t| !m.is_dead(t)).collect();
+    order.sort_by_cached_key(|&t| (key(t), t));
+    let index = ins.mesh.renumber(order);
+    follow_renumbering(ins, &index);
+}
+
+/// After the mesh's triangles were renumbered (`index[old]` = new), moves the per-half-edge
+/// constraint flags and the per-vertex out-edges along.
+fn follow_renumbering(ins: &mut Inserter<IntKernel>, index: &[u32]) {
     if !ins.fixed.is_empty() {
         let mut fixed = vec![false; ins.mesh.verts.len()];
         for (e, &on) in ins.fixed.iter().enumerate() {

@@ -273,22 +273,10 @@ impl Worst {
 
 /// [`scan`] over the rows `rows.0 ..= rows.1` only.
 pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (i64, i64)) -> Worst {
-    scan_rows_with::<Z, false>(r, p, test, rows).0
-}
-
-/// [`scan`], and the sum of the squared errors of the triangle's valid samples (closed: its
-/// edges included), which the optimizer's relocations lower.
-pub fn scan_sse<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test) -> (Worst, f64) {
-    scan_rows_with::<Z, true>(r, p, test, (i64::MIN, i64::MAX))
-}
-
-/// The scan, with the sum of squared errors when `SSE` (compiled out of the greedy loop's).
-#[inline(always)]
-fn scan_rows_with<Z: Height, const SSE: bool>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (i64, i64)) -> (Worst, f64) {
     // By Pick's theorem a lattice triangle of doubled area 1 covers its three corners and no
     // other sample: nothing to test (common once the TIN nears full resolution).
     if doubled_area(p) == 1 {
-        return (Worst::NONE, 0.0);
+        return Worst::NONE;
     }
     let (w1, h1) = (r.width as i64 - 1, r.height as i64 - 1);
     let zc = corner_heights(r, p);
@@ -319,26 +307,20 @@ fn scan_rows_with<Z: Height, const SSE: bool>(r: &Raster<Z>, p: [[i64; 2]; 3], t
     let fails_outright = if test.skip_border { f64::INFINITY } else { certain };
     if let Some((k, [x, y])) = lone_midpoint(p) {
         if y < rows.0 || y > rows.1 {
-            return (Worst::NONE, 0.0);
+            return Worst::NONE;
         }
         let i = y as usize * r.width + x as usize;
         let v = (zc[(k + 1) % 3] + zc[(k + 2) % 3]) * 0.5;
         let e = (r.z[i].to_f64() - v).abs();
-        let sse = if r.is_valid(i) { e * e } else { 0.0 };
         return if e > bar && r.is_valid(i) && (e > fails_outright || fails(i, x, y, e)) {
-            (Worst { error: e, sample: i }, sse)
+            Worst { error: e, sample: i }
         } else {
-            (Worst::NONE, sse)
+            Worst::NONE
         };
     }
-    // (A sample outside the triangle in a narrow row has a NaN error: `e < INFINITY` drops it.)
-    let mut sse = 0.0;
     match r.valid {
         None => for_each_sample_in_rows::<Z, true>(r, p, zc, rows, |i, x, y, v, z, _| {
             let e = (z - v).abs();
-            if SSE && e < f64::INFINITY {
-                sse += e * e;
-            }
             if e > bar && (e > fails_outright || fails(i, x, y, e)) {
                 worst = Worst { error: e, sample: i };
                 bar = e;
@@ -346,28 +328,13 @@ fn scan_rows_with<Z: Height, const SSE: bool>(r: &Raster<Z>, p: [[i64; 2]; 3], t
         }),
         Some(mask) => for_each_sample_in_rows::<Z, true>(r, p, zc, rows, |i, x, y, v, z, _| {
             let e = (z - v).abs();
-            if SSE && e < f64::INFINITY && mask[i] != 0 {
-                sse += e * e;
-            }
             if e > bar && mask[i] != 0 && (e > fails_outright || fails(i, x, y, e)) {
                 worst = Worst { error: e, sample: i };
                 bar = e;
             }
         }),
     }
-    (worst, sse)
-}
-
-/// Appends to `out` the valid samples of triangle `p` (closed) whose computed error exceeds
-/// `tol`, as candidates: the optimizer's relocations pick among the worst of them.
-pub fn samples_over<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], tol: f64, skip_border: bool, out: &mut Vec<Worst>) {
-    let (w1, h1) = (r.width as i64 - 1, r.height as i64 - 1);
-    for_each_sample(r, p, |i, x, y, v, z, _| {
-        let e = (z - v).abs();
-        if e > tol && r.is_valid(i) && !(skip_border && (x == 0 || y == 0 || x == w1 || y == h1)) && !p.contains(&[x, y]) {
-            out.push(Worst { error: e, sample: i });
-        }
-    });
+    worst
 }
 
 /// A lattice triangle of doubled area 2 covers, besides its corners, one sample (Pick's
@@ -397,6 +364,29 @@ pub fn doubled_area(p: [[i64; 2]; 3]) -> i64 {
 #[inline]
 pub fn rounding_margin(zc: [f64; 3], zmax: f64) -> f64 {
     16.0 * f64::EPSILON * (zc[0].abs() + zc[1].abs() + zc[2].abs() + zmax)
+}
+
+/// Whether the single grid sample (x, y), which the closed CCW triangle `p` must cover, fails
+/// the scan's test (an invalid sample never fails). The optimizer's quick first look: a removed
+/// vertex's own sample is the likeliest to fail under its refill.
+pub fn sample_fails<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], x: i64, y: i64, test: Test) -> bool {
+    let i = y as usize * r.width + x as usize;
+    if !r.is_valid(i) || p.contains(&[x, y]) {
+        return false;
+    }
+    let (w1, h1) = (r.width as i64 - 1, r.height as i64 - 1);
+    if test.skip_border && (x == 0 || y == 0 || x == w1 || y == h1) {
+        return false;
+    }
+    let zc = corner_heights(r, p);
+    let (w, d) = weights(p, x, y);
+    let z = r.z[i].to_f64();
+    let e = (z - (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) / d).abs();
+    let margin = rounding_margin(zc, test.zmax);
+    if e > test.tol + margin {
+        return true;
+    }
+    e > test.tol - margin && !crate::exact::within(z, w, zc, d, test.tol)
 }
 
 /// Exact barycentric weights (twice the sub-triangle areas) of grid point (x, y) in the CCW
