@@ -10,7 +10,9 @@ Run from the repository root, with the release extension built::
 Everything but the memory probes runs in one process. For every case (a heightfield) and
 tolerance, each engine meshes the raster from scratch:
 
-* tinfit     ``tinfit.fit(z, tol=tol)``, then ``tin.vertices`` / ``tin.triangles``;
+* tinfit     ``tinfit.fit(z, tol=tol, optimize="none")`` (the greedy TIN), then ``tin.vertices`` /
+  ``tin.triangles``; ``remove`` and ``relocate`` are the same call with ``optimize="remove"``
+  and ``optimize="relocate"`` (the optimizer after the greedy fit), one column each;
 * pydelatin  ``Delatin(z, max_error=tol)``, then ``.vertices`` / ``.triangles``;
 * pymartini  ``Martini(size).create_tile(z)``, then ``tile.get_mesh(tol)``; the ``Martini(size)``
   precomputation depends on the size only and is reusable, so it is built once per size
@@ -46,12 +48,16 @@ parent (so no generator transient), imports the engines, resets the peak (Linux
 and prints the growth of the peak RSS above that baseline (raster included in the baseline) as
 JSON: MB above the raster. Cases: fBm 2049² at 1 %, and with ``--big`` fBm 4097² at 0.1 %.
 
-Goals (from the issue), measured and reported as PASS/FAIL at the end, never asserted:
+Goals (from the issues), measured and reported as PASS/FAIL at the end, never asserted:
 
-* at equal tolerance, tinfit's time ≤ pydelatin's and tinfit's vertices ≤ 1.02 × pydelatin's,
+* at equal tolerance, greedy tinfit's time ≤ pydelatin's and its vertices ≤ 1.02 × pydelatin's,
   on fBm 1025² at 1 % and on jacksboro at 2 m;
 * fBm 4097² at 0.1 % (``--big``): tinfit's peak memory below pydelatin's;
-* (the guarantee) tinfit's true max error ≤ tol in every cell.
+* (the guarantee) every tinfit level's true max error ≤ tol in every cell;
+* the optimizer, over the cells where the greedy TIN keeps under 40 % of the samples:
+  ``remove`` ≤ 0.85 × pydelatin's vertices in every one, ``relocate`` ≤ 0.65 × in the median;
+  and on fBm 1025² at 1 % and jacksboro at 1 %, ``remove``'s time ≤ 1.5 × pydelatin's and
+  ``relocate``'s ≤ 5 ×. A second table lists every level per cell, as ratios to pydelatin.
 
 The script refuses (exit 1) to time a debug build of tinfit unless ``--allow-debug``.
 """
@@ -88,7 +94,8 @@ REAL_CASES = ["jacksboro", "topobathy"]
 TOL_FRACTIONS = [0.001, 0.005, 0.01, 0.02]  # of the elevation range
 QUICK_TOL_FRACTIONS = [0.01]
 ABS_TOL = 2.0  # metres
-ENGINE_KEYS = ["tinfit", "pydelatin", "pymartini"]
+ENGINE_KEYS = ["tinfit", "remove", "relocate", "pydelatin", "pymartini"]
+OPTIMIZE_KEYS = {"tinfit": "none", "remove": "remove", "relocate": "relocate"}  # engine → optimize level
 ORACLE_CHUNK = 1 << 20  # samples per vectorised oracle step (a few arrays of this many int64)
 PROBE_TIMEOUT = 3600  # seconds
 
@@ -175,9 +182,15 @@ def to_grid(col, row):
     return rounded.astype(np.int64)
 
 
-def run_tinfit(z, tol, ctx):
-    tin = tinfit.fit(z, tol=tol)
-    return tin.vertices, tin.triangles
+def tinfit_runner(level):
+    def run(z, tol, ctx):
+        tin = tinfit.fit(z, tol=tol, optimize=level)
+        return tin.vertices, tin.triangles
+
+    return run
+
+
+run_tinfit = tinfit_runner("none")
 
 
 def mesh_tinfit(raw, z):
@@ -237,6 +250,8 @@ ENGINES = {
     e.key: e
     for e in [
         Engine("tinfit", "tinfit", run_tinfit, mesh_tinfit, lambda z: None),
+        Engine("remove", "remove", tinfit_runner("remove"), mesh_tinfit, lambda z: None),
+        Engine("relocate", "relocate", tinfit_runner("relocate"), mesh_tinfit, lambda z: None),
         Engine("pydelatin", "pydelatin", run_pydelatin, mesh_pydelatin, lambda z: None),
         Engine("pymartini", "pymartini", run_pymartini, mesh_pymartini,
                lambda z: None if is_martini_size(z) else "needs a (2^k+1)² raster"),
@@ -414,8 +429,9 @@ def measure_row(engines, z, tol, repeat, ctx, notes, where):
     return cells
 
 
-def run_case(name, engines, args, notes):
+def run_case(name, engines, args, notes, samples):
     z = load_case(name)
+    samples[case_label(name)] = z.size
     fractions = QUICK_TOL_FRACTIONS if args.quick else TOL_FRACTIONS
     large = name.startswith("fbm") and int(name[3:]) >= LARGE_FBM
     repeat = min(args.repeat, args.repeat_large) if large else args.repeat
@@ -674,7 +690,63 @@ def goal_line(label, value, limit, strict=False):
     return f"  {label:<56} {value:8.3f} (goal {op} {limit}) {'PASS' if ok else 'FAIL'}", ok
 
 
-def goals(rows, memory):
+def greedy_share(row, samples):
+    """The share of the raster's samples the greedy TIN keeps as vertices (None if not run)."""
+    t = row.cells.get("tinfit")
+    return t.vertices / samples[row.case] if t and t.vertices and row.case in samples else None
+
+
+def optimize_cells(rows, samples):
+    """The rows where the greedy TIN keeps under 40 % of the samples (the optimizer's goal cells)."""
+    return [r for r in rows if (greedy_share(r, samples) or 1.0) < 0.40]
+
+
+def level_ratio(row, key, what):
+    c, d = row.cells.get(key), row.cells.get("pydelatin")
+    if not c or not d:
+        return None
+    return ratio(c.median, d.median) if what == "time" else ratio(c.vertices, d.vertices)
+
+
+def print_levels(rows, samples):
+    """One line per cell and optimize level: ratios to pydelatin and the true max error."""
+    levels = [k for k in OPTIMIZE_KEYS if any(k in r.cells for r in rows)]
+    if not levels or not any("pydelatin" in r.cells for r in rows):
+        return
+    print("\nOptimize levels (ratios to pydelatin; greedy %: the greedy TIN's share of the samples):")
+    print(f"  {'case':<11}{'tol':<15}{'greedy %':>9}  {'level':<9}{'vertices':>10}{'× verts':>9}{'× time':>8}{'max err':>13}")
+    for r in rows:
+        tol = f"{r.tol_label} ({r.tol:.4g})" if r.tol_label.endswith("%") else r.tol_label
+        share = greedy_share(r, samples)
+        for k in levels:
+            c = r.cells.get(k)
+            if not c:
+                continue
+            pct = f"{100 * share:8.1f}%" if share is not None else f"{'-':>9}"
+            print(f"  {r.case:<11}{tol:<15}{pct}  {OPTIMIZE_KEYS[k]:<9}{fmt_int(c.vertices, 10)}"
+                  f"{fmt_ratio(level_ratio(r, k, 'verts'), 9)}{fmt_ratio(level_ratio(r, k, 'time'), 8)}{fmt_err(c):>13}")
+            tol, share = "", None
+
+
+def optimize_goals(rows, samples):
+    out = []
+    cells = optimize_cells(rows, samples)
+    removes = [level_ratio(r, "remove", "verts") for r in cells]
+    removes = [v for v in removes if v is not None]
+    out.append(goal_line(f"remove / pydelatin vertices, worst of {len(removes)} cells < 40 %",
+                         max(removes) if removes else None, 0.85))
+    relocates = [level_ratio(r, "relocate", "verts") for r in cells]
+    relocates = [v for v in relocates if v is not None]
+    out.append(goal_line(f"relocate / pydelatin vertices, median of {len(relocates)} cells",
+                         statistics.median(relocates) if relocates else None, 0.65))
+    for case in ("fBm 1025²", case_label("jacksboro")):
+        row = find_row(rows, case, "1%")
+        out.append(goal_line(f"{case} @ 1%: time remove / pydelatin", level_ratio(row, "remove", "time") if row else None, 1.5))
+        out.append(goal_line(f"{case} @ 1%: time relocate / pydelatin", level_ratio(row, "relocate", "time") if row else None, 5.0))
+    return out
+
+
+def goals(rows, memory, samples=None):
     """(printed line, PASS/FAIL/None) per goal of the issue."""
     out = []
     for case, tol_label in [("fBm 1025²", "1%"), (case_label("jacksboro"), f"{ABS_TOL:g} m")]:
@@ -685,19 +757,20 @@ def goals(rows, memory):
     mem = {r["engine"]: r["mb_above_raster"] for r in memory if r["case"] == f"fbm{BIG_SIZE}"}
     out.append(goal_line(f"fBm {BIG_SIZE}² @ 0.1%: peak MB tinfit / pydelatin",
                          ratio(mem.get("tinfit"), mem.get("pydelatin")), 1.0, strict=True))
-    cells = [r.cells["tinfit"] for r in rows if "tinfit" in r.cells and r.cells["tinfit"].max_error is not None]
+    cells = [r.cells[k] for r in rows for k in OPTIMIZE_KEYS if k in r.cells and r.cells[k].max_error is not None]
     bad = sum(1 for c in cells if c.exceeds or c.uncovered)
     if cells:
-        out.append((f"  {'tinfit true max error ≤ tol in every cell':<56} {bad} of {len(cells)} over "
+        out.append((f"  {'tinfit (every level) true max error ≤ tol in every cell':<56} {bad} of {len(cells)} over "
                     f"{'PASS' if bad == 0 else 'FAIL'}", bad == 0))
     else:
         out.append((f"  {'tinfit true max error ≤ tol in every cell':<56} n/a (not measured)", None))
+    out.extend(optimize_goals(rows, samples or {}))
     return out
 
 
-def print_goals(rows, memory):
+def print_goals(rows, memory, samples=None):
     print("\nGoals (measured, not asserted):")
-    result = goals(rows, memory)
+    result = goals(rows, memory, samples)
     for line, _ in result:
         print(line)
     return result
@@ -803,8 +876,9 @@ def main(argv=None):
     notes = set()
     print(f"\nTiming ({'quick, ' if args.quick else ''}{args.repeat} run(s) per cell, median):")
     rows = []
+    samples = {}  # case label → samples of its raster
     for name in case_names(args):
-        rows.extend(run_case(name, engines, args, notes))
+        rows.extend(run_case(name, engines, args, notes, samples))
     memory = []
     if not args.no_memory:
         print("\nMemory probes:")
@@ -813,9 +887,10 @@ def main(argv=None):
             r["tol_label"] = r.get("tol_label") or next(t for c, t in memory_cases(args) if c == r["case"])
     print()
     print_table(rows, engines)
+    print_levels(rows, samples)
     print_overshoot(rows, engines)
     print_memory(memory)
-    goal_results = print_goals(rows, memory)
+    goal_results = print_goals(rows, memory, samples)
     if notes:
         print("\nNotes:")
         for n in sorted(notes):

@@ -101,8 +101,16 @@ fn run_refine<Z: Height + numpy::Element>(
         None => None,
     };
     py.detach(|| {
-        let raster = Raster::new(zs, vs, w, h)?;
-        refine(&raster, &params)
+        // A panic is a bug; it must reach Python as InternalError, not as PanicException
+        // (which `except Exception` misses).
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let raster = Raster::new(zs, vs, w, h)?;
+            refine(&raster, &params)
+        }))
+        .unwrap_or_else(|panic| {
+            let detail = panic.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| panic.downcast_ref::<String>().cloned());
+            Err(Error::Internal { function: "refine", detail: format!("panicked: {}", detail.unwrap_or_default()) })
+        })
     })
     .map_err(to_py)
 }
