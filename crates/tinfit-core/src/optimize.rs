@@ -103,7 +103,7 @@ pub fn optimize<Z: Height>(raster: &Raster<Z>, ins: &mut Inserter<IntKernel>, ke
     // Out-edges (a half-edge leaving each vertex) are kept current by the constraint
     // machinery: switch it on (no edge is flagged by this alone).
     ins.enable_constraints();
-    sort_triangles(ins);
+    sort_triangles(ins, raster.width);
     let n = ins.kernel.len();
     let mut o = Optimizer {
         raster,
@@ -188,7 +188,7 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
     fn drain(&mut self) -> Result<()> {
         while let Some(v) = self.queue.pop_front() {
             self.queued[v as usize] = false;
-            if self.movable(v) && self.plan(v)? && self.judge_removal() {
+            if self.movable(v) && self.plan_unless_hopeless(v)? && self.judge_removal() {
                 self.fill_hole()?;
             }
         }
@@ -199,6 +199,33 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
     fn plan(&mut self, v: u32) -> Result<bool> {
         let out = self.ins.out_edge[v as usize];
         self.ins.hole(v, out, &mut self.hole)
+    }
+
+    /// Plans the removal of `v` unless its link alone condemns it: every refill interpolates
+    /// the link's heights, so a vertex standing more than tol above (or below) all of its
+    /// neighbours cannot go. (A wrong "cannot" only keeps a vertex: rounding is harmless here.)
+    fn plan_unless_hopeless(&mut self, v: u32) -> Result<bool> {
+        let out = self.ins.out_edge[v as usize];
+        if !self.ins.star(v, out, &mut self.hole)? {
+            return Ok(false);
+        }
+        let [x, y] = self.ins.kernel.get(v);
+        let i = y as usize * self.raster.width + x as usize;
+        if self.raster.is_valid(i) {
+            let z = self.raster.z[i].to_f64();
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for &p in &self.hole.polygon {
+                let [px, py] = self.ins.kernel.get(p);
+                let zp = self.raster.at(px, py);
+                lo = lo.min(zp);
+                hi = hi.max(zp);
+            }
+            if z - hi > self.test.tol || lo - z > self.test.tol {
+                return Ok(false);
+            }
+        }
+        self.ins.refill(&mut self.hole)?;
+        Ok(true)
     }
 
     /// Writes the planned hole and puts the link's vertices on the removal list.
@@ -236,7 +263,7 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
         let holder = self.hole.refill.iter().position(|t| k.orient(t[0], t[1], v) >= 0 && k.orient(t[1], t[2], v) >= 0 && k.orient(t[2], t[0], v) >= 0);
         if let Some(t) = holder {
             let p = self.corners(self.hole.refill[t]);
-            if !self.has_tied_diagonal(t) && sample_fails(self.raster, p, x, y, self.test) {
+            if sample_fails(self.raster, p, x, y, self.test) && !self.has_tied_diagonal(t) {
                 return false;
             }
         }
@@ -394,21 +421,22 @@ pub fn compact(ins: &mut Inserter<IntKernel>) {
 /// Renumbers the triangles in raster order of their lowest corner (ghosts last), so that
 /// neighbours in the raster are neighbours in memory: the greedy loop creates them in the order
 /// of their errors, scattered, and the optimizer's walk over the raster then misses the cache.
-pub fn sort_triangles(ins: &mut Inserter<IntKernel>) {
+pub fn sort_triangles(ins: &mut Inserter<IntKernel>, width: usize) {
     let m = &ins.mesh;
     let k = &ins.kernel;
-    let key = |t: u32| -> (bool, i64, i64) {
+    // Key: the lowest corner's sample index (below 2^32: see refine) in the high bits, the
+    // triangle in the low ones (unique keys: an unstable sort is deterministic); ghosts last.
+    let key = |t: u32| -> u64 {
         let c = m.corners(t);
         if c.contains(&crate::mesh::GHOST) {
-            return (true, 0, t as i64);
+            return (u32::MAX as u64) << 32 | t as u64;
         }
-        let p = c.map(|v| k.get(v));
-        let low = p.iter().min_by_key(|q| (q[1], q[0])).copied().unwrap_or([0, 0]);
-        (false, low[1], low[0])
+        let low = c.iter().map(|&v| k.get(v)).map(|q| q[1] as u64 * width as u64 + q[0] as u64).min().unwrap_or(0);
+        low << 32 | t as u64
     };
-    let mut order: Vec<u32> = (0..m.len() as u32).filter(|&t| !m.is_dead(t)).collect();
-    order.sort_by_cached_key(|&t| (key(t), t));
-    let index = ins.mesh.renumber(order);
+    let mut keys: Vec<u64> = (0..m.len() as u32).filter(|&t| !m.is_dead(t)).map(key).collect();
+    keys.sort_unstable();
+    let index = ins.mesh.renumber(keys.iter().map(|&k| k as u32).collect());
     follow_renumbering(ins, &index);
 }
 

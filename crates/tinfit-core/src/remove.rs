@@ -59,13 +59,13 @@ impl Hole {
         (0..n).find(|&i| self.polygon[i] == a && self.polygon[(i + 1) % n] == b)
     }
 
-    /// Whether refill triangles `i` and `j` share an edge that is a diagonal of the polygon;
-    /// the edge's position in triangle `i` if so.
+    /// Whether refill triangles `i` and `j` share an edge (a diagonal of the polygon: a polygon
+    /// edge belongs to one refill triangle only); the edge's position in triangle `i` if so.
     pub fn shared_diagonal(&self, i: usize, j: usize) -> Option<usize> {
         let (s, t) = (self.refill[i], self.refill[j]);
         (0..3).find(|&k| {
             let (a, b) = (s[k], s[(k + 1) % 3]);
-            (0..3).any(|l| t[l] == b && t[(l + 1) % 3] == a) && self.polygon_edge(a, b).is_none()
+            (t[0] == b && t[1] == a) || (t[1] == b && t[2] == a) || (t[2] == b && t[0] == a)
         })
     }
 }
@@ -75,6 +75,15 @@ impl<K: Kernel> Inserter<K> {
     /// its star, its link polygon and the Delaunay refill. False when `v` may not go: an edge
     /// at `v` is constrained, or `v` is a corner of the hull.
     pub fn hole(&self, v: u32, out: u32, hole: &mut Hole) -> Result<bool> {
+        Ok(self.star(v, out, hole)? && {
+            self.refill(hole)?;
+            true
+        })
+    }
+
+    /// The first half of [`Inserter::hole`]: the star and the link polygon, no refill yet (a
+    /// caller may reject the removal from the link alone).
+    pub fn star(&self, v: u32, out: u32, hole: &mut Hole) -> Result<bool> {
         let m = &self.mesh;
         hole.vertex = v;
         hole.polygon.clear();
@@ -86,10 +95,11 @@ impl<K: Kernel> Inserter<K> {
         if m.vert(out) != v {
             return Err(Error::Internal { function: "hole", detail: format!("half-edge {out} does not leave vertex {v}") });
         }
-        // Rotate counter-clockwise around v: from h leaving v, the next is twin(prev(h)).
-        // Start just after a ghost, if any, so that a hull vertex's real fan comes in one run.
+        // Rotate counter-clockwise around v once: from h leaving v, the next is twin(prev(h)).
+        // Triangle (v, a, b) of h is a ghost when a or b is: (v, G, p0) comes just before a
+        // hull vertex's real fan, (v, p_last, G) just after it.
         let bound = m.len();
-        let mut start = out;
+        let (mut before, mut after) = (None, None); // (ghost triangle, real triangles seen before it)
         let mut h = out;
         for step in 0.. {
             if step > bound {
@@ -98,42 +108,39 @@ impl<K: Kernel> Inserter<K> {
             if self.is_fixed(h) {
                 return Ok(false);
             }
-            let after = m.twin(prev(h));
-            if m.is_ghost(triangle(h)) && !m.is_ghost(triangle(after)) {
-                start = after;
+            let (n, p) = (next(h), prev(h));
+            let (a, b) = (m.vert(n), m.vert(p));
+            if a == GHOST {
+                before = Some((triangle(h), hole.slots.len()));
+            } else if b == GHOST {
+                after = Some((triangle(h), hole.slots.len()));
+            } else {
+                hole.polygon.push(a);
+                hole.outer.push(m.twin(n));
+                hole.outer_fixed.push(self.is_fixed(n));
+                hole.slots.push(triangle(h));
             }
-            h = after;
+            h = m.twin(p);
             if h == out {
                 break;
             }
         }
-        let mut ghosts = Vec::new();
-        h = start;
-        loop {
-            let t = triangle(h);
-            if m.is_ghost(t) {
-                ghosts.push(t);
-            } else {
-                if !ghosts.is_empty() {
-                    return Ok(false); // real triangles on both sides of the ghosts: not a fan
-                }
-                hole.polygon.push(m.vert(next(h)));
-                hole.outer.push(m.twin(next(h)));
-                hole.outer_fixed.push(self.is_fixed(next(h)));
-                hole.slots.push(t);
-            }
-            h = m.twin(prev(h));
-            if h == start {
-                break;
-            }
-        }
         let k = &self.kernel;
-        match ghosts.len() {
-            0 => {}
-            2 => {
+        match (before, after) {
+            (None, None) => {}
+            (Some((g_before, i)), Some((g_after, j))) => {
+                let n = hole.slots.len();
+                if n == 0 || i % n != j % n {
+                    return Ok(false); // the ghosts are not adjacent: not one fan
+                }
+                // Start the fan just after the ghosts: p0 first.
+                for list in [&mut hole.polygon, &mut hole.outer, &mut hole.slots] {
+                    list.rotate_left(i % n);
+                }
+                hole.outer_fixed.rotate_left(i % n);
                 // The last real triangle (v, p_last, ·) closes the fan at p_last: v must lie on
                 // the straight hull edge p_last → p0 (the hull keeps its shape).
-                let last = *hole.slots.last().unwrap_or(&0);
+                let last = hole.slots[n - 1];
                 let e = (3 * last..3 * last + 3).find(|&e| m.vert(e) == v).unwrap_or(3 * last);
                 let p_last = m.vert(prev(e));
                 let p0 = hole.polygon[0];
@@ -143,19 +150,19 @@ impl<K: Kernel> Inserter<K> {
                 hole.polygon.push(p_last);
                 hole.outer.push(u32::MAX);
                 hole.outer_fixed.push(false);
-                // In rotation order the ghost after the fan is (v, p_last, G), then (p0, v, G).
-                hole.ghosts = Some([ghosts[0], ghosts[1]]);
+                hole.ghosts = Some([g_after, g_before]);
             }
             _ => return Ok(false),
         }
-        if hole.polygon.len() < 3 {
-            return Ok(false);
-        }
+        Ok(hole.polygon.len() >= 3)
+    }
+
+    /// The second half of [`Inserter::hole`]: the Delaunay refill of a gathered star.
+    pub fn refill(&self, hole: &mut Hole) -> Result<()> {
         match hole.ghosts {
-            None => devillers_refill(k, v, &hole.polygon, &mut hole.refill)?,
-            Some(_) => delaunay_refill(k, &hole.polygon, &mut hole.refill)?,
+            None => devillers_refill(&self.kernel, hole.vertex, &hole.polygon, &mut hole.refill),
+            Some(_) => delaunay_refill(&self.kernel, &hole.polygon, &mut hole.refill),
         }
-        Ok(true)
     }
 
     /// Writes a planned removal: the refill takes the first of the star's triangle slots, the
@@ -248,19 +255,24 @@ impl<K: Kernel> Inserter<K> {
 /// fall back ([`delaunay_refill`]).
 pub fn devillers_refill<K: Kernel>(k: &K, v: u32, polygon: &[u32], out: &mut Vec<[u32; 3]>) -> Result<()> {
     let n = polygon.len();
-    if n < 4 || k.exact_power(polygon[0], polygon[1], polygon[2], v).is_none() {
+    if !(4..=MAX_DEVILLERS).contains(&n) || k.exact_power(polygon[0], polygon[1], polygon[2], v).is_none() {
         return delaunay_refill(k, polygon, out);
     }
     out.clear();
-    let mut left: Vec<u32> = polygon.to_vec();
-    // Per position i of `left`: the ear (i − 1, i, i + 1) as (orient, incircle of v).
+    // The polygon left and each position's ear (i − 1, i, i + 1) as (orient, incircle of v), on
+    // the stack: this runs once per removal tried.
+    let mut left = [0u32; MAX_DEVILLERS];
+    left[..n].copy_from_slice(polygon);
     let ear = |left: &[u32], i: usize| {
         let m = left.len();
         k.exact_power(left[(i + m - 1) % m], left[i], left[(i + 1) % m], v).unwrap_or((0, 0))
     };
-    let mut ears: Vec<(i128, i128)> = (0..n).map(|i| ear(&left, i)).collect();
-    while left.len() > 3 {
-        let m = left.len();
+    let mut ears = [(0i128, 0i128); MAX_DEVILLERS];
+    for i in 0..n {
+        ears[i] = ear(&left[..n], i);
+    }
+    let mut m = n;
+    while m > 3 {
         // Highest power −I/O (O > 0): ear i beats best b when −I_i/O_i > −I_b/O_b, i.e.
         // I_i·O_b < I_b·O_i.
         let mut best: Option<usize> = None;
@@ -277,12 +289,12 @@ pub fn devillers_refill<K: Kernel>(k: &K, v: u32, polygon: &[u32], out: &mut Vec
             return Err(Error::Internal { function: "devillers_refill", detail: format!("no convex ear in a hole of {m} vertices") });
         };
         out.push([left[(i + m - 1) % m], left[i], left[(i + 1) % m]]);
-        left.remove(i);
-        ears.remove(i);
-        let m = left.len();
+        left.copy_within(i + 1..m, i);
+        ears.copy_within(i + 1..m, i);
+        m -= 1;
         let (before, after) = ((i + m - 1) % m, i % m);
-        ears[before] = ear(&left, before);
-        ears[after] = ear(&left, after);
+        ears[before] = ear(&left[..m], before);
+        ears[after] = ear(&left[..m], after);
     }
     if k.orient(left[0], left[1], left[2]) <= 0 {
         return Err(Error::Internal { function: "devillers_refill", detail: "the last triangle of a hole is not counter-clockwise".into() });
@@ -290,6 +302,10 @@ pub fn devillers_refill<K: Kernel>(k: &K, v: u32, polygon: &[u32], out: &mut Vec
     out.push([left[0], left[1], left[2]]);
     Ok(())
 }
+
+/// Links longer than this (rare: Delaunay vertices have six neighbours on average) take the
+/// empty-circle rule.
+const MAX_DEVILLERS: usize = 24;
 
 /// The Delaunay triangulation of the simple, counter-clockwise `polygon` (a removed vertex's
 /// link) by ear cutting: the first ear in polygon order that turns counter-clockwise and has no
