@@ -51,11 +51,11 @@ def _cmd_delaunay(args) -> int:
     return 0
 
 
-FIT_KEYS = ("tol", "max_vertices", "max_triangles", "nodata", "channel", "z_scale", "pixel_size", "origin", "strict", "features")
+FIT_KEYS = ("tol", "max_vertices", "max_triangles", "nodata", "channel", "z_scale", "pixel_size", "origin", "strict", "features", "optimize")
 # Display outputs (normals, UVs, a texture) and the output format a preset asks for.
 DISPLAY_KEYS = ("normals", "uv", "texture", "format")
 # What a preset may set for tinfit tiles / batch.
-TILE_KEYS = ("tol", "nodata", "channel", "z_scale", "tile_size", "features", *DISPLAY_KEYS)
+TILE_KEYS = ("tol", "nodata", "channel", "z_scale", "tile_size", "features", "optimize", *DISPLAY_KEYS)
 
 
 def _load_config(path: str, known=FIT_KEYS + DISPLAY_KEYS) -> dict:
@@ -79,6 +79,8 @@ def _load_config(path: str, known=FIT_KEYS + DISPLAY_KEYS) -> dict:
         if k not in known:
             raise TinfitError(f"{path}: unknown config key {key!r} (known: {', '.join(known)})")
         out[k] = value
+    if "optimize" in out:
+        out["optimize"] = _check_optimize(out["optimize"], path)
     texture = out.get("texture")
     if isinstance(texture, str) and texture not in KINDS and not os.path.isabs(texture):
         out["texture"] = os.path.join(os.path.dirname(os.path.abspath(path)), texture)
@@ -117,6 +119,8 @@ def _cmd_fit(args) -> int:
         if v is not None and v is not False:
             opts[k] = v
     opts["tol"] = _check_tol(opts.get("tol"))
+    if "optimize" in opts:  # given by the flag or the preset; else the fit's own default
+        opts["optimize"] = _check_optimize(opts["optimize"])
     writer_for(args.output)  # an unknown suffix fails before any work
     suffix = os.path.splitext(args.output)[1].lower()
     if "format" in opts and "." + str(opts["format"]).lower() != suffix:
@@ -142,6 +146,7 @@ def _cmd_fit(args) -> int:
         strict=bool(opts.get("strict", False)),
         progress=not args.quiet and sys.stderr.isatty(),
         features=opts.get("features") or "none",
+        **({"optimize": opts["optimize"]} if "optimize" in opts else {}),
     )
     h, w = raster.shape
     texture = span = None
@@ -159,9 +164,12 @@ def _cmd_fit(args) -> int:
         with atomic_write(args.report, "wb") as f:
             f.write(json.dumps(doc, indent=2).encode())
     if not args.quiet:
+        moves = ""
+        if r.optimize != "none":
+            moves = f"; optimize {r.optimize}: {r.greedy_vertices} greedy vertices, {r.removed} removed, {r.relocated} relocated"
         print(
             f"{args.output}: {r.vertices} vertices, {r.triangles} triangles; max error {r.max_error:.6g} "
-            f"(tol {r.tol:g}), rms {r.rms_error:.4g}; stopped by {r.stop_reason}; {r.seconds:.2f} s",
+            f"(tol {r.tol:g}), rms {r.rms_error:.4g}; stopped by {r.stop_reason}{moves}; {r.seconds:.2f} s",
             file=sys.stderr,
         )
     return 0
@@ -189,6 +197,7 @@ def build_fit_parser() -> argparse.ArgumentParser:
         choices=("none", "extrema", "ridges"),
         help="Section 4.4 seeding: peaks and pits as vertices (extrema), and ridge/valley segments kept as TIN edges (ridges); default none",
     )
+    _add_optimize_option(p)
     _add_display_options(p)
     p.add_argument("--config", help="TOML preset (keys as these flags), e.g. configs/flightsim-glb.toml")
     p.add_argument("--report", help="write the fit report (with mesh statistics) as JSON")
@@ -395,7 +404,7 @@ def _batch_opts(args, known=TILE_KEYS) -> dict:
 
 
 def _display_kw(opts: dict) -> dict:
-    return {k: opts.get(k) for k in ("channel", "nodata", "z_scale", "normals", "uv", "texture", "features")}
+    return {k: opts.get(k) for k in ("channel", "nodata", "z_scale", "normals", "uv", "texture", "features", "optimize")}
 
 
 def _cmd_tiles(args) -> int:
@@ -440,10 +449,11 @@ def _cmd_terrain(args) -> int:
     from tinfit.errors import TinfitError
     from tinfit.executors import make_executor
     from tinfit.terrain import open_source, plan_zooms, run_pyramid
-    from tinfit.tiling import prepare_outdir
+    from tinfit.tiling import optimize_option, prepare_outdir
 
     if args.tile_size is not None:
         raise TinfitError("--tile-size: not used with --format terrain (each zoom's grid is chosen from the raster's resolution)")
+    optimize = optimize_option(args.optimize)
     z_scale = 1.0 if args.z_scale is None else args.z_scale
     # Everything is checked before the output directory is touched: a refused input writes nothing.
     src = open_source(args.input, channel=args.channel, nodata=args.nodata)
@@ -458,7 +468,7 @@ def _cmd_terrain(args) -> int:
             )
     prepare_outdir(args.output)
     entries = run_pyramid(
-        src, zooms, args.output, normals=bool(args.normals), z_scale=z_scale,
+        src, zooms, args.output, normals=bool(args.normals), z_scale=z_scale, optimize=optimize,
         make_executor=lambda: make_executor(args.workers, args.scheduler), progress=_tile_progress(args.quiet),
     )
     failed = [e for e in entries if e.get("status") != "ok"]
@@ -482,13 +492,15 @@ def _cmd_batch(args) -> int:
     if len(inputs) == 1 and inputs[0].endswith(".toml"):
         job = _load_job(inputs[0])
         inputs, tol = job["inputs"], job.get("tol", tol)
+        if args.optimize is None and "optimize" in job:  # the flag, then the job, then a preset
+            opts["optimize"] = job["optimize"]
     tol = _check_tol(tol)
     tasks, options = batch_tasks(inputs, args.output, tol, opts["format"], **_display_kw(opts))
     return _run_batch(args, tasks, options)
 
 
 def _load_job(path: str) -> dict:
-    """A batch job file: inputs = [...] (relative to the file), tol = T."""
+    """A batch job file: inputs = [...] (relative to the file), tol = T, optimize = LEVEL."""
     import tomllib
 
     from tinfit.errors import TinfitError
@@ -498,14 +510,31 @@ def _load_job(path: str) -> dict:
             job = tomllib.load(f)
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise TinfitError(f"{path}: cannot read job file ({' '.join(str(exc).split())})") from None
-    unknown = set(job) - {"inputs", "tol"}
+    unknown = set(job) - set(JOB_KEYS)
     if unknown:
-        raise TinfitError(f"{path}: unknown job key {sorted(unknown)[0]!r} (known: inputs, tol)")
+        raise TinfitError(f"{path}: unknown job key {sorted(unknown)[0]!r} (known: {', '.join(JOB_KEYS)})")
+    if "optimize" in job:
+        job["optimize"] = _check_optimize(job["optimize"], path)
     if not isinstance(job.get("inputs"), list) or not job["inputs"]:
         raise TinfitError(f"{path}: expected inputs = [list of files]")
     base = os.path.dirname(os.path.abspath(path))
     job["inputs"] = [os.path.join(base, p) for p in job["inputs"]]
     return job
+
+
+JOB_KEYS = ("inputs", "tol", "optimize")
+
+
+def _check_optimize(level, path=None) -> str:
+    """A level given by --optimize or a TOML file (``path``), or a one-line error naming
+    --optimize and the levels (and the file)."""
+    from tinfit.errors import TinfitError
+    from tinfit.tiling import optimize_option
+
+    try:
+        return optimize_option(level)
+    except TinfitError as exc:
+        raise TinfitError(f"{exc} (in {path})" if path else str(exc)) from None
 
 
 def _check_tol(tol):
@@ -527,10 +556,23 @@ def _add_batch_options(p) -> None:
     p.add_argument("--channel")
     p.add_argument("--z-scale", dest="z_scale", type=float)
     p.add_argument("--features", help="none, extrema or ridges: Section 4.4 seeding of each tile (features on tile borders are left out)")
+    _add_optimize_option(p)
     _add_display_options(p)
     p.add_argument("--config", help="TOML preset (keys as these flags), e.g. configs/flightsim-glb.toml or configs/cesium-terrain.toml")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--debug", action="store_true", help="show Python tracebacks")
+
+
+def _add_optimize_option(p) -> None:
+    from tinfit.fit import DEFAULT_OPTIMIZE, OPTIMIZE_LEVELS
+
+    p.add_argument(
+        "--optimize",
+        choices=OPTIMIZE_LEVELS,
+        help="after the greedy fit: none keeps its TIN; remove deletes every vertex whose hole, refilled Delaunay, "
+        "still holds each sample within --tol; relocate also moves vertices to better samples (slower, fewer vertices). "
+        f"Tile borders, feature seeds and ridge edges stay; default {DEFAULT_OPTIMIZE}",
+    )
 
 
 def _add_display_options(p) -> None:

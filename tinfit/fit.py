@@ -21,6 +21,10 @@ from tinfit import _core
 from tinfit.errors import TinfitError
 from tinfit.raster import Raster, Transform, valid_mask, world_transform
 
+# The optimizer's level when none is asked for (``fit(optimize=...)``, ``--optimize``): the one
+# place that says it; the CLI, TOML presets and tiles pass a level only when the user gives one.
+DEFAULT_OPTIMIZE = "none"
+
 # Vertices built at a time: bounded temporaries, not ones the size of the mesh (which would
 # set the peak memory of a big fit).
 BLOCK_ROWS = 1 << 20
@@ -201,7 +205,7 @@ def fit(
     threads: int | None = None,
     features: str = "none",
     feature_options: dict | None = None,
-    optimize: str = "none",
+    optimize: str = DEFAULT_OPTIMIZE,
 ) -> Tin:
     """Fits a TIN to a heightfield so that every valid sample is within ``tol`` of it.
 

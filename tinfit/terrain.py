@@ -322,8 +322,9 @@ def full_grid(z: np.ndarray) -> TileMesh:
     return TileMesh(np.column_stack([c, r]), triangles, z.ravel().copy(), 0.0)
 
 
-def fit_grid(z: np.ndarray, tol: float, block: int) -> TileMesh:
-    """Fits an (n+1)² grid in block×block pieces, each seam-compatibly, merged into one mesh."""
+def fit_grid(z: np.ndarray, tol: float, block: int, optimize: str | None = None) -> TileMesh:
+    """Fits an (n+1)² grid in block×block pieces, each seam-compatibly, merged into one mesh;
+    ``optimize``: the optimizer level of every piece (default: the fit's)."""
     import tinfit
 
     n = z.shape[0] - 1
@@ -332,7 +333,8 @@ def fit_grid(z: np.ndarray, tol: float, block: int) -> TileMesh:
     grids, tris, worst, offset = [], [], 0.0, 0
     for i0 in range(0, n, block):
         for j0 in range(0, n, block):
-            tin = tinfit.fit(z[i0 : i0 + block + 1, j0 : j0 + block + 1], tol=tol, fixed_border=True, threads=1)
+            piece = z[i0 : i0 + block + 1, j0 : j0 + block + 1]
+            tin = tinfit.fit(piece, tol=tol, fixed_border=True, threads=1, **({} if optimize is None else {"optimize": optimize}))
             grids.append(tin.grid.astype(np.int64) + (j0, i0))
             tris.append(tin.triangles.astype(np.int64) + offset)
             offset += len(tin.grid)
@@ -349,8 +351,10 @@ def _source(task: dict) -> Source:
 
 def fit_tile(task: dict) -> TileMesh:
     """The TIN of one tile of a pyramid task (deterministic: the same task, the same mesh)."""
+    from tinfit.tiling import UNOPTIMIZED
+
     z = tile_heights(_source(task), task["zoom"], task["x"], task["y"], task["n"])
-    return fit_grid(z, task["fit_tol"], task["block"])
+    return fit_grid(z, task["fit_tol"], task["block"], optimize=task.get("optimize", UNOPTIMIZED))
 
 
 def _geometry(task: dict, mesh: TileMesh):
@@ -526,8 +530,14 @@ def layer_json(src: Source, zooms: list[Zoom], normals: bool, name: str) -> dict
     return doc
 
 
-def pyramid_tasks(src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z_scale: float = 1.0) -> tuple[list[dict], dict]:
-    """One task per tile, and the run's options as the manifest records them."""
+def pyramid_tasks(
+    src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z_scale: float = 1.0, optimize: str | None = None
+) -> tuple[list[dict], dict]:
+    """One task per tile, and the run's options as the manifest records them. ``optimize``: the
+    optimizer level of every fit (default: the fit's), recorded unless greedy only."""
+    from tinfit.tiling import UNOPTIMIZED, optimize_option
+
+    level = optimize_option(optimize)
     options = {
         "input": os.path.abspath(src.path),
         "format": "terrain",
@@ -547,6 +557,8 @@ def pyramid_tasks(src: Source, zooms: list[Zoom], outdir: str, *, normals: bool,
         "z_scale": z_scale,
         "normals": bool(normals),
     }
+    if level != UNOPTIMIZED:  # absent: greedy only, as before the optimizer (those runs still resume)
+        options["optimize"] = common["optimize"] = level
     tasks = [
         {**common, "file": tile_file(zm.zoom, x, y), "zoom": zm.zoom, "x": x, "y": y, "n": zm.n, "block": zm.block, "tol": zm.tol, "fit_tol": zm.fit_tol}
         for zm in zooms
@@ -560,7 +572,9 @@ def _neighbours(task: dict) -> list[tuple[int, int, int]]:
     return [(z, x + i, y + j) for i in (-1, 0, 1) for j in (-1, 0, 1)]
 
 
-def run_pyramid(src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z_scale: float = 1.0, make_executor, progress=None) -> list[dict]:
+def run_pyramid(
+    src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z_scale: float = 1.0, optimize: str | None = None, make_executor, progress=None
+) -> list[dict]:
     """Writes the pyramid into ``outdir`` (which must exist): the tiles not already complete in
     its manifest, then ``layer.json`` once every tile is. Returns the manifest entries.
 
@@ -569,7 +583,7 @@ def run_pyramid(src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z
     from tinfit.atomic import atomic_write
     from tinfit.tiling import completed, run_tasks
 
-    tasks, options = pyramid_tasks(src, zooms, outdir, normals=normals, z_scale=z_scale)
+    tasks, options = pyramid_tasks(src, zooms, outdir, normals=normals, z_scale=z_scale, optimize=optimize)
     if normals:
         done = completed(outdir, options)
         by_key = {(t["zoom"], t["x"], t["y"]): t for t in tasks}

@@ -29,6 +29,9 @@ from tinfit.errors import TinfitError
 FORMATS = ("obj", "ply", "stl", "glb")
 MANIFEST = "manifest.json"
 ENTRY_KEYS = ("file", "row", "col", "window", "local_origin")  # what a manifest entry copies from its task
+# A task or manifest without an ``optimize`` key is greedy only: what every run did before the
+# optimizer, so that their manifests still resume. Any other level is recorded (and compared).
+UNOPTIMIZED = "none"
 
 
 @dataclass(frozen=True)
@@ -89,7 +92,7 @@ def fit_window(task: dict):
     # One thread per task: the parallelism is across tasks (and threads never change a TIN).
     tin = tinfit.fit(
         raster, tol=task["tol"], z_scale=task.get("z_scale", 1.0), transform=tf, fixed_border=True, threads=1,
-        features=task.get("features", "none"),
+        features=task.get("features", "none"), optimize=task.get("optimize", UNOPTIMIZED),
     )
     window = tuple(win) if win is not None else (0, raster.shape[0] - 1, 0, raster.shape[1] - 1)
     return raster, tin, window, full
@@ -248,9 +251,25 @@ def _common_options(fmt: str, opts: dict) -> dict:
         opts.pop("features", None)  # the default: not recorded, so earlier runs still resume
     elif opts["features"] not in FEATURE_MODES:
         raise TinfitError(f"--features: expected one of {', '.join(FEATURE_MODES)}, got {opts['features']!r}")
+    level = optimize_option(opts.pop("optimize", None))
+    if level != UNOPTIMIZED:
+        opts["optimize"] = level
     display = Display.parse(normals=opts.pop("normals", False), uv=opts.pop("uv", False), texture=opts.pop("texture", None))
     display.check_output("." + fmt, f"--format {fmt}")
     return {**{k: v for k, v in opts.items() if v is not None}, **display.record()}
+
+
+def optimize_option(level) -> str:
+    """The optimizer level of a run: the fit's default (``tinfit.fit.DEFAULT_OPTIMIZE``) when
+    none is given, else the given one; anything else is a one-line error naming --optimize."""
+    from tinfit.fit import DEFAULT_OPTIMIZE, optimize_level
+
+    if level is None:
+        return DEFAULT_OPTIMIZE
+    try:
+        return optimize_level(level)
+    except TinfitError as exc:
+        raise TinfitError(f"--{exc}") from None
 
 
 def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **opts) -> tuple[list[dict], dict]:
