@@ -75,6 +75,8 @@ def _errors_cases(tmp, dem):
     np.save(tiny, np.zeros((1, 9), dtype=np.float32))
     badcfg = tmp / "bad.toml"
     badcfg.write_text("tol = 1.0\ntolerance = 2\n")
+    badlevel = tmp / "level.toml"
+    badlevel.write_text('tol = 1.0\noptimize = "max"\n')
     return [
         ([tmp / "missing.exr", "--tol", 1], "no such file"),
         ([truncated, "--tol", 1], "trunc.exr"),
@@ -88,6 +90,8 @@ def _errors_cases(tmp, dem):
         ([dem], "--tol"),
         ([dem, "--tol", 1, "--config", badcfg], "unknown config key 'tolerance'"),
         ([dem, "--tol", "abc"], "invalid float value"),
+        ([dem, "--tol", 1, "--optimize", "max"], "--optimize"),
+        ([dem, "--config", badlevel], "--optimize: expected one of none, remove, relocate, got 'max'"),
     ]
 
 

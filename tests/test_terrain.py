@@ -328,6 +328,7 @@ def test_bad_terrain_options(tmp_path):
         (["--tol", 1, "--tol-factor", 1], "give one or the other"),
         (["--tile-size", 64], "--tile-size: not used with --format terrain"),
         (["--max-zoom", 22], "choose a coarser one"),
+        (["--optimize", "best"], "--optimize"),
     ]:
         r = cli("tiles", src, "-o", tmp_path / "out", "--format", "terrain", *args)
         assert r.returncode == 2 and message in r.stderr, (args, r.stderr)
@@ -440,3 +441,50 @@ def test_blocks_of_one_interval_are_the_full_grid():
     assert covered.all() and np.nanmax(err) == 0
     a, b, c = (tin.vertices[mesh.triangles[:, k], :2] for k in range(3))
     assert ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]) > 0).all()
+
+
+def test_optimized_pyramid_keeps_its_seams_and_tolerance(pyramid, tmp_path):
+    """`--optimize` reaches every block fit of every tile: fewer vertices, the same border
+    vertices (a fixed border never moves, so neighbours still meet), every grid sample within
+    the zoom's tolerance; the manifest records the level, and a resumed run with another level
+    rewrites every tile."""
+    src = terrain.open_source(pyramid.src)
+    zooms = terrain.plan_zooms(src, min_zoom=8, max_zoom=MAX_ZOOM)
+    greedy_tasks, _ = terrain.pyramid_tasks(src, zooms, str(tmp_path), normals=False, optimize="none")
+    tasks, options = terrain.pyramid_tasks(src, zooms, str(tmp_path), normals=False, optimize="relocate")
+    assert options["optimize"] == "relocate" and all(t["optimize"] == "relocate" for t in tasks)
+    fewer = 0
+    for g, t in zip(greedy_tasks, tasks):
+        mg, mo = terrain.fit_tile(g), terrain.fit_tile(t)
+        n = t["n"]
+        border = lambda m: {tuple(p) for p in m.grid[terrain._on_border(m, n)].tolist()}  # noqa: E731
+        assert border(mo) == border(mg), t["file"]
+        assert len(mo.grid) <= len(mg.grid)
+        fewer += len(mo.grid) < len(mg.grid)
+        grid = terrain.tile_heights(src, t["zoom"], t["x"], t["y"], n)
+        tin = types.SimpleNamespace(
+            vertices=np.column_stack([mo.grid[:, 0], -mo.grid[:, 1], mo.heights]).astype(float), triangles=mo.triangles,
+            transform=tinfit.Transform(0.0, 0.0, 1.0, 1.0), z_scale=1.0,
+        )
+        err, covered = errors(tin, grid)
+        assert covered.all() and np.nanmax(err) <= t["tol"], t["file"]
+    assert fewer > 0, "the optimizer removed nothing anywhere"
+    out = tmp_path / "opt"
+    args = ("tiles", pyramid.src, "-o", out, "--format", "terrain", "--normals", "--min-zoom", 8, "--max-zoom", MAX_ZOOM, "--workers", 2)
+    r = cli(*args, "--optimize", "relocate")
+    assert r.returncode == 0, r.stderr
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["options"]["optimize"] == "relocate"
+    tiles = {(e["zoom"], e["x"], e["y"]): decode((out / e["file"]).read_bytes()) for e in manifest["tiles"]}
+    for axis, a, b in pairs(tiles):
+        ta, tb, ia, ib, along = shared_edge(tiles, axis, a, b)
+        np.testing.assert_array_equal(ta[along][ia], tb[along][ib], err_msg=f"{a} / {b}: edge vertices differ")
+        np.testing.assert_array_equal(ta["oct"][ia], tb["oct"][ib], err_msg=f"{a} / {b}: a lighting seam")
+    optimized = {e["file"]: (out / e["file"]).read_bytes() for e in manifest["tiles"]}
+    r = cli(*args)  # no --optimize: the fit's default level, as the fixture's pyramid was made
+    assert r.returncode == 0, r.stderr
+    again = {e["file"]: (out / e["file"]).read_bytes() for e in json.loads((out / "manifest.json").read_text())["tiles"]}
+    assert again == {f: (pyramid.out / f).read_bytes() for f in again}, "a tile of the other level was kept"
+    from tinfit.fit import DEFAULT_OPTIMIZE
+
+    assert DEFAULT_OPTIMIZE == "relocate" or any(again[f] != optimized[f] for f in again)

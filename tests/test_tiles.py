@@ -189,6 +189,8 @@ def test_bad_arguments(tmp_path):
         (["tiles", src, "--tol", 0, "--tile-size", 8, "-o", tmp_path / "b"], "tol: expected a positive"),
         (["tiles", src, "--tol", 1, "--tile-size", 8, "--format", "xyz", "-o", tmp_path / "c"], "--format"),
         (["batch", tmp_path / "none.tif", "--tol", 1, "-o", tmp_path / "d"], "no such file"),
+        (["tiles", src, "--tol", 1, "--tile-size", 8, "--optimize", "all", "-o", tmp_path / "e"], "--optimize"),
+        (["batch", src, "--tol", 1, "--optimize", "all", "-o", tmp_path / "f"], "--optimize"),
     ]:
         r = cli(*args)
         assert r.returncode == 2 and message in r.stderr and r.stderr.count("\n") == 1, (args, r.stderr)
