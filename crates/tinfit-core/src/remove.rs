@@ -40,9 +40,8 @@ pub struct Hole {
     /// The link polygon, counter-clockwise: edge i runs from `polygon[i]` to `polygon[i + 1]`.
     pub polygon: Vec<u32>,
     /// For each polygon edge, the half-edge across it outside the hole (for a hull vertex, the
-    /// closing edge has none yet: `u32::MAX`), and whether the edge is constrained.
+    /// closing edge has none yet: `u32::MAX`). No polygon edge is constrained.
     outer: Vec<u32>,
-    outer_fixed: Vec<bool>,
     /// The star's real triangles, whose slots the refill reuses: refill triangle j is written
     /// into `slots[j]`.
     pub slots: Vec<u32>,
@@ -73,7 +72,9 @@ impl Hole {
 impl<K: Kernel> Inserter<K> {
     /// Plans the removal of vertex `v`, reached by `out` (a half-edge leaving it), into `hole`:
     /// its star, its link polygon and the Delaunay refill. False when `v` may not go: an edge
-    /// at `v` is constrained, or `v` is a corner of the hull.
+    /// at `v` or of its link is constrained (both refill rules hold where the triangulation
+    /// around the hole is Delaunay; a constrained link edge may hide a vertex from the hole),
+    /// or `v` is a corner of the hull.
     pub fn hole(&self, v: u32, out: u32, hole: &mut Hole) -> Result<bool> {
         Ok(self.star(v, out, hole)? && {
             self.refill(hole)?;
@@ -88,7 +89,6 @@ impl<K: Kernel> Inserter<K> {
         hole.vertex = v;
         hole.polygon.clear();
         hole.outer.clear();
-        hole.outer_fixed.clear();
         hole.slots.clear();
         hole.ghosts = None;
         hole.refill.clear();
@@ -115,9 +115,11 @@ impl<K: Kernel> Inserter<K> {
             } else if b == GHOST {
                 after = Some((triangle(h), hole.slots.len()));
             } else {
+                if self.is_fixed(n) {
+                    return Ok(false);
+                }
                 hole.polygon.push(a);
                 hole.outer.push(m.twin(n));
-                hole.outer_fixed.push(self.is_fixed(n));
                 hole.slots.push(triangle(h));
             }
             h = m.twin(p);
@@ -137,7 +139,6 @@ impl<K: Kernel> Inserter<K> {
                 for list in [&mut hole.polygon, &mut hole.outer, &mut hole.slots] {
                     list.rotate_left(i % n);
                 }
-                hole.outer_fixed.rotate_left(i % n);
                 // The last real triangle (v, p_last, ·) closes the fan at p_last: v must lie on
                 // the straight hull edge p_last → p0 (the hull keeps its shape).
                 let last = hole.slots[n - 1];
@@ -149,7 +150,6 @@ impl<K: Kernel> Inserter<K> {
                 }
                 hole.polygon.push(p_last);
                 hole.outer.push(u32::MAX);
-                hole.outer_fixed.push(false);
                 hole.ghosts = Some([g_after, g_before]);
             }
             _ => return Ok(false),
@@ -223,7 +223,7 @@ impl<K: Kernel> Inserter<K> {
                 if let Some(p) = hole.polygon_edge(a, b) {
                     let twin = if hole.outer[p] == u32::MAX { closing_twin } else { hole.outer[p] };
                     self.mesh.link(e, twin);
-                    self.set_fixed(e, hole.outer_fixed[p]);
+                    self.set_fixed(e, false);
                 } else {
                     let Some((jj, ii)) = (0..n).find_map(|jj| {
                         let t = hole.refill[jj];
