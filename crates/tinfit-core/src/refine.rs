@@ -413,7 +413,7 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         }
     };
 
-    let greedy_vertices = r.ins.kernel.len();
+    let greedy_vertices = if params.optimize == Optimize::None { 0 } else { output_vertices(raster, &r.ins) };
     let greedy_seconds = started.elapsed().as_secs_f64();
     let mut moves = Moves::default();
     if params.optimize != Optimize::None {
@@ -442,10 +442,35 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         check::check_constrained(&r.ins.mesh, &r.ins.kernel, &r.ins.fixed)?;
     }
     let mut fit = finish(r, stop, valid_samples);
-    fit.report.greedy_vertices = greedy_vertices;
+    fit.report.greedy_vertices = if params.optimize == Optimize::None { fit.report.vertices } else { greedy_vertices };
     fit.report.moves = moves;
     fit.report.seconds = Phases { greedy: greedy_seconds, optimize: optimize_seconds, measure: started.elapsed().as_secs_f64() - greedy_seconds - optimize_seconds };
     Ok(fit)
+}
+
+/// The vertices the output of the mesh as it stands would have: [`finish`] drops the triangles
+/// that cover no valid sample, and with them the vertices no other triangle uses.
+fn output_vertices<Z: Height>(raster: &Raster<Z>, ins: &Inserter<IntKernel>) -> usize {
+    if raster.valid.is_none() {
+        return ins.kernel.len();
+    }
+    let at = |[x, y]: [i64; 2]| y as usize * raster.width + x as usize;
+    let mut used = vec![false; ins.kernel.len()];
+    for t in 0..ins.mesh.len() as u32 {
+        let c = ins.mesh.corners(t);
+        if c.contains(&GHOST) {
+            continue;
+        }
+        let p = c.map(|v| ins.kernel.get(v));
+        let mut covers = p.iter().any(|&q| raster.is_valid(at(q)));
+        if !covers {
+            for_each_sample(raster, p, |i, _, _, _, _, _| covers |= raster.is_valid(i));
+        }
+        if covers {
+            c.iter().for_each(|&v| used[v as usize] = true);
+        }
+    }
+    used.iter().filter(|&&u| u).count()
 }
 
 /// Measures the final errors over every valid sample exactly once, drops the triangles that
