@@ -340,24 +340,34 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
             // Its removal passes now (a relocation nearby changed its hole): take it.
             return self.fill_hole().map(|_| true);
         }
+        let failing_slots: Vec<u32> = failing.iter().map(|&i| self.hole.slots[i]).collect();
+        // The candidates: each failing triangle's worst sample other than v's own (v back
+        // where it was only rebuilds its star).
+        let [vx, vy] = self.ins.kernel.get(v);
+        let own = vy as usize * self.raster.width + vx as usize;
+        for &i in &failing {
+            if self.worst[i].sample == own {
+                let test = Test { exclude: own, ..self.test };
+                self.worst[i] = scan(self.raster, self.corners(self.hole.refill[i]), test);
+            }
+        }
+        failing.retain(|&i| self.worst[i].sample != usize::MAX);
         // Worst first; of equal errors the lower sample (a fixed order).
         failing.sort_by(|&i, &j| {
             let (a, b) = (self.worst[i], self.worst[j]);
             b.error.total_cmp(&a.error).then(a.sample.cmp(&b.sample))
         });
-        let failing_slots: Vec<u32> = failing.iter().map(|&i| self.hole.slots[i]).collect();
         for &i in failing.iter().take(RELOCATE_CANDIDATES) {
             let s = self.worst[i].sample;
             let (x, y) = ((s % self.raster.width) as i64, (s / self.raster.width) as i64);
             self.ins.begin();
-            self.ins.fill(&self.hole)?;
             let p = self.ins.kernel.push(x, y);
-            self.ins.last = self.hole.slots[i];
-            let kept = match self.ins.locate(p)? {
-                Location::Vertex(_) => false,
-                loc => {
-                    self.ins.insert_at(p, loc)?;
-                    self.insertion_passes(&failing_slots)
+            let tried = self.try_relocation(p, self.hole.slots[i], &failing_slots);
+            let kept = match tried {
+                Ok(kept) => kept,
+                Err(e) => {
+                    self.undo_relocation();
+                    return Err(e);
                 }
             };
             if kept {
@@ -390,13 +400,32 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
                 self.enqueue(p);
                 return Ok(true);
             }
-            let points = self.ins.rollback();
-            while self.ins.kernel.len() > points {
-                self.ins.kernel.pop();
-            }
-            self.ins.last = self.hole.slots[0];
+            self.undo_relocation();
         }
         Ok(false)
+    }
+
+    /// Within an open change: removes the hole's vertex and inserts point `p` (in refill slot
+    /// `slot`); whether the result passes (see [`Self::insertion_passes`]).
+    fn try_relocation(&mut self, p: u32, slot: u32, failing_slots: &[u32]) -> Result<bool> {
+        self.ins.fill(&self.hole)?;
+        self.ins.last = slot;
+        match self.ins.locate(p)? {
+            Location::Vertex(_) => Ok(false),
+            loc => {
+                self.ins.insert_at(p, loc)?;
+                Ok(self.insertion_passes(failing_slots))
+            }
+        }
+    }
+
+    /// Takes back an open relocation: the mesh as it was, the new point gone.
+    fn undo_relocation(&mut self) {
+        let points = self.ins.rollback();
+        while self.ins.kernel.len() > points {
+            self.ins.kernel.pop();
+        }
+        self.ins.last = self.hole.slots[0];
     }
 
     /// After a relocation's insertion: every refill triangle that failed was changed by it, and

@@ -188,17 +188,20 @@ impl Kernel for IntKernel {
     fn same(&self, a: u32, b: u32) -> bool {
         self.get(a) == self.get(b)
     }
-    /// On small coordinates the orientation is below 2^27 and the in-circle value below 2^60
-    /// in magnitude, so products of one with the other fit an `i128`.
+    /// Exact where the four points lie within 2^13 of d in each coordinate (a removed vertex's
+    /// star, whatever the raster's size): differences below 2^14 keep the in-circle value below
+    /// 2^61 and the orientation below 2^31 in `i64`, so products of one with the other fit an
+    /// `i128`.
     fn exact_power(&self, a: u32, b: u32, c: u32, d: u32) -> Option<(i128, i128)> {
-        if !self.small {
-            return None;
-        }
         let (pa, pb, pc, pd) = (self.get(a), self.get(b), self.get(c), self.get(d));
-        let orient = (pb[0] - pa[0]) * (pc[1] - pa[1]) - (pb[1] - pa[1]) * (pc[0] - pa[0]);
         let (adx, ady) = (pa[0] - pd[0], pa[1] - pd[1]);
         let (bdx, bdy) = (pb[0] - pd[0], pb[1] - pd[1]);
         let (cdx, cdy) = (pc[0] - pd[0], pc[1] - pd[1]);
+        let near = |v: i64| v.abs() < SMALL_LIMIT;
+        if !(near(adx) && near(ady) && near(bdx) && near(bdy) && near(cdx) && near(cdy)) {
+            return None;
+        }
+        let orient = (bdx - adx) * (cdy - ady) - (bdy - ady) * (cdx - adx);
         let (alift, blift, clift) = (adx * adx + ady * ady, bdx * bdx + bdy * bdy, cdx * cdx + cdy * cdy);
         let incircle = alift * (bdx * cdy - cdx * bdy) + blift * (cdx * ady - adx * cdy) + clift * (adx * bdy - bdx * ady);
         Some((orient as i128, incircle as i128))

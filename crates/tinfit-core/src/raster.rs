@@ -242,6 +242,15 @@ pub struct Test {
     pub zmax: f64,
     /// Never pick a sample of the raster's outer rows and columns (fixed tile borders).
     pub skip_border: bool,
+    /// Never pick this sample (`usize::MAX`: none): the optimizer's relocation looks for the
+    /// worst sample other than the removed vertex's own.
+    pub exclude: usize,
+}
+
+impl Test {
+    pub fn new(tol: f64, zmax: f64, skip_border: bool) -> Self {
+        Test { tol, zmax, skip_border, exclude: usize::MAX }
+    }
 }
 
 /// The worst sample of triangle `p` that fails the tolerance: its computed float64 error
@@ -312,7 +321,7 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
         let i = y as usize * r.width + x as usize;
         let v = (zc[(k + 1) % 3] + zc[(k + 2) % 3]) * 0.5;
         let e = (r.z[i].to_f64() - v).abs();
-        return if e > bar && r.is_valid(i) && (e > fails_outright || fails(i, x, y, e)) {
+        return if e > bar && r.is_valid(i) && i != test.exclude && (e > fails_outright || fails(i, x, y, e)) {
             Worst { error: e, sample: i }
         } else {
             Worst::NONE
@@ -321,14 +330,14 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
     match r.valid {
         None => for_each_sample_in_rows::<Z, true>(r, p, zc, rows, |i, x, y, v, z, _| {
             let e = (z - v).abs();
-            if e > bar && (e > fails_outright || fails(i, x, y, e)) {
+            if e > bar && i != test.exclude && (e > fails_outright || fails(i, x, y, e)) {
                 worst = Worst { error: e, sample: i };
                 bar = e;
             }
         }),
         Some(mask) => for_each_sample_in_rows::<Z, true>(r, p, zc, rows, |i, x, y, v, z, _| {
             let e = (z - v).abs();
-            if e > bar && mask[i] != 0 && (e > fails_outright || fails(i, x, y, e)) {
+            if e > bar && mask[i] != 0 && i != test.exclude && (e > fails_outright || fails(i, x, y, e)) {
                 worst = Worst { error: e, sample: i };
                 bar = e;
             }
@@ -416,11 +425,11 @@ mod tests {
     fn interpolation_is_exact_on_a_plane() {
         let z: Vec<f64> = (0..36).map(|i| (i % 6) as f64 * 2.0 + (i / 6) as f64 * 3.0).collect();
         let r = Raster::new(&z, None, 6, 6).unwrap();
-        let w = scan(&r, [[0, 0], [5, 1], [2, 5]], Test { tol: 1e-12, zmax: 100.0, skip_border: false });
+        let w = scan(&r, [[0, 0], [5, 1], [2, 5]], Test::new(1e-12, 100.0, false));
         assert_eq!(w, Worst::NONE);
         let bumped: Vec<f64> = z.iter().enumerate().map(|(i, &v)| if i == 14 { v + 0.5 } else { v }).collect();
         let r = Raster::new(&bumped, None, 6, 6).unwrap();
-        let w = scan(&r, [[0, 0], [5, 1], [2, 5]], Test { tol: 0.25, zmax: 100.0, skip_border: false });
+        let w = scan(&r, [[0, 0], [5, 1], [2, 5]], Test::new(0.25, 100.0, false));
         assert_eq!(w.sample, 14);
     }
 

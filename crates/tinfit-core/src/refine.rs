@@ -165,7 +165,7 @@ impl<'r, Z: Height> Refiner<'r, Z> {
 
     /// The per-sample test of every triangle.
     fn test(&self) -> Test {
-        Test { tol: self.tol, zmax: self.zmax, skip_border: self.lock_border }
+        Test::new(self.tol, self.zmax, self.lock_border)
     }
 
     /// Stores triangle `t`'s worst failing sample and its queue key (just above `tol` for a

@@ -255,10 +255,9 @@ impl<K: Kernel> Inserter<K> {
 /// fall back ([`delaunay_refill`]).
 pub fn devillers_refill<K: Kernel>(k: &K, v: u32, polygon: &[u32], out: &mut Vec<[u32; 3]>) -> Result<()> {
     let n = polygon.len();
-    if !(4..=MAX_DEVILLERS).contains(&n) || k.exact_power(polygon[0], polygon[1], polygon[2], v).is_none() {
+    if !(4..=MAX_DEVILLERS).contains(&n) {
         return delaunay_refill(k, polygon, out);
     }
-    out.clear();
     // The polygon left and each position's ear (i − 1, i, i + 1) as (orient, incircle of v), on
     // the stack: this runs once per removal tried.
     let mut left = [0u32; MAX_DEVILLERS];
@@ -269,8 +268,14 @@ pub fn devillers_refill<K: Kernel>(k: &K, v: u32, polygon: &[u32], out: &mut Vec
     };
     let mut ears = [(0i128, 0i128); MAX_DEVILLERS];
     for i in 0..n {
-        ears[i] = ear(&left[..n], i);
+        // (Once every ear of the first polygon has exact values, every later ear has: its
+        // points are among theirs.)
+        match k.exact_power(left[(i + n - 1) % n], left[i], left[(i + 1) % n], v) {
+            Some(e) => ears[i] = e,
+            None => return delaunay_refill(k, polygon, out),
+        }
     }
+    out.clear();
     let mut m = n;
     while m > 3 {
         // Highest power −I/O (O > 0): ear i beats best b when −I_i/O_i > −I_b/O_b, i.e.
