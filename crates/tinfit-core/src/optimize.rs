@@ -15,8 +15,9 @@
 //! puts its link's vertices back on the list), in raster order. [`Optimize::Relocate`] then runs
 //! rounds: try to relocate each vertex whose star changed since its last try, and after every
 //! relocation retry the removals nearby; stop when a round removes less than [`ROUND_GAIN`] of
-//! the vertices, or after [`MAX_ROUNDS`] (the later rounds gain little: on jacksboro at 1 % the
-//! rounds removed 1819, 340, 111, 36, 2 … vertices of 26,000).
+//! the vertices, or after [`MAX_ROUNDS`] (later rounds gain little and cost as much: on
+//! jacksboro at 1 % ten rounds removed 2443, 673, 340, 139, 67, 41, 21, 20, 17, 8 vertices of
+//! 27,000, ending at 0.685 × pydelatin's count against 0.694 after three, in 1.8 × the time).
 //!
 //! The corners, the seeds (feature vertices, tile borders) and vertices with a constrained
 //! edge never move, and with a locked border no border vertex does. The order of moves is a
@@ -341,6 +342,7 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
             return self.fill_hole().map(|_| true);
         }
         let failing_slots: Vec<u32> = failing.iter().map(|&i| self.hole.slots[i]).collect();
+        let failing_all = failing.clone();
         // The candidates: each failing triangle's worst sample other than v's own (v back
         // where it was only rebuilds its star).
         let [vx, vy] = self.ins.kernel.get(v);
@@ -360,8 +362,16 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
         for &i in failing.iter().take(RELOCATE_CANDIDATES) {
             let s = self.worst[i].sample;
             let (x, y) = ((s % self.raster.width) as i64, (s / self.raster.width) as i64);
-            self.ins.begin();
+            // The insertion changes only the triangles whose circumcircle holds p (and the one
+            // holding it): a failing refill triangle beyond them would still fail.
             let p = self.ins.kernel.push(x, y);
+            let k = &self.ins.kernel;
+            let reaches = |t: [u32; 3]| k.incircle(t[0], t[1], t[2], p) > 0 || (k.orient(t[0], t[1], p) >= 0 && k.orient(t[1], t[2], p) >= 0 && k.orient(t[2], t[0], p) >= 0);
+            if !failing_all.iter().all(|&j| reaches(self.hole.refill[j])) {
+                self.ins.kernel.pop();
+                continue;
+            }
+            self.ins.begin();
             let tried = self.try_relocation(p, self.hole.slots[i], &failing_slots);
             let kept = match tried {
                 Ok(kept) => kept,
