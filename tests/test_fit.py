@@ -97,10 +97,13 @@ def test_all_nodata_is_an_error():
 
 def test_budgets_stop_the_refinement():
     z = hf.fbm(129, seed=7)
-    tin = tinfit.fit(z, tol=0.01, max_vertices=500)
+    tin = tinfit.fit(z, tol=0.01, max_vertices=500, optimize="none")
     assert tin.report.stop_reason == "max_vertices" and len(tin.vertices) == 500
-    tin = tinfit.fit(z, tol=0.01, max_triangles=801)
+    tin = tinfit.fit(z, tol=0.01, max_triangles=801, optimize="none")
     assert tin.report.stop_reason == "max_triangles" and len(tin.triangles) <= 801
+    # The optimizer keeps the error the budget achieved and may end below the budget.
+    tin = tinfit.fit(z, tol=0.01, max_vertices=500)
+    assert tin.report.stop_reason == "max_vertices" and tin.report.greedy_vertices == 500 >= len(tin.vertices)
 
 
 def test_world_coordinates_and_z_scale():

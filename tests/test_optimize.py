@@ -186,7 +186,7 @@ def test_exact_oracle_on_meshes_without_nodata(name, level):
 def test_real_dems_on_every_level(name, tols):
     z = sample_dem(name)
     for tol in tols:
-        greedy = tinfit.fit(z, tol=tol)
+        greedy = tinfit.fit(z, tol=tol, optimize="none")
         for level in OPTIMIZE_LEVELS:
             tin = greedy if level == "none" else tinfit.fit(z, tol=tol, optimize=level)
             assert_within_tol(tin, z, np.ones(z.shape, bool), tol)
@@ -237,7 +237,7 @@ def small_rasters(draw):
 def test_random_rasters_every_level_within_tol_and_no_more_vertices(case):
     z, tol = case
     valid = np.isfinite(z)
-    greedy = tinfit.fit(z, tol=tol, strict=True)
+    greedy = tinfit.fit(z, tol=tol, strict=True, optimize="none")
     for level in OPTIMIZE_LEVELS:
         tin = greedy if level == "none" else tinfit.fit(z, tol=tol, optimize=level, strict=True)
         assert_within_tol(tin, z, valid, tol)
@@ -251,7 +251,7 @@ def test_greedy_vertices_is_the_vertex_count_of_the_greedy_tin_when_nodata_drops
     # no other triangle holds. The greedy TIN (optimize="none") then has 3 vertices; its report
     # and every optimized report must say 3 greedy vertices too (and removed = greedy − kept).
     z = np.array([[np.nan, 0.0], [np.nan, np.nan]])
-    greedy = tinfit.fit(z, tol=1e-3)
+    greedy = tinfit.fit(z, tol=1e-3, optimize="none")
     assert len(greedy.vertices) == greedy.report.vertices == 3
     for level in OPTIMIZE_LEVELS:
         r = tinfit.fit(z, tol=1e-3, optimize=level).report
@@ -266,7 +266,7 @@ def test_greedy_vertices_is_the_vertex_count_of_the_greedy_tin_when_nodata_drops
 def test_a_budget_is_kept_and_the_error_never_grows(budget):
     z = hf.fbm(129, seed=7)
     tol = 0.01  # far below what the budget allows
-    greedy = tinfit.fit(z, tol=tol, **budget)
+    greedy = tinfit.fit(z, tol=tol, **budget, optimize="none")
     assert greedy.report.stop_reason == next(iter(budget))
     valid = np.ones(z.shape, bool)
     greedy_error = max_error(greedy, z)
@@ -285,7 +285,7 @@ def test_fixed_border_vertices_never_move(name):
     z, nodata = FIXTURES[name]()
     valid = valid_of(z, nodata)
     tol = tol_for(z, valid, 0.01)
-    greedy = tinfit.fit(z, tol=tol, nodata=nodata, fixed_border=True)
+    greedy = tinfit.fit(z, tol=tol, nodata=nodata, fixed_border=True, optimize="none")
     border = border_set(greedy, z.shape)
     assert len(border) >= 4
     for level in OPTIMIZED:
@@ -306,7 +306,7 @@ def test_features_stay_chains_of_edges_on_every_level(name, size, tol):
     pairs = [(seeds[i], seeds[j]) for i, j in segments.tolist()]
     if name != "nan_holes":
         assert pairs, "no ridge segments to keep"
-    greedy = tinfit.fit(z, tol=tol, features="ridges")
+    greedy = tinfit.fit(z, tol=tol, features="ridges", optimize="none")
     for level in OPTIMIZE_LEVELS:
         tin = tinfit.fit(z, tol=tol, features="ridges", optimize=level, strict=True)
         assert chain_breaks(tin, pairs) == [], level
@@ -372,7 +372,7 @@ def test_tiles_are_watertight_and_identical_across_workers_and_dask(tmp_path):
     distributed = pytest.importorskip("distributed")
     src, z = tiles_dem(tmp_path)
     size, tol = 32, 3.0
-    assert cli("tiles", src, "--tol", tol, "--tile-size", size, "-o", tmp_path / "none", "--workers", 2).returncode == 0
+    assert cli("tiles", src, "--tol", tol, "--tile-size", size, "-o", tmp_path / "none", "--workers", 2, "--optimize", "none").returncode == 0
     greedy = check_tiles(tmp_path / "none", z, size, tol, "none")
     runs = {}
     for level in OPTIMIZED:
@@ -400,9 +400,11 @@ def test_resume_never_reuses_tiles_of_another_level(tmp_path):
     out, fresh = tmp_path / "t", tmp_path / "fresh"
     base = ("tiles", src, "--tol", 3, "--tile-size", 32, "--workers", 1, "--quiet")
     assert cli(*base, "-o", fresh, "--optimize", "relocate").returncode == 0
-    assert cli(*base, "-o", out).returncode == 0  # greedy only: no optimize recorded
+    assert cli(*base, "-o", out, "--optimize", "none").returncode == 0  # greedy only: no optimize recorded
     assert "optimize" not in json.loads((out / "manifest.json").read_text())["options"]
     greedy = tile_files(out)
+    assert cli(*base, "-o", tmp_path / "default").returncode == 0  # the default level is recorded
+    assert json.loads((tmp_path / "default" / "manifest.json").read_text())["options"]["optimize"] == "remove"
     assert cli(*base, "-o", out, "--optimize", "relocate").returncode == 0
     assert tile_files(out) == tile_files(fresh) != greedy
     first = {n: os.stat(out / n).st_mtime_ns for n in greedy}
@@ -474,7 +476,7 @@ def test_cli_optimize_and_its_report(dem, tmp_path):
     report = json.loads(rep.read_text())
     assert report["optimize"] == "remove" and report["options"]["optimize"] == "remove"
     assert set(report["phase_seconds"]) == {"greedy", "optimize", "measure"}
-    greedy = tinfit.fit(z, tol=20.0)
+    greedy = tinfit.fit(z, tol=20.0, optimize="none")
     assert report["greedy_vertices"] == len(greedy.vertices) > report["vertices"]
     assert report["removed"] == report["greedy_vertices"] - report["vertices"]
     v, f = load_obj(out)

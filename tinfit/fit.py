@@ -23,7 +23,7 @@ from tinfit.raster import Raster, Transform, valid_mask, world_transform
 
 # The optimizer's level when none is asked for (``fit(optimize=...)``, ``--optimize``): the one
 # place that says it; the CLI, TOML presets and tiles pass a level only when the user gives one.
-DEFAULT_OPTIMIZE = "none"
+DEFAULT_OPTIMIZE = "remove"
 
 # Vertices built at a time: bounded temporaries, not ones the size of the mesh (which would
 # set the peak memory of a big fit).
