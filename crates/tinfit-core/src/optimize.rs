@@ -7,8 +7,8 @@
 //! * **remove** a vertex: its hole is refilled with the Delaunay triangulation of its link
 //!   ([`crate::remove`]); where the refill has cocircular (tied) diagonals, a failing triangle
 //!   may take the other diagonal instead, which is just as Delaunay;
-//! * **relocate** a vertex: remove it and insert instead the worst sample of one of the failing
-//!   triangles of its refill (by TRIBUILD's insertion and Lawson's swaps, which may reach beyond
+//! * **relocate** a vertex: remove it and insert instead the worst sample (other than its own)
+//!   of one of the failing triangles of its refill (by TRIBUILD's insertion and Lawson's swaps, which may reach beyond
 //!   the hole); the vertex count stays, but the neighbourhood may then lose a vertex.
 //!
 //! [`Optimize::Remove`] removes vertices until none can go (a vertex whose removal was kept
@@ -65,8 +65,10 @@ impl Optimize {
 pub const ROUND_GAIN: f64 = 0.01;
 /// And after this many rounds at most.
 pub const MAX_ROUNDS: usize = 3;
-/// The failing refill triangles whose worst sample is tried as the relocated vertex.
-const RELOCATE_CANDIDATES: usize = 2;
+/// The failing refill triangles whose worst sample is tried as the relocated vertex (measured:
+/// 4 instead of 2 gains 0.5–1 % of the vertices for 5 % more time; a candidate that cannot
+/// reach every failing triangle costs one in-circle test per triangle, not a transaction).
+const RELOCATE_CANDIDATES: usize = 4;
 
 /// What the optimizer did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
