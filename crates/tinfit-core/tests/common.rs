@@ -42,3 +42,22 @@ pub fn circle(n: usize, r: f64) -> Vec<[f64; 2]> {
     pts.truncate(n.max(3));
     pts
 }
+
+/// A seeded heightfield of six sinusoids (frequencies below `freq`, amplitudes `amp.0` to
+/// `amp.0 + amp.1`) plus a ridge along the diagonal (`ridge` high, `width` wide): smooth enough
+/// for big triangles, rough enough to refine.
+pub fn sinusoids(w: usize, h: usize, seed: u64, freq: f64, amp: (f64, f64), ridge: f64, width: f64) -> Vec<f32> {
+    let mut s = seed;
+    let mut rnd = || {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let waves: Vec<(f64, f64, f64, f64)> = (0..6).map(|_| (rnd() * freq, rnd() * freq, rnd() * 6.0, amp.0 + rnd() * amp.1)).collect();
+    (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as f64, (i / w) as f64);
+            let z: f64 = waves.iter().map(|&(fx, fy, ph, a)| a * (fx * x + fy * y + ph).sin()).sum();
+            (z + ridge * (-(x - y).abs() / width).exp()) as f32
+        })
+        .collect()
+}

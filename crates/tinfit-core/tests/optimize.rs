@@ -2,24 +2,14 @@
 //! this file's own rasterisation, sharing no code with the core); strict runs pass the
 //! invariant checker; the same TIN for any thread count; locked borders and seeds stay.
 
+mod common;
+
 use tinfit_core::optimize::Optimize;
 use tinfit_core::raster::Raster;
 use tinfit_core::refine::{refine, Fit, Params};
 
 fn terrain(w: usize, h: usize, seed: u64) -> Vec<f32> {
-    let mut s = seed;
-    let mut rnd = || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let waves: Vec<(f64, f64, f64, f64)> = (0..6).map(|_| (rnd() * 0.08, rnd() * 0.08, rnd() * 6.0, 5.0 + rnd() * 30.0)).collect();
-    (0..w * h)
-        .map(|i| {
-            let (x, y) = ((i % w) as f64, (i / w) as f64);
-            let z: f64 = waves.iter().map(|&(fx, fy, ph, a)| a * (fx * x + fy * y + ph).sin()).sum();
-            (z + 20.0 * (-(x - y).abs() / 10.0).exp()) as f32
-        })
-        .collect()
+    common::sinusoids(w, h, seed, 0.08, (5.0, 30.0), 20.0, 10.0)
 }
 
 /// The largest |z − TIN| over the valid samples, and how many valid samples no triangle covers:

@@ -1,23 +1,12 @@
 //! Refinement: the same TIN whatever the thread count; the tolerance held on every sample.
 
+mod common;
+
 use tinfit_core::raster::Raster;
 use tinfit_core::refine::{refine, Params};
 
 fn terrain(w: usize, h: usize, seed: u64) -> Vec<f32> {
-    // A few seeded sinusoids plus a ridge: smooth enough for big triangles, rough enough to refine.
-    let mut s = seed;
-    let mut rnd = || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let waves: Vec<(f64, f64, f64, f64)> = (0..6).map(|_| (rnd() * 0.05, rnd() * 0.05, rnd() * 6.0, 20.0 + rnd() * 80.0)).collect();
-    (0..w * h)
-        .map(|i| {
-            let (x, y) = ((i % w) as f64, (i / w) as f64);
-            let z: f64 = waves.iter().map(|&(fx, fy, ph, a)| a * (fx * x + fy * y + ph).sin()).sum();
-            (z + 40.0 * (-(x - y).abs() / 30.0).exp()) as f32
-        })
-        .collect()
+    common::sinusoids(w, h, seed, 0.05, (20.0, 80.0), 40.0, 30.0)
 }
 
 #[test]
