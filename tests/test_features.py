@@ -507,13 +507,6 @@ def run(*args):
     return subprocess.run([sys.executable, "-m", "tinfit.cli", *map(str, args)], capture_output=True, text=True)
 
 
-@pytest.fixture(scope="module")
-def dem(tmp_path_factory):
-    p = tmp_path_factory.mktemp("dem") / "dem.npy"
-    np.save(p, hf.fbm(129, seed=1))
-    return p
-
-
 def test_cli_features_writes_geojson_deterministically(dem, tmp_path):
     out1, out2 = tmp_path / "a.geojson", tmp_path / "b.geojson"
     r = run("features", dem, "-o", out1, "--pixel-size", 30, "--origin", 1000, 2000, "--z-scale", 2)

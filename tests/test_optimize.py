@@ -460,13 +460,6 @@ def test_batch_job_file_takes_optimize(tmp_path):
 # --- the command line --------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def dem(tmp_path_factory):
-    p = tmp_path_factory.mktemp("dem") / "dem.npy"
-    np.save(p, hf.fbm(129, seed=1))
-    return p
-
-
 def test_cli_optimize_and_its_report(dem, tmp_path):
     z = np.load(dem)
     out, rep = tmp_path / "t.obj", tmp_path / "r.json"
