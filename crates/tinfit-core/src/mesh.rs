@@ -13,7 +13,8 @@
 //! Every hull edge is closed off by a *ghost triangle* whose third vertex is [`GHOST`], a vertex
 //! "at infinity". The surface is then closed: every half-edge has a twin, and points outside the
 //! hull are inserted by the same split-and-swap code as points inside it. Only [`Mesh::link`]
-//! writes twins, only [`Mesh::set_vert`] and [`Mesh::add_triangle`] write vertices; while an
+//! (and [`Mesh::kill`], for a freed slot) writes twins, only [`Mesh::set_vert`] and
+//! [`Mesh::add_triangle`] write vertices; while an
 //! undo log is open ([`Mesh::begin`]), every write is logged so that [`Mesh::rollback`] can
 //! restore the mesh as it was (the optimizer's tentative moves).
 //!
@@ -151,42 +152,65 @@ impl Mesh {
         self.verts[3 * t as usize] == GHOST && self.verts[3 * t as usize + 1] == GHOST
     }
 
-    /// Frees triangle `t`'s slot: its corners become [`GHOST`] (its twins are stale).
+    /// Frees triangle `t`'s slot: its corners become [`GHOST`] and its twins point at
+    /// themselves (nothing live points at it any more).
     pub fn kill(&mut self, t: u32) {
         for e in 3 * t..3 * t + 3 {
             self.set_vert(e, GHOST);
+            if self.undo.open {
+                self.undo.twins.push((e, self.twins[e as usize]));
+            }
+            self.twins[e as usize] = e;
         }
     }
 
-    /// Drops the dead triangles, renumbering the others in order; returns, for each old
-    /// triangle, its new index (`u32::MAX` for a dead one), so that per-half-edge state can
-    /// follow.
-    pub fn compact(&mut self) -> Vec<u32> {
+    /// Drops the dead triangles, keeping the others in order (nothing else may hold triangle or
+    /// half-edge numbers: see [`Mesh::renumber`] for moving such state along).
+    pub fn compact(&mut self) {
+        let mut index = self.compaction();
+        let kept = self.len() - self.verts.chunks_exact(3).filter(|c| c[0] == GHOST && c[1] == GHOST).count();
+        self.renumber(&mut index, kept, |_, _| {});
+    }
+
+    /// The renumbering that [`Mesh::compact`] applies: live triangles in order, the dead after them.
+    pub fn compaction(&self) -> Vec<u32> {
         let n = self.len() as u32;
-        self.renumber((0..n).filter(|&t| !self.is_dead(t)).collect())
+        let live = (0..n).filter(|&t| !self.is_dead(t)).count() as u32;
+        let (mut next_live, mut next_dead) = (0u32, live);
+        (0..n)
+            .map(|t| {
+                let slot = if self.is_dead(t) { &mut next_dead } else { &mut next_live };
+                *slot += 1;
+                *slot - 1
+            })
+            .collect()
     }
 
-    /// Renumbers the triangles: `order[i]` is the old index of new triangle i; triangles not in
-    /// `order` are dropped (they must be dead: nothing live may point at them). Returns, for
-    /// each old triangle, its new index (`u32::MAX` if dropped).
-    pub fn renumber(&mut self, order: Vec<u32>) -> Vec<u32> {
-        debug_assert!(!self.undo.open);
-        let mut index = vec![u32::MAX; self.len()];
-        for (new, &old) in order.iter().enumerate() {
-            index[old as usize] = new as u32;
+    /// Moves every triangle t to `index[t]` (a permutation of the triangles), in place, and
+    /// keeps the first `kept`; the others must be dead (nothing live points at them). Twins are
+    /// renumbered along; `swap(a, b)` exchanges the caller's own per-triangle state at a and b
+    /// (state that holds triangle numbers as values the caller renumbers itself, first:
+    /// `index` is used up, left the identity). In place, so that a big mesh is never held
+    /// twice.
+    pub fn renumber(&mut self, index: &mut [u32], kept: usize, mut swap: impl FnMut(usize, usize)) {
+        debug_assert!(!self.undo.open && index.len() == self.len());
+        for tw in self.twins.iter_mut() {
+            *tw = 3 * index[triangle(*tw) as usize] + *tw % 3;
         }
-        let moved = |e: u32| 3 * index[triangle(e) as usize] + e % 3;
-        let mut verts = Vec::with_capacity(3 * order.len());
-        let mut twins = Vec::with_capacity(3 * order.len());
-        for &old in &order {
-            for e in 3 * old..3 * old + 3 {
-                verts.push(self.verts[e as usize]);
-                twins.push(moved(self.twins[e as usize]));
+        // Cycle by cycle: put the triangle at i where it belongs until i holds its own.
+        for i in 0..index.len() {
+            while index[i] as usize != i {
+                let j = index[i] as usize;
+                for k in 0..3 {
+                    self.verts.swap(3 * i + k, 3 * j + k);
+                    self.twins.swap(3 * i + k, 3 * j + k);
+                }
+                swap(i, j);
+                index.swap(i, j);
             }
         }
-        self.verts = verts;
-        self.twins = twins;
-        index
+        self.verts.truncate(3 * kept);
+        self.twins.truncate(3 * kept);
     }
 
     #[inline(always)]

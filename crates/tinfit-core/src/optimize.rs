@@ -8,8 +8,9 @@
 //!   ([`crate::remove`]); where the refill has cocircular (tied) diagonals, a failing triangle
 //!   may take the other diagonal instead, which is just as Delaunay;
 //! * **relocate** a vertex: remove it and insert instead the worst sample (other than its own)
-//!   of one of the failing triangles of its refill (by TRIBUILD's insertion and Lawson's swaps, which may reach beyond
-//!   the hole); the vertex count stays, but the neighbourhood may then lose a vertex.
+//!   of one of the failing triangles of its refill (by TRIBUILD's insertion and Lawson's swaps,
+//!   which may reach beyond the hole); the vertex count stays, but the neighbourhood may then
+//!   lose a vertex.
 //!
 //! [`Optimize::Remove`] removes vertices until none can go (a vertex whose removal was kept
 //! puts its link's vertices back on the list), in raster order. [`Optimize::Relocate`] then runs
@@ -21,7 +22,7 @@
 //!
 //! The corners, the seeds (feature vertices, tile borders) and vertices with a constrained
 //! edge never move, and with a locked border no border vertex does. The order of moves is a
-//! fixed function of the mesh (vertex index order, first-in first-out), so the result does not
+//! fixed function of the mesh (raster order, then first-in first-out), so the result does not
 //! depend on the thread count.
 
 use std::collections::VecDeque;
@@ -106,7 +107,7 @@ pub fn optimize<Z: Height>(raster: &Raster<Z>, ins: &mut Inserter<IntKernel>, ke
     // Out-edges (a half-edge leaving each vertex) are kept current by the constraint
     // machinery: switch it on (no edge is flagged by this alone).
     ins.enable_constraints();
-    sort_triangles(ins, raster.width);
+    sort_triangles(ins, raster.height);
     let n = ins.kernel.len();
     let mut o = Optimizer {
         raster,
@@ -455,49 +456,69 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
 
 /// Compacts the mesh after the optimizer freed triangle slots, carrying the constraint flags.
 pub fn compact(ins: &mut Inserter<IntKernel>) {
-    let index = ins.mesh.compact();
-    follow_renumbering(ins, &index);
+    let index = ins.mesh.compaction();
+    let kept = index.iter().zip(0..).filter(|&(_, t)| !ins.mesh.is_dead(t)).count();
+    renumber(ins, index, kept);
 }
 
-/// Renumbers the triangles in raster order of their lowest corner (ghosts last), so that
-/// neighbours in the raster are neighbours in memory: the greedy loop creates them in the order
-/// of their errors, scattered, and the optimizer's walk over the raster then misses the cache.
-pub fn sort_triangles(ins: &mut Inserter<IntKernel>, width: usize) {
+/// Renumbers the triangles by the row of their lowest corner (ghosts, then dead slots, last),
+/// so that neighbours in the raster are neighbours in memory: the greedy loop creates them in
+/// the order of their errors, scattered, and the optimizer's walk over the raster then misses
+/// the cache. A counting sort, stable within a row: one number per triangle of extra memory.
+pub fn sort_triangles(ins: &mut Inserter<IntKernel>, height: usize) {
     let m = &ins.mesh;
     let k = &ins.kernel;
-    // Key: the lowest corner's sample index (below 2^32: see refine) in the high bits, the
-    // triangle in the low ones (unique keys: an unstable sort is deterministic); ghosts last.
-    let key = |t: u32| -> u64 {
+    let (ghosts, dead) = (height, height + 1);
+    let bucket = |t: u32| -> usize {
+        if m.is_dead(t) {
+            return dead;
+        }
         let c = m.corners(t);
         if c.contains(&crate::mesh::GHOST) {
-            return (u32::MAX as u64) << 32 | t as u64;
+            return ghosts;
         }
-        let low = c.iter().map(|&v| k.get(v)).map(|q| q[1] as u64 * width as u64 + q[0] as u64).min().unwrap_or(0);
-        low << 32 | t as u64
+        c.iter().map(|&v| k.get(v)[1] as usize).min().unwrap_or(0)
     };
-    let mut keys: Vec<u64> = (0..m.len() as u32).filter(|&t| !m.is_dead(t)).map(key).collect();
-    keys.sort_unstable();
-    let index = ins.mesh.renumber(keys.iter().map(|&k| k as u32).collect());
-    follow_renumbering(ins, &index);
+    let mut start = vec![0u32; height + 3];
+    for t in 0..m.len() as u32 {
+        start[bucket(t) + 1] += 1;
+    }
+    for b in 0..height + 2 {
+        start[b + 1] += start[b];
+    }
+    let kept = start[dead] as usize;
+    let index: Vec<u32> = (0..m.len() as u32)
+        .map(|t| {
+            let b = bucket(t);
+            start[b] += 1;
+            start[b] - 1
+        })
+        .collect();
+    renumber(ins, index, kept);
 }
 
-/// After the mesh's triangles were renumbered (`index[old]` = new), moves the per-half-edge
-/// constraint flags and the per-vertex out-edges along.
-fn follow_renumbering(ins: &mut Inserter<IntKernel>, index: &[u32]) {
-    if !ins.fixed.is_empty() {
-        let mut fixed = vec![false; ins.mesh.verts.len()];
-        for (e, &on) in ins.fixed.iter().enumerate() {
-            let to = index.get(e / 3).copied().unwrap_or(u32::MAX);
-            if on && to != u32::MAX {
-                fixed[3 * to as usize + e % 3] = true;
-            }
-        }
-        ins.fixed = fixed;
-    }
+/// Moves the triangles to `index` (see [`Mesh::renumber`]), keeping the first `kept`, and the
+/// constraint flags and out-edges along.
+fn renumber(ins: &mut Inserter<IntKernel>, mut index: Vec<u32>, kept: usize) {
     for e in ins.out_edge.iter_mut() {
         if *e != u32::MAX {
             *e = 3 * index[triangle(*e) as usize] + *e % 3;
         }
+    }
+    let fixed = &mut ins.fixed;
+    let has_flags = !fixed.is_empty();
+    if has_flags {
+        fixed.resize(ins.mesh.verts.len(), false);
+    }
+    ins.mesh.renumber(&mut index, kept, |a, b| {
+        if has_flags {
+            for k in 0..3 {
+                fixed.swap(3 * a + k, 3 * b + k);
+            }
+        }
+    });
+    if has_flags {
+        fixed.truncate(3 * kept);
     }
     ins.last = (0..ins.mesh.len() as u32).find(|&t| !ins.mesh.is_ghost(t)).unwrap_or(0);
 }
