@@ -170,8 +170,12 @@ def test_the_optimizer_removes_vertices_where_there_is_slack():
     # The checks above could pass with an optimizer that does nothing: here it must work.
     z = hf.fbm(97, seed=1)
     tol = tol_for(z, np.isfinite(z), 0.01)
-    n = {level: len(tinfit.fit(z, tol=tol, optimize=level).vertices) for level in OPTIMIZE_LEVELS}
+    tins = {level: tinfit.fit(z, tol=tol, optimize=level) for level in OPTIMIZE_LEVELS}
+    n = {level: len(tin.vertices) for level, tin in tins.items()}
     assert n["relocate"] <= n["remove"] < n["none"]
+    r = tins["relocate"].report
+    assert r.relocated > 0 and 1 <= r.optimize_rounds <= 3  # MAX_ROUNDS in the core
+    assert tins["remove"].report.optimize_rounds == 0 and tins["remove"].report.relocated == 0
 
 
 @pytest.mark.parametrize("name", ["fbm", "ridged", "stairs", "spike", "plane", "strip", "white-noise"])

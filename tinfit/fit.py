@@ -43,11 +43,13 @@ class Report:
     tol: float
     valid_samples: int
     # The optimizer (``optimize``): its level, the greedy TIN's vertex count before it, the
-    # moves it kept, and the seconds of each phase (greedy, optimize, measure) in the core.
+    # moves it kept, its relocation rounds, and the seconds of each phase (greedy, optimize,
+    # measure) in the core.
     optimize: str = "none"
     greedy_vertices: int = 0
     removed: int = 0
     relocated: int = 0
+    optimize_rounds: int = 0
     phase_seconds: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
@@ -289,6 +291,7 @@ def fit(
         greedy_vertices=r["greedy_vertices"],
         removed=r["removed"],
         relocated=r["relocated"],
+        optimize_rounds=r["optimize_rounds"],
         phase_seconds=dict(r["phase_seconds"]),
     )
     extras = {"constrained": out["constrained"]} if len(segments) else {}
