@@ -174,7 +174,7 @@ def test_the_optimizer_removes_vertices_where_there_is_slack():
     n = {level: len(tin.vertices) for level, tin in tins.items()}
     assert n["relocate"] <= n["remove"] < n["none"]
     r = tins["relocate"].report
-    assert r.relocated > 0 and 1 <= r.optimize_rounds <= 3  # MAX_ROUNDS in the core
+    assert r.relocated > 0 and 1 <= r.optimize_rounds <= 8  # MAX_ROUNDS in the core
     assert tins["remove"].report.optimize_rounds == 0 and tins["remove"].report.relocated == 0
 
 

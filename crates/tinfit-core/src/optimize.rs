@@ -16,9 +16,8 @@
 //! puts its link's vertices back on the list), in raster order. [`Optimize::Relocate`] then runs
 //! rounds: try to relocate each vertex whose star changed since its last try, and after every
 //! relocation retry the removals nearby; stop when a round removes less than [`ROUND_GAIN`] of
-//! the vertices, or after [`MAX_ROUNDS`] (later rounds gain little and cost as much: on
-//! jacksboro at 1 % ten rounds removed 2443, 673, 340, 139, 67, 41, 21, 20, 17, 8 vertices of
-//! 27,000, ending at 0.685 × pydelatin's count against 0.694 after three, in 1.8 × the time).
+//! the vertices, or after [`MAX_ROUNDS`] (the gains of later rounds fall while each costs
+//! about as much as the one before; see [`ROUND_GAIN`]).
 //!
 //! The corners, the seeds (feature vertices, tile borders) and vertices with a constrained
 //! edge never move, and with a locked border no border vertex does. The order of moves is a
@@ -62,10 +61,15 @@ impl Optimize {
     }
 }
 
-/// Relocation rounds stop once a round removes fewer than this fraction of the vertices.
-pub const ROUND_GAIN: f64 = 0.01;
-/// And after this many rounds at most.
-pub const MAX_ROUNDS: usize = 3;
+/// Relocation rounds stop once a round removes fewer than this fraction of the vertices, and
+/// after `MAX_ROUNDS` rounds at most. Measured (fBm 1025² and 2049², jacksboro): at 1 % of the
+/// relief the rounds' gains fall fast (8, 2, 0.7, 0.3 %), at 2 % slowly (18, 6, 3, 2, 1.3, 0.9,
+/// 0.7 %…); stopping below 0.5 % instead of 1 % takes 0.65–0.66× pydelatin's vertices to
+/// 0.64 in the median of the goal cells for 1–2 more rounds at 1 % and up to 5 more at 2 %.
+/// Relocations that remove nothing are kept: forbidding them (a relocation kept only if a
+/// removal follows) halves the time but ends 2–3 % higher.
+pub const ROUND_GAIN: f64 = 0.005;
+pub const MAX_ROUNDS: usize = 8;
 /// The failing refill triangles whose worst sample is tried as the relocated vertex (measured:
 /// 4 instead of 2 gains 0.5–1 % of the vertices for 5 % more time; a candidate that cannot
 /// reach every failing triangle costs one in-circle test per triangle, not a transaction).

@@ -89,8 +89,22 @@ impl Worst {
 /// (the three edge functions at the sample, exact integers; 0 on an edge). Rows are cut
 /// exactly by the three integer edge functions; heights are barycentric in `f64`.
 #[inline]
+/// Tall triangles are walked by columns (see [`for_each_sample_in_columns`]), others by rows.
+#[inline]
 pub fn for_each_sample<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], visit: impl FnMut(usize, i64, i64, f64, f64, [f64; 3])) {
-    for_each_sample_in_rows::<Z, false>(r, p, corner_heights(r, p), (i64::MIN, i64::MAX), visit)
+    if is_tall(p) {
+        for_each_sample_in_columns::<Z, false>(r, p, corner_heights(r, p), (i64::MIN, i64::MAX), visit)
+    } else {
+        for_each_sample_in_rows::<Z, false>(r, p, corner_heights(r, p), (i64::MIN, i64::MAX), visit)
+    }
+}
+
+/// Whether triangle `p`'s bounding box is more than [`TALL`] times taller than wide.
+#[inline(always)]
+fn is_tall(p: [[i64; 2]; 3]) -> bool {
+    let (xmin, xmax) = (p[0][0].min(p[1][0]).min(p[2][0]), p[0][0].max(p[1][0]).max(p[2][0]));
+    let (ymin, ymax) = (p[0][1].min(p[1][1]).min(p[2][1]), p[0][1].max(p[1][1]).max(p[2][1]));
+    ymax - ymin > TALL * (xmax - xmin + 1)
 }
 
 /// The heights at the three corners of `p`.
@@ -214,6 +228,84 @@ fn for_each_sample_in_rows<Z: Height, const STEPPED: bool>(
     }
 }
 
+/// The scan's walk of a tall triangle: column by column, each column's covered rows an exact
+/// interval of y (as the wide rows' are of x), restricted to `rows`. A row walk of a triangle
+/// much taller than wide pays a row's setup for a sample or two, or tests its whole bounding
+/// box: on a 13-wide strip that made the refinement 12× slower than on its transpose.
+/// Heights step down the column as v₀ + k·Δv (see [`for_each_sample_in_rows`]), anchored at
+/// the column's first covered row of the whole triangle, so a band sees the values the whole
+/// scan would. Visits columns in order, not row-major: the caller breaks ties by index.
+#[inline(always)]
+fn for_each_sample_in_columns<Z: Height, const STEPPED: bool>(
+    r: &Raster<Z>,
+    p: [[i64; 2]; 3],
+    zc: [f64; 3],
+    rows: (i64, i64),
+    mut visit: impl FnMut(usize, i64, i64, f64, f64, [f64; 3]),
+) {
+    let mut a = [0i64; 3];
+    let mut b = [0i64; 3];
+    let mut c = [0i64; 3];
+    for i in 0..3 {
+        let (s, t) = (p[(i + 1) % 3], p[(i + 2) % 3]);
+        a[i] = s[1] - t[1];
+        b[i] = t[0] - s[0];
+        c[i] = s[0] * t[1] - s[1] * t[0];
+    }
+    let d = a[0] * p[0][0] + b[0] * p[0][1] + c[0];
+    if d <= 0 {
+        return;
+    }
+    let inv_d = 1.0 / d as f64;
+    let (xmin, xmax) = (p[0][0].min(p[1][0]).min(p[2][0]), p[0][0].max(p[1][0]).max(p[2][0]));
+    let (ymin, ymax) = (p[0][1].min(p[1][1]).min(p[2][1]), p[0][1].max(p[1][1]).max(p[2][1]));
+    let dv = (b[0] as f64 * zc[0] + b[1] as f64 * zc[1] + b[2] as f64 * zc[2]) * inv_d;
+    for x in xmin..xmax + 1 {
+        let (mut lo, mut hi) = (ymin, ymax);
+        for i in 0..3 {
+            let k = a[i] * x + c[i];
+            match b[i].signum() {
+                1 => lo = lo.max(div_ceil(-k, b[i])),
+                -1 => hi = hi.min(div_floor(k, -b[i])),
+                _ => {
+                    if k < 0 {
+                        hi = lo - 1;
+                    }
+                }
+            }
+        }
+        let (y0, y1) = (lo.max(rows.0), hi.min(rows.1));
+        if y0 > y1 {
+            continue;
+        }
+        let mut i = y0 as usize * r.width + x as usize;
+        if STEPPED {
+            let w = [(a[0] * x + b[0] * lo + c[0]) as f64, (a[1] * x + b[1] * lo + c[1]) as f64, (a[2] * x + b[2] * lo + c[2]) as f64];
+            let v0 = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
+            for y in y0..y1 + 1 {
+                visit(i, x, y, v0 + (y - lo) as f64 * dv, r.z[i].to_f64(), [0.0; 3]); // (weights unused by the scan)
+                i += r.width;
+            }
+            continue;
+        }
+        // Exact weights (integers below 2^53 step exactly in f64), heights as a row walk computes them.
+        let mut w = [(a[0] * x + b[0] * y0 + c[0]) as f64, (a[1] * x + b[1] * y0 + c[1]) as f64, (a[2] * x + b[2] * y0 + c[2]) as f64];
+        let step = [b[0] as f64, b[1] as f64, b[2] as f64];
+        for y in y0..y1 + 1 {
+            let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
+            visit(i, x, y, v, r.z[i].to_f64(), w);
+            w[0] += step[0];
+            w[1] += step[1];
+            w[2] += step[2];
+            i += r.width;
+        }
+    }
+}
+
+/// A triangle whose bounding box is more than this many times taller than wide is scanned by
+/// columns (on square rasters such triangles are rare, and the row walk stays the fast path).
+const TALL: i64 = 4;
+
 /// Bounding boxes narrower than this are scanned sample by sample; wider ones by exact spans
 /// (two divisions a row). Chosen by wall time, not instruction count: the sample-by-sample rows
 /// are branch-free in the scan, but compute heights outside the triangle too.
@@ -327,6 +419,17 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
             Worst::NONE
         };
     }
+    if is_tall(p) {
+        // Column order: of equal errors the lower index must still win, as in a row scan.
+        for_each_sample_in_columns::<Z, true>(r, p, zc, rows, |i, x, y, v, z, _| {
+            let e = (z - v).abs();
+            if (e > bar || (e == bar && i < worst.sample)) && r.is_valid(i) && i != test.exclude && (e > fails_outright || fails(i, x, y, e)) {
+                worst = Worst { error: e, sample: i };
+                bar = e;
+            }
+        });
+        return worst;
+    }
     match r.valid {
         None => for_each_sample_in_rows::<Z, true>(r, p, zc, rows, |i, x, y, v, z, _| {
             let e = (z - v).abs();
@@ -431,6 +534,85 @@ mod tests {
         let r = Raster::new(&bumped, None, 6, 6).unwrap();
         let w = scan(&r, [[0, 0], [5, 1], [2, 5]], Test::new(0.25, 100.0, false));
         assert_eq!(w.sample, 14);
+    }
+
+    /// Tall triangles take the column walk: against a brute force over the bounding box (exact
+    /// orientation for coverage, `sample_fails` for the test), the scan finds a failing sample
+    /// iff one exists, one of the worst; and bands of rows merge to exactly the whole scan.
+    #[test]
+    fn column_walk_of_tall_triangles_agrees_with_brute_force_and_bands() {
+        let (w, h) = (9usize, 240usize);
+        let mut seed = 7u64;
+        let mut next = |n: u64| {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 33) % n
+        };
+        // Small integer heights: exact ties everywhere.
+        let z: Vec<f32> = (0..w * h).map(|_| next(5) as f32).collect();
+        let mask: Vec<u8> = (0..w * h).map(|_| (next(10) != 0) as u8).collect();
+        let mut tall = 0;
+        for case in 0..3000 {
+            let valid = (case % 2 == 1).then_some(&mask[..]);
+            let r = Raster::new(&z, valid, w, h).unwrap();
+            let mut p = [[0i64; 2]; 3];
+            for q in &mut p {
+                *q = [next(w as u64) as i64, next(h as u64) as i64];
+            }
+            let orient = |a: [i64; 2], b: [i64; 2], c: [i64; 2]| (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+            match orient(p[0], p[1], p[2]) {
+                0 => continue,
+                o if o < 0 => p.swap(1, 2),
+                _ => {}
+            }
+            let (y0, y1, _) = extent(p);
+            let (x0, x1) = (p.iter().map(|q| q[0]).min().unwrap(), p.iter().map(|q| q[0]).max().unwrap());
+            if y1 - y0 <= TALL * (x1 - x0 + 1) {
+                continue;
+            }
+            tall += 1;
+            let test = Test::new([0.5, 1.0, 1.5][case % 3], 4.0, case % 5 == 0);
+            let found = scan(&r, p, test);
+            let zc = corner_heights(&r, p);
+            let mut failing = Vec::new();
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let inside = (0..3).all(|i| orient(p[i], p[(i + 1) % 3], [x, y]) >= 0);
+                    if inside && sample_fails(&r, p, x, y, test) {
+                        let (wt, d) = weights(p, x, y);
+                        let e = (r.z[y as usize * w + x as usize] as f64 - (wt[0] * zc[0] + wt[1] * zc[1] + wt[2] * zc[2]) / d).abs();
+                        failing.push((y as usize * w + x as usize, e));
+                    }
+                }
+            }
+            // The measuring walk covers exactly the closed triangle, with exact weights.
+            let mut seen = Vec::new();
+            for_each_sample(&r, p, |i, x, y, _, _, wt| {
+                assert_eq!(weights(p, x, y).0, wt, "case {case}");
+                seen.push(i);
+            });
+            seen.sort_unstable();
+            let mut inside: Vec<usize> = (y0..=y1).flat_map(|y| (x0..=x1).map(move |x| (x, y))).filter(|&(x, y)| (0..3).all(|i| orient(p[i], p[(i + 1) % 3], [x, y]) >= 0)).map(|(x, y)| y as usize * w + x as usize).collect();
+            inside.sort_unstable();
+            assert_eq!(seen, inside, "case {case}: {p:?}");
+            if failing.is_empty() {
+                assert_eq!(found, Worst::NONE, "case {case}: {p:?}");
+                continue;
+            }
+            let top = failing.iter().map(|f| f.1).fold(f64::MIN, f64::max);
+            assert!(failing.iter().any(|f| f.0 == found.sample), "case {case}: {p:?} found {found:?}");
+            assert!(found.error >= top - 1e-9, "case {case}: {p:?} found {found:?}, worst {top}");
+            // Bands (as the parallel rescan cuts them) merge to the very same answer.
+            for rows in [1, 3, 17] {
+                let mut merged = Worst::NONE;
+                let mut y = y0;
+                while y <= y1 {
+                    merged = merged.worse(scan_rows(&r, p, test, (y, (y + rows - 1).min(y1))));
+                    y += rows;
+                }
+                assert_eq!(merged, found, "case {case}: bands of {rows} rows");
+            }
+        }
+        assert!(tall > 500, "only {tall} tall triangles");
     }
 
     #[test]
