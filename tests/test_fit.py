@@ -30,6 +30,9 @@ FIXTURES = {
     "strip-vertical": lambda: hf.strip(200, vertical=True),
     "nan-holes": lambda: hf.nan_holes(129, seed=3),
     "white-noise": lambda: hf.white_noise(64, seed=4),
+    # Tall thin noise: its triangles are scanned by columns (and its transpose by rows).
+    "noise-tall": lambda: np.random.default_rng(5).integers(0, 50, (1500, 9)).astype(np.float32),
+    "noise-wide": lambda: np.random.default_rng(5).integers(0, 50, (1500, 9)).astype(np.float32).T.copy(),
 }
 
 
