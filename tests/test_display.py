@@ -7,6 +7,7 @@ import io
 import json
 import math
 import os
+import struct
 import subprocess
 import sys
 
@@ -276,6 +277,68 @@ def test_glb_loads_with_its_texture_normals_and_uvs(dem65, tmp_path):
     from tinfit.texture import hillshade, pad_halo
 
     np.testing.assert_array_equal(np.asarray(img.convert("L")), hillshade(pad_halo(np.load(dem65)), dx=1, dy=1))
+
+
+def glb_json(path):
+    """The JSON chunk of a GLB, its framing checked: header length, a 4-byte-aligned JSON chunk
+    followed by the BIN chunk."""
+    data = open(path, "rb").read()
+    magic, version, length = struct.unpack_from("<4sII", data, 0)
+    json_length, json_type = struct.unpack_from("<I4s", data, 12)
+    bin_length, bin_type = struct.unpack_from("<I4s", data, 20 + json_length)
+    assert (magic, version, length, json_type, bin_type) == (b"glTF", 2, len(data), b"JSON", b"BIN\0")
+    assert json_length % 4 == 0 and bin_length % 4 == 0 and 28 + json_length + bin_length == len(data)
+    return json.loads(data[20 : 20 + json_length])
+
+
+def test_textured_glb_clamps_its_texture_to_the_edge_and_marks_its_buffer_views(dem65, tmp_path):
+    # Without a sampler viewers REPEAT: bilinear filtering at a tile's edge then mixes in the
+    # opposite edge's texels, a seam line along every tile border.
+    out = tmp_path / "t"
+    r = cli("tiles", dem65, "--tol", 4, "--tile-size", 33, "-o", out, "--texture", "hillshade", "--normals", "--format", "glb", "--workers", 1)
+    assert r.returncode == 0, r.stderr
+    names = sorted(n for n in os.listdir(out) if n.endswith(".glb"))
+    assert len(names) == 4
+    for name in names:
+        tree = glb_json(out / name)
+        assert tree["samplers"] == [{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}]  # LINEAR, LINEAR_MIPMAP_LINEAR, CLAMP_TO_EDGE
+        assert tree["textures"] == [{"source": 0, "sampler": 0}]
+        views, accessors = tree["bufferViews"], tree["accessors"]
+        (primitive,) = tree["meshes"][0]["primitives"]
+        assert set(primitive["attributes"]) == {"POSITION", "NORMAL", "TEXCOORD_0"}
+        assert {views[accessors[a]["bufferView"]].get("target") for a in primitive["attributes"].values()} == {34962}  # ARRAY_BUFFER
+        assert views[accessors[primitive["indices"]]["bufferView"]].get("target") == 34963  # ELEMENT_ARRAY_BUFFER
+        assert "target" not in views[tree["images"][0]["bufferView"]]
+    # The same bytes from a second run, and trimesh still finds the image.
+    again = tmp_path / "again"
+    assert cli("tiles", dem65, "--tol", 4, "--tile-size", 33, "-o", again, "--texture", "hillshade", "--normals", "--format", "glb", "--workers", 1).returncode == 0
+    assert all((out / n).read_bytes() == (again / n).read_bytes() for n in names)
+    import trimesh
+
+    (g,) = trimesh.load(out / names[0], process=False).geometry.values()
+    assert g.visual.material.baseColorTexture.size == (34, 34)  # rows and columns 0…33, a pixel per sample
+
+
+def test_untextured_glb_has_no_sampler(tmp_path):
+    tin = tinfit.fit(hf.fbm(33, seed=2), tol=2.0)
+    for name, mesh in (("plain", tin), ("uv", tin.with_uv())):
+        export(mesh, tmp_path / f"{name}.glb")
+        tree = glb_json(tmp_path / f"{name}.glb")
+        assert "samplers" not in tree and "textures" not in tree
+        assert all("target" in v for v in tree["bufferViews"])
+
+
+def test_mtl_names_its_image_alone(dem65, tmp_path):
+    # No `-clamp on` before the name: trimesh's and three.js's MTL readers take everything after
+    # map_Kd as the file name (the texture would be lost); clamping is the OBJ viewer's setting.
+    import trimesh
+
+    r = cli(dem65, "--tol", 3, "-o", tmp_path / "m.obj", "--texture", "hillshade")
+    assert r.returncode == 0, r.stderr
+    (line,) = [x for x in (tmp_path / "m.mtl").read_text().splitlines() if x.startswith("map_Kd")]
+    assert line == "map_Kd m.png"
+    m = trimesh.load(tmp_path / "m.obj", process=False, maintain_order=True)
+    assert m.visual.material.image.size == (65, 65)
 
 
 def test_two_obj_tiles_in_one_folder_have_their_own_material_and_image(dem65, tmp_path):

@@ -44,7 +44,11 @@ def write_obj(tin, f, material: str | None = None) -> None:
 
 
 def write_mtl(f, image: str) -> None:
-    """A matte material showing ``image`` (a file name beside the .mtl) unlit by specular."""
+    """A matte material showing ``image`` (a file name beside the .mtl) unlit by specular.
+
+    The image is named alone, without the MTL option ``-clamp on`` that would ask viewers not to
+    wrap it: trimesh's and three.js's MTL readers take all of the line after ``map_Kd`` as the
+    file name, and would lose the texture. (A GLB carries its CLAMP_TO_EDGE sampler.)"""
     f.write(
         f"# tinfit material\nnewmtl {MATERIAL}\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nNs 0\nd 1\nillum 1\nmap_Kd {image}\n".encode("ascii")
     )
