@@ -7,7 +7,9 @@
   Chromium, served from 127.0.0.1 as it is written and gzipped as the README advises: no
   console error or failed request, ``sampleTerrain`` heights at every zoom within the zoom's
   tolerance of the DEM at its grid points and equal to our own reading of the tiles elsewhere,
-  and a Viewer (WebGL by SwiftShader) that renders the terrain without a render error.
+  and a Viewer (WebGL by SwiftShader) that renders the terrain without a render error;
+- textured GLB tiles drawn by three.js (GLTFLoader, in the same Chromium): the textures take the
+  files' CLAMP_TO_EDGE sampler and no seam line shows along the tile borders.
 
 The clients are npm packages pinned in tests/clients/package-lock.json (``npm ci`` there) and
 Debian's chromium. Where they are missing the tests skip, unless TINFIT_CLIENT_TESTS=required
@@ -407,3 +409,67 @@ def test_cesiumjs_samples_and_renders_the_pyramid_within_tolerance(pyramid, tmp_
     assert (tmp_path / "cesium.png").stat().st_size > 0
     print(f"CesiumJS: {len(asked)} sampled heights x2 (as written, gzipped), worst grid error {worst:.3f} m (tol {TOL}); "
           f"rendered in {render['seconds']:.1f} s, {off.max():.3f} m off our TIN (chord bound {finest['chord']:.3f} m)")
+
+
+# --- three.js over textured GLB tiles ------------------------------------------------------
+
+
+def border_steps(picture: np.ndarray, border: int, margin: int = 6):
+    """The mean step between neighbouring pixels across the line between pixel columns
+    border − 1 and border, and the same means across the lines away from it (and the edges)."""
+    steps = np.abs(np.diff(picture.astype(float), axis=1)).mean(axis=0)  # steps[k]: columns k, k + 1
+    away = np.r_[margin : border - 1 - margin, border + margin : len(steps) - margin]
+    return steps[border - 1], steps[away]
+
+
+def test_threejs_draws_textured_tiles_without_a_seam(tmp_path):
+    """The finding behind the sampler: three.js wraps a texture with REPEAT unless the file says
+    otherwise, and bilinear filtering then blends a tile's edge with its opposite edge — a line
+    along every tile border. Drawn from above, unlit, the tiles' textures must meet as smoothly
+    as any two texel columns meet inside a tile; forced to REPEAT, the same tiles show the line
+    (so the measure sees one)."""
+    import base64
+
+    node = node_with("three", "puppeteer-core")
+    browser = chromium()
+    np.save(tmp_path / "dem.npy", hf.fbm(65, seed=11))
+    ok("tiles", tmp_path / "dem.npy", "--tol", 4, "--tile-size", 32, "--format", "glb", "--texture", "hillshade", "--workers", 1, "-o", tmp_path / "tiles")
+    names = sorted(n for n in os.listdir(tmp_path / "tiles") if n.endswith(".glb"))
+    assert len(names) == 4
+    size = 512  # 8 pixels per sample over X, Y in 0…64: the tile borders X = 32, Y = 32 fall between pixels 255 and 256
+    roots = [("/tiles/", str(tmp_path / "tiles"), False), ("/three/", os.path.join(NODE_MODULES, "three"), False), ("/", CLIENTS, False)]
+    with serving(roots) as (base, _):
+        job = {
+            "url": f"{base}/three_tiles.html",
+            "chromium": browser,
+            "profile": str(tmp_path / "profile"),
+            "tiles": [f"/tiles/{n}" for n in names],
+            "bounds": {"west": 0.0, "east": 64.0, "south": 0.0, "north": 64.0},
+            "size": size,
+        }
+        r = subprocess.run([node, os.path.join(CLIENTS, "three_tiles.js")], input=json.dumps(job), capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-4000:]
+    seen = json.loads(r.stdout)
+    assert "error" not in seen, json.dumps({k: seen[k] for k in ("error", "console", "pageErrors", "failedRequests", "blocked")})[:6000]
+    errors = [m["text"] for m in seen["console"] if m["type"] in ("error", "assert")]
+    assert not errors and not seen["pageErrors"] and not seen["failedRequests"] and not seen["blocked"], seen
+
+    as_filed = seen["renders"]["file"]
+    k = as_filed["constants"]
+    assert len(as_filed["textures"]) == 4
+    for t in as_filed["textures"]:  # GLTFLoader took the files' sampler
+        assert (t["wrapS"], t["wrapT"]) == (k["ClampToEdgeWrapping"],) * 2, t
+        assert (t["magFilter"], t["minFilter"]) == (k["LinearFilter"], k["LinearMipmapLinearFilter"]), t
+
+    pictures = {w: np.frombuffer(base64.b64decode(seen["renders"][w]["red"]), dtype=np.uint8).reshape(size, size) for w in ("file", "repeat")}
+    assert pictures["file"].std() > 10, "the tiles' texture was not drawn"
+    report = []
+    for wrap, picture in pictures.items():
+        for axis, p in (("X = 32", picture), ("Y = 32", picture.T)):
+            at_border, elsewhere = border_steps(p, size // 2)
+            report.append((wrap, axis, at_border, elsewhere))
+            if wrap == "file":  # no larger than a typical step inside a tile
+                assert at_border <= np.median(elsewhere), f"a seam along {axis}: {at_border:.2f}, median step elsewhere {np.median(elsewhere):.2f}"
+            else:  # the largest step in the picture
+                assert at_border > elsewhere.max(), f"REPEAT shows no seam along {axis} ({at_border:.2f} vs up to {elsewhere.max():.2f}): the measure is blind"
+    print("three.js: mean pixel step across the tile border, median and largest elsewhere: " + "; ".join(f"{w} {a}: {b:.2f}, {np.median(e):.2f}, {e.max():.2f}" for w, a, b, e in report))
