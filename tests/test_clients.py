@@ -25,7 +25,6 @@ import json
 import os
 import shutil
 import subprocess
-import sys
 import threading
 
 import numpy as np

@@ -44,6 +44,7 @@ def add_buffer_view_targets(tree: dict) -> None:
 
 
 def finish_tree(tree: dict) -> None:
+    """What trimesh leaves out of the glTF JSON (its ``tree_postprocessor``)."""
     add_clamped_sampler(tree)
     add_buffer_view_targets(tree)
 
