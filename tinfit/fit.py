@@ -24,6 +24,8 @@ from tinfit.raster import Raster, Transform, valid_mask, world_transform
 # The optimizer's level when none is asked for (``fit(optimize=...)``, ``--optimize``): the one
 # place that says it; the CLI, TOML presets and tiles pass a level only when the user gives one.
 DEFAULT_OPTIMIZE = "remove"
+# Samples on each side of a tile border that the border rule reads, given a halo (see fit()).
+BORDER_BAND = _core.BORDER_BAND
 
 # Vertices built at a time: bounded temporaries, not ones the size of the mesh (which would
 # set the peak memory of a big fit).
@@ -204,6 +206,7 @@ def fit(
     strict: bool = False,
     progress: bool = False,
     fixed_border: bool = False,
+    halo=None,
     threads: int | None = None,
     features: str = "none",
     feature_options: dict | None = None,
@@ -223,6 +226,11 @@ def fit(
     borders are chosen from that border's samples and ``tol`` alone (a 1-D simplification of the
     profile, west→east and north→south), and refinement never inserts a border sample. Two
     rasters that share a row or column of samples then meet with identical vertices and edges.
+    ``halo=(top, bottom, left, right)`` (with ``fixed_border``): that many outer rows and
+    columns of ``heights`` are context, not fitted: the TIN covers the rest, and each border's
+    vertices also answer to a band of ``BORDER_BAND`` samples on both sides of it, so that the
+    triangles along the border can be as well shaped as inside. Neighbours that each pass
+    ``BORDER_BAND`` samples of halo (or all there are, at the raster's edge) still meet exactly.
     ``threads``: threads for scanning big triangles (default: all cores); the TIN is the same
     for any value.
     ``features``: Section 4.4's feature seeding. ``"extrema"``: the peaks and pits
@@ -235,6 +243,15 @@ def fit(
     z, nodata, raster_transform, offset, full_height = unwrap(heights, nodata)
     tol = positive("tol", tol)
     optimize = optimize_level(optimize)
+    context = None
+    if halo is not None:
+        if not fixed_border:
+            raise TinfitError("halo: only with fixed_border=True (it informs the border rule)")
+        top, bottom, left, right = _halo(halo, z.shape)
+        context = (z, valid_mask(z, nodata), (top, left))
+        full_height = full_height or z.shape[0]  # an array's halo is part of its raster
+        z = np.ascontiguousarray(z[top : z.shape[0] - bottom, left : z.shape[1] - right])
+        offset = (offset[0] + top, offset[1] + left)
     z_scale = _finite("z_scale", z_scale)
     for name, v in (("max_vertices", max_vertices), ("max_triangles", max_triangles)):
         if v is not None and (not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1):
@@ -257,7 +274,7 @@ def fit(
         if fixed_border:
             fill_border_nodata(z, valid)
         mask = np.ascontiguousarray(valid, dtype=np.uint8)
-    seeds = border_seeds(z, valid, tol) if fixed_border else np.zeros((0, 2), dtype=np.uint32)
+    seeds = border_seeds(z, valid, tol, context) if fixed_border else np.zeros((0, 2), dtype=np.uint32)
     if len(feature_seeds):
         segments = segments + len(seeds)  # feature seeds follow the border's
         seeds = np.ascontiguousarray(np.vstack([seeds, feature_seeds]), dtype=np.uint32)
@@ -347,13 +364,64 @@ def _borders(z: np.ndarray, valid: np.ndarray):
     yield z[:, w - 1], valid[:, w - 1], np.column_stack([np.full(h, w - 1), rows])
 
 
-def border_seeds(z: np.ndarray, valid: np.ndarray, tol: float) -> np.ndarray:
-    """Grid vertices (x, y) on the raster's border, from each border's samples alone."""
+def border_seeds(z: np.ndarray, valid: np.ndarray, tol: float, context=None) -> np.ndarray:
+    """Grid vertices (x, y) on the raster's border, from each border's samples alone, or with a
+    ``context`` (heights and valid mask around the raster, the raster's (row, column) in them)
+    from a band of ``BORDER_BAND`` samples on both sides of each border as well."""
     seeds = []
-    for zb, vb, xy in _borders(z, valid):
-        keep = _core.simplify_profile(np.ascontiguousarray(zb, dtype=np.float64), np.ascontiguousarray(vb, dtype=np.uint8), tol)
+    bands = _border_bands(z, valid, context) if context is not None else [None] * 4
+    for (zb, vb, xy), band in zip(_borders(z, valid), bands):
+        if band is None:
+            keep = _core.simplify_profile(np.ascontiguousarray(zb, dtype=np.float64), np.ascontiguousarray(vb, dtype=np.uint8), tol)
+        else:
+            keep = _core.band_border(*band, tol)
         seeds.append(xy[keep])
     return np.ascontiguousarray(np.unique(np.vstack(seeds), axis=0), dtype=np.uint32)
+
+
+def _border_bands(z, valid, context):
+    """For each border of ``_borders``: (heights, valid, row of the border) of the band of
+    ``BORDER_BAND`` samples on both sides of it (as far as the context reaches), laid out
+    along the border's canonical direction; the border's own row is the raster's (its nodata
+    filled as ``fill_border_nodata`` did), the others the context's, nodata masked."""
+    cz, cvalid, (top, left) = context
+    h, w = z.shape
+    ch, cw = cz.shape
+    k = BORDER_BAND
+
+    def band(lines, at, lo, hi, transpose, profile, profile_valid):
+        first, last = max(at - k, 0), min(at + k, lines - 1)
+        if transpose:
+            bz, bv = cz[lo:hi, first : last + 1].T, cvalid[lo:hi, first : last + 1].T
+        else:
+            bz, bv = cz[first : last + 1, lo:hi], cvalid[first : last + 1, lo:hi]
+        bz = np.where(bv, bz, 0.0).astype(np.float64)
+        bv = bv.astype(np.uint8)
+        mid = at - first
+        bz[mid], bv[mid] = profile, profile_valid
+        return np.ascontiguousarray(bz), np.ascontiguousarray(bv), mid
+
+    return [
+        band(ch, top, left, left + w, False, z[0], valid[0]),
+        band(ch, top + h - 1, left, left + w, False, z[h - 1], valid[h - 1]),
+        band(cw, left, top, top + h, True, z[:, 0], valid[:, 0]),
+        band(cw, left + w - 1, top, top + h, True, z[:, w - 1], valid[:, w - 1]),
+    ]
+
+
+def _halo(halo, shape):
+    """``halo`` checked: four non-negative integers leaving at least 2×2 samples to fit."""
+    try:
+        parts = [int(v) for v in halo]
+        ok = len(parts) == 4 and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in halo)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok or min(parts) < 0:
+        raise TinfitError(f"halo: expected four non-negative integers (top, bottom, left, right), got {halo!r}")
+    top, bottom, left, right = parts
+    if shape[0] - top - bottom < 2 or shape[1] - left - right < 2:
+        raise TinfitError(f"halo: {tuple(parts)} leaves less than 2×2 of the {shape[0]}×{shape[1]} samples to fit")
+    return top, bottom, left, right
 
 
 def fill_border_nodata(z: np.ndarray, valid: np.ndarray) -> None:

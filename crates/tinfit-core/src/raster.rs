@@ -88,7 +88,6 @@ impl Worst {
 /// points, calling `visit(sample index, x, y, interpolated height, sample height, weights)`
 /// (the three edge functions at the sample, exact integers; 0 on an edge). Rows are cut
 /// exactly by the three integer edge functions; heights are barycentric in `f64`.
-#[inline]
 /// Tall triangles are walked by columns (see [`for_each_sample_in_columns`]), others by rows.
 #[inline]
 pub fn for_each_sample<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], visit: impl FnMut(usize, i64, i64, f64, f64, [f64; 3])) {

@@ -237,6 +237,44 @@ fn simplify_profile<'py>(
     Ok(keep.into_iter().map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py))
 }
 
+/// Indices of the samples of row `mid` of a band of rows around a tile border (the border's
+/// canonical direction along the row) to keep as vertices: the 1-D rule, plus splits where the
+/// band's samples on either side need them (see `tinfit_core::border::band_vertices`).
+#[pyfunction]
+#[pyo3(signature = (band, valid, mid, tol))]
+fn band_border<'py>(
+    py: Python<'py>,
+    band: PyReadonlyArray2<'py, f64>,
+    valid: PyReadonlyArray2<'py, u8>,
+    mid: usize,
+    tol: f64,
+) -> PyResult<Bound<'py, numpy::PyArray1<i64>>> {
+    let (h, w) = band.as_array().dim();
+    if valid.as_array().dim() != (h, w) {
+        return Err(TinfitError::new_err("band_border: band and valid differ in shape"));
+    }
+    if mid >= h || w == 0 {
+        return Err(TinfitError::new_err(format!("band_border: row {mid} is outside a band of {h} rows")));
+    }
+    if !(tol.is_finite() && tol > 0.0) {
+        return Err(TinfitError::new_err(format!("tol: expected a positive finite tolerance, got {tol}")));
+    }
+    let z: Vec<f64> = band.as_array().iter().copied().collect();
+    let mask: Vec<u8> = valid.as_array().iter().map(|&v| (v != 0) as u8).collect();
+    let keep = py.detach(move || {
+        if h < 2 || w < 2 {
+            // A band of the border alone (no rows beside it): the 1-D rule.
+            let row = &z[mid * w..(mid + 1) * w];
+            let valid: Vec<bool> = mask[mid * w..(mid + 1) * w].iter().map(|&v| v != 0).collect();
+            return Ok(tinfit_core::border::simplify(row, &valid, tol));
+        }
+        let raster = Raster::new(&z, Some(&mask), w, h).map_err(|e| e.to_string())?;
+        Ok::<_, String>(tinfit_core::border::band_vertices(&raster, mid, tol))
+    });
+    let keep = keep.map_err(TinfitError::new_err)?;
+    Ok(keep.into_iter().map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py))
+}
+
 /// "release" or "debug": a debug extension is many times slower.
 #[pyfunction]
 fn build_profile() -> &'static str {
@@ -256,7 +294,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(refine_grid, m)?)?;
     m.add_function(wrap_pyfunction!(sample_tin, m)?)?;
     m.add_function(wrap_pyfunction!(simplify_profile, m)?)?;
+    m.add_function(wrap_pyfunction!(band_border, m)?)?;
     m.add_class::<FitProgress>()?;
+    m.add("BORDER_BAND", tinfit_core::border::BAND)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
