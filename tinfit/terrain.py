@@ -217,14 +217,15 @@ def tile_file(zoom: int, x: int, y: int) -> str:
 # --- heights on a tile's grid ------------------------------------------------------------
 
 
-def grid_lonlat(zoom: int, x: int, y: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Longitudes of the grid's columns (west→east) and latitudes of its rows (north→south).
+def grid_lonlat(zoom: int, x: int, y: int, n: int, margin: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Longitudes of the grid's columns (west→east) and latitudes of its rows (north→south),
+    with ``margin`` more on each side (the halo of the border rule).
 
     Each is −180 (or −90) plus a global sample index times the zoom's step, the same
     expression on the same integers from both sides of a border: the very same numbers."""
     step = 180.0 / (1 << zoom) / n
-    lon = -180.0 + (x * n + np.arange(n + 1)) * step
-    lat = -90.0 + ((y + 1) * n - np.arange(n + 1)) * step
+    lon = -180.0 + (x * n + np.arange(-margin, n + 1 + margin)) * step
+    lat = -90.0 + ((y + 1) * n - np.arange(-margin, n + 1 + margin)) * step
     return lon, lat
 
 
@@ -263,15 +264,16 @@ def _read_samples(src: Source, rows: np.ndarray, cols: np.ndarray):
     return np.vstack(zs), np.vstack(oks)
 
 
-def tile_heights(src: Source, zoom: int, x: int, y: int, n: int) -> np.ndarray:
-    """(n+1, n+1) float64 heights (raster units) of the tile's grid, row 0 at the north:
-    bilinear between the four samples around each point, renormalised over the valid ones;
-    0 outside the raster and where all four are nodata."""
-    lon, lat = grid_lonlat(zoom, x, y, n)
+def tile_heights(src: Source, zoom: int, x: int, y: int, n: int, margin: int = 0) -> np.ndarray:
+    """(n+1, n+1) float64 heights (raster units) of the tile's grid, row 0 at the north, with
+    ``margin`` more rows and columns on each side: bilinear between the four samples around
+    each point, renormalised over the valid ones; 0 outside the raster and where all four are
+    nodata."""
+    lon, lat = grid_lonlat(zoom, x, y, n, margin)
     x0, y0, dx, dy = src.transform
     ci, cf, c_in = _axis((lon - x0) / dx, src.width)
     ri, rf, r_in = _axis((y0 - lat) / dy, src.height)
-    out = np.zeros((n + 1, n + 1))
+    out = np.zeros((n + 1 + 2 * margin, n + 1 + 2 * margin))
     if not c_in.any() or not r_in.any():
         return out
     ci, cf, ri, rf = ci[c_in], cf[c_in], ri[r_in], rf[r_in]
@@ -322,19 +324,25 @@ def full_grid(z: np.ndarray) -> TileMesh:
     return TileMesh(np.column_stack([c, r]), triangles, z.ravel().copy(), 0.0)
 
 
-def fit_grid(z: np.ndarray, tol: float, block: int, optimize: str | None = None) -> TileMesh:
+def fit_grid(z: np.ndarray, tol: float, block: int, optimize: str | None = None, margin: int = 0) -> TileMesh:
     """Fits an (n+1)² grid in block×block pieces, each seam-compatibly, merged into one mesh;
-    ``optimize``: the optimizer level of every piece (default: the fit's)."""
+    ``optimize``: the optimizer level of every piece (default: the fit's). ``z`` may carry
+    ``margin`` more samples on each side (of the same global lattice): each piece then gets a
+    halo of up to ``BORDER_BAND`` of them, so its border triangles are well shaped."""
     import tinfit
+    from tinfit.fit import BORDER_BAND
 
-    n = z.shape[0] - 1
+    n = z.shape[0] - 1 - 2 * margin
     if block == 1:
-        return full_grid(z)
+        return full_grid(z[margin : margin + n + 1, margin : margin + n + 1])
+    k = min(margin, BORDER_BAND)
     grids, tris, worst, offset = [], [], 0.0, 0
     for i0 in range(0, n, block):
         for j0 in range(0, n, block):
-            piece = z[i0 : i0 + block + 1, j0 : j0 + block + 1]
-            tin = tinfit.fit(piece, tol=tol, fixed_border=True, threads=1, **({} if optimize is None else {"optimize": optimize}))
+            r0, c0 = margin + i0, margin + j0
+            piece = z[r0 - k : r0 + block + 1 + k, c0 - k : c0 + block + 1 + k]
+            halo = {"halo": (k, k, k, k)} if k else {}
+            tin = tinfit.fit(piece, tol=tol, fixed_border=True, threads=1, **halo, **({} if optimize is None else {"optimize": optimize}))
             grids.append(tin.grid.astype(np.int64) + (j0, i0))
             tris.append(tin.triangles.astype(np.int64) + offset)
             offset += len(tin.grid)
@@ -342,7 +350,7 @@ def fit_grid(z: np.ndarray, tol: float, block: int, optimize: str | None = None)
     grid = np.vstack(grids)
     _, first, inverse = np.unique(grid[:, 1] * (n + 1) + grid[:, 0], return_index=True, return_inverse=True)
     merged = grid[first]
-    return TileMesh(merged, inverse.ravel()[np.vstack(tris)], z[merged[:, 1], merged[:, 0]], worst)
+    return TileMesh(merged, inverse.ravel()[np.vstack(tris)], z[margin + merged[:, 1], margin + merged[:, 0]], worst)
 
 
 def _source(task: dict) -> Source:
@@ -353,8 +361,11 @@ def fit_tile(task: dict) -> TileMesh:
     """The TIN of one tile of a pyramid task (deterministic: the same task, the same mesh)."""
     from tinfit.tiling import UNOPTIMIZED
 
-    z = tile_heights(_source(task), task["zoom"], task["x"], task["y"], task["n"])
-    return fit_grid(z, task["fit_tol"], task["block"], optimize=task.get("optimize", UNOPTIMIZED))
+    from tinfit.fit import BORDER_BAND
+
+    margin = BORDER_BAND if task["block"] > 1 else 0
+    z = tile_heights(_source(task), task["zoom"], task["x"], task["y"], task["n"], margin)
+    return fit_grid(z, task["fit_tol"], task["block"], optimize=task.get("optimize", UNOPTIMIZED), margin=margin)
 
 
 def _geometry(task: dict, mesh: TileMesh):
