@@ -22,6 +22,8 @@ pub enum Error {
     Parameter(String),
     /// A bounded loop ran out of its bound, or an invariant broke: a bug, reported, never a hang.
     Internal { function: &'static str, detail: String },
+    /// The caller asked the fit to stop (`Progress::cancel`, set on Ctrl-C): no result.
+    Cancelled,
 }
 
 impl fmt::Display for Error {
@@ -46,6 +48,7 @@ impl fmt::Display for Error {
             Error::Internal { function, detail } => {
                 write!(f, "internal error in {function}: {detail} (please report this)")
             }
+            Error::Cancelled => f.write_str("cancelled"),
         }
     }
 }

@@ -96,11 +96,15 @@ struct Optimizer<'a, 'r, Z: Height> {
     queue: VecDeque<u32>,
     queued: Vec<bool>,
     moves: Moves,
+    cancel: Option<&'a std::sync::atomic::AtomicBool>,
 }
 
 /// Optimizes the triangulation `ins` of `raster` in place: every move keeps every valid sample
 /// within `test.tol`. `keep[v]`: vertex v never moves (vertices beyond `keep` may).
-pub fn optimize<Z: Height>(raster: &Raster<Z>, ins: &mut Inserter<IntKernel>, keep: Vec<bool>, test: Test, level: Optimize) -> Result<Moves> {
+/// `cancel`: set by another thread to stop (checked once per vertex tried; [`Error::Cancelled`]).
+pub fn optimize<Z: Height>(
+    raster: &Raster<Z>, ins: &mut Inserter<IntKernel>, keep: Vec<bool>, test: Test, level: Optimize, cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<Moves> {
     if level == Optimize::None {
         return Ok(Moves::default());
     }
@@ -121,6 +125,7 @@ pub fn optimize<Z: Height>(raster: &Raster<Z>, ins: &mut Inserter<IntKernel>, ke
         queue: VecDeque::new(),
         queued: vec![false; n],
         moves: Moves::default(),
+        cancel,
     };
     o.keep.resize(n, false);
     for v in o.in_raster_order(|_, _| true) {
@@ -136,6 +141,7 @@ pub fn optimize<Z: Height>(raster: &Raster<Z>, ins: &mut Inserter<IntKernel>, ke
             o.moves.rounds += 1;
             let before = o.moves.removed;
             for v in candidates {
+                o.check_cancel()?;
                 if o.movable(v) && o.dirty[v as usize] && o.relocate(v)? {
                     o.drain()?;
                 }
@@ -188,9 +194,17 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
         }
     }
 
+    fn check_cancel(&self) -> Result<()> {
+        match self.cancel {
+            Some(c) if c.load(std::sync::atomic::Ordering::Relaxed) => Err(Error::Cancelled),
+            _ => Ok(()),
+        }
+    }
+
     /// Tries the removals on the list until it is empty.
     fn drain(&mut self) -> Result<()> {
         while let Some(v) = self.queue.pop_front() {
+            self.check_cancel()?;
             self.queued[v as usize] = false;
             if self.movable(v) && self.plan_unless_hopeless(v)? && self.judge_removal() {
                 self.fill_hole()?;

@@ -44,16 +44,23 @@ pub struct Params {
     pub optimize: Optimize,
 }
 
-/// Live progress of a refinement: vertices so far and the current worst error (as f64 bits).
+/// Live progress of a refinement: vertices so far and the current worst error (as f64 bits),
+/// and a flag another thread sets to stop it (the greedy loop and the optimizer's loops check
+/// it once per step and return [`Error::Cancelled`]).
 #[derive(Debug, Default)]
 pub struct Progress {
     pub vertices: std::sync::atomic::AtomicU64,
     pub worst_error_bits: std::sync::atomic::AtomicU64,
+    pub cancel: std::sync::atomic::AtomicBool,
 }
 
 impl Progress {
     pub fn worst_error(&self) -> f64 {
         f64::from_bits(self.worst_error_bits.load(std::sync::atomic::Ordering::Relaxed))
+    }
+
+    pub fn cancelled(&self) -> bool {
+        self.cancel.load(std::sync::atomic::Ordering::Relaxed)
     }
 }
 
@@ -385,7 +392,11 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
 
     let mut round = 0u32;
     // Why the loop stopped, and the worst error it left (the key on top of the queue).
+    let cancelled = || params.progress.as_deref().is_some_and(Progress::cancelled);
     let (stop, achieved) = loop {
+        if cancelled() {
+            return Err(Error::Cancelled);
+        }
         let Some((t, key, sample)) = r.queue.peek() else { break (Stop::Tolerance, params.tol) };
         if key <= params.tol {
             break (Stop::Tolerance, params.tol);
@@ -433,11 +444,14 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         }
         // A budget stop keeps the error it achieved: the optimizer works to that, not to tol.
         let test = Test { tol: achieved.max(params.tol), ..r.test() };
-        moves = optimize(raster, &mut r.ins, keep, test, params.optimize)?;
+        moves = optimize(raster, &mut r.ins, keep, test, params.optimize, params.progress.as_deref().map(|p| &p.cancel))?;
         compact(&mut r.ins);
     }
     let optimize_seconds = started.elapsed().as_secs_f64() - greedy_seconds;
 
+    if cancelled() {
+        return Err(Error::Cancelled);
+    }
     if params.strict {
         check::check_constrained(&r.ins.mesh, &r.ins.kernel, &r.ins.fixed)?;
     }

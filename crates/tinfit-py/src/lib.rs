@@ -86,13 +86,22 @@ impl FitProgress {
         let v = self.inner.vertices.load(Relaxed);
         (v, if v == 0 { f64::NAN } else { self.inner.worst_error() })
     }
+    /// Asks the running fit to stop: it raises KeyboardInterrupt within one refinement step.
+    fn cancel(&self) {
+        self.inner.cancel.store(true, Relaxed);
+    }
 }
+
+/// How often the caller's thread looks for a pending signal (Ctrl-C) while the core runs.
+const SIGNAL_POLL: std::time::Duration = std::time::Duration::from_millis(50);
+/// Stack of the thread the core runs on (the main thread's usual size).
+const CORE_STACK: usize = 8 << 20;
 
 fn run_refine<Z: Height + numpy::Element>(
     py: Python<'_>,
     z: PyReadonlyArray2<'_, Z>,
     valid: Option<PyReadonlyArray2<'_, u8>>,
-    params: Params,
+    mut params: Params,
 ) -> PyResult<tinfit_core::refine::Fit> {
     let (h, w) = z.as_array().dim();
     let zs = z.as_slice().map_err(|_| TinfitError::new_err("heights: expected a C-contiguous array"))?;
@@ -100,19 +109,51 @@ fn run_refine<Z: Height + numpy::Element>(
         Some(v) => Some(v.as_slice().map_err(|_| TinfitError::new_err("valid: expected a C-contiguous array"))?),
         None => None,
     };
-    py.detach(|| {
-        // A panic is a bug; it must reach Python as InternalError, not as PanicException
-        // (which `except Exception` misses).
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            let raster = Raster::new(zs, vs, w, h)?;
-            refine(&raster, &params)
-        }))
-        .unwrap_or_else(|panic| {
-            let detail = panic.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| panic.downcast_ref::<String>().cloned());
-            Err(Error::Internal { function: "refine", detail: format!("panicked: {}", detail.unwrap_or_default()) })
+    // The cancel flag lives in the progress counters: the caller's, or ones of our own.
+    let progress = params.progress.get_or_insert_with(|| Arc::new(Progress::default())).clone();
+    let mut interrupt: Option<PyErr> = None;
+    let result = py.detach(|| {
+        // The core runs on its own thread while this one, which Python's signal handlers run
+        // on, checks for a signal every SIGNAL_POLL: Ctrl-C (or a SIGTERM handler) raises
+        // here at once and the core, seeing the cancel flag, stops within one step.
+        std::thread::scope(|scope| {
+            let (done, finished) = std::sync::mpsc::channel::<()>();
+            let core = std::thread::Builder::new().name("tinfit-refine".into()).stack_size(CORE_STACK).spawn_scoped(scope, move || {
+                let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    let raster = Raster::new(zs, vs, w, h)?;
+                    refine(&raster, &params)
+                }));
+                let _ = done.send(());
+                out
+            });
+            let core = match core {
+                Ok(handle) => handle,
+                Err(e) => return Err(Error::Internal { function: "refine", detail: format!("cannot start a thread: {e}") }),
+            };
+            while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = finished.recv_timeout(SIGNAL_POLL) {
+                if interrupt.is_none() {
+                    if let Err(err) = Python::attach(|py| py.check_signals()) {
+                        progress.cancel.store(true, Relaxed);
+                        interrupt = Some(err);
+                    }
+                }
+            }
+            // A panic is a bug; it must reach Python as InternalError, not as PanicException
+            // (which `except Exception` misses).
+            match core.join() {
+                Ok(Ok(out)) => out,
+                Ok(Err(panic)) | Err(panic) => {
+                    let detail = panic.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| panic.downcast_ref::<String>().cloned());
+                    Err(Error::Internal { function: "refine", detail: format!("panicked: {}", detail.unwrap_or_default()) })
+                }
+            }
         })
-    })
-    .map_err(to_py)
+    });
+    match (interrupt, result) {
+        (Some(err), _) => Err(err),
+        (None, Err(Error::Cancelled)) => Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("fit cancelled")),
+        (None, other) => other.map_err(to_py),
+    }
 }
 
 /// Greedy TIN refinement of a C-contiguous (H, W) float32 or float64 heightfield whose nodata
