@@ -91,7 +91,7 @@ def _errors_cases(tmp, dem):
         ([dem, "--tol", 1, "--config", badcfg], "unknown config key 'tolerance'"),
         ([dem, "--tol", "abc"], "invalid float value"),
         ([dem, "--tol", 1, "--optimize", "max"], "--optimize"),
-        ([dem, "--config", badlevel], "--optimize: expected one of none, remove, relocate, got 'max'"),
+        ([dem, "--config", badlevel], "level.toml: optimize: expected one of none, remove, relocate, got 'max'"),
     ]
 
 

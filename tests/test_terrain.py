@@ -324,7 +324,7 @@ def test_bad_terrain_options(tmp_path):
         (["--max-zoom", 30], "--max-zoom: expected an integer from 0 to 22"),
         (["--min-zoom", 5, "--max-zoom", 3], "--min-zoom: 5 is above --max-zoom 3"),
         (["--tol", 0], "tol: expected a positive"),
-        (["--tol-factor", -1], "tol_factor: expected a positive"),
+        (["--tol-factor", -1], "--tol-factor: expected a positive"),
         (["--tol", 1, "--tol-factor", 1], "give one or the other"),
         (["--tile-size", 64], "--tile-size: not used with --format terrain"),
         (["--max-zoom", 22], "choose a coarser one"),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -23,14 +24,21 @@ def _cmd_delaunay(args) -> int:
     import tinfit
     from tinfit.errors import TinfitError
 
+    if args.output:
+        if os.path.splitext(args.output)[1].lower() != ".npy":
+            raise TinfitError(f"{args.output}: the triangles are written as .npy; name the output accordingly")
+        _distinct([("-o", args.output)], [("input", args.input)])
+        _output_folders_exist([args.output])
+    if args.seed < 0:
+        raise TinfitError(f"--seed: expected a non-negative integer, got {args.seed}")
     if args.input is not None:
         try:
             pts = np.load(args.input, allow_pickle=False)
         except (OSError, ValueError) as exc:
-            raise TinfitError(f"{args.input}: cannot read points ({exc})") from None
+            raise TinfitError(f"{args.input}: cannot read points ({' '.join(str(exc).split())})") from None
     elif args.uniform is not None:
-        if args.uniform < 3:
-            raise TinfitError(f"--uniform: expected at least 3 points, got {args.uniform}")
+        if not 3 <= args.uniform < 2**31:
+            raise TinfitError(f"--uniform: expected from 3 to 2^31 − 1 points, got {args.uniform}")
         pts = np.random.default_rng(args.seed).random((args.uniform, 2))
     else:
         raise TinfitError("delaunay: give an INPUT .npy file of (N, 2) points or --uniform N")
@@ -58,33 +66,196 @@ DISPLAY_KEYS = ("normals", "uv", "texture", "format")
 TILE_KEYS = ("tol", "nodata", "channel", "z_scale", "tile_size", "features", "optimize", *DISPLAY_KEYS)
 
 
-def _load_config(path: str, known=FIT_KEYS + DISPLAY_KEYS) -> dict:
-    """A TOML preset: keys = fit() keyword arguments = CLI flags (with - or _). A texture file
-    is relative to the preset's folder."""
+class _Invalid(Exception):
+    """A value outside its option's kind; the message says what was expected."""
+
+
+def _real(v) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise _Invalid(f"expected a number, got {v!r}")
+    try:
+        return float(v)
+    except OverflowError:
+        raise _Invalid(f"expected a number, got {v!r} (too large)") from None
+
+
+def _positive(v) -> float:
+    f = _real(v)
+    if not (math.isfinite(f) and f > 0):
+        raise _Invalid(f"expected a positive number, got {v!r}")
+    return f
+
+
+def _finite(v) -> float:
+    f = _real(v)
+    if not math.isfinite(f):
+        raise _Invalid(f"expected a finite number, got {v!r}")
+    return f
+
+
+def _integer(low: int):
+    def check(v) -> int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise _Invalid(f"expected an integer of at least {low}, got {v!r}")
+        if v < low:
+            raise _Invalid(f"expected an integer of at least {low}, got {v}")
+        return v
+
+    return check
+
+
+def _flag(v) -> bool:
+    if not isinstance(v, bool):
+        raise _Invalid(f"expected true or false, got {v!r}")
+    return v
+
+
+def _text(v) -> str:
+    if not isinstance(v, str) or not v:
+        raise _Invalid(f"expected a string, got {v!r}")
+    return v
+
+
+def _choice(*names):
+    def check(v) -> str:
+        if v not in names:
+            raise _Invalid(f"expected one of {', '.join(names)}, got {v!r}")
+        return v
+
+    return check
+
+
+def _sizes(v):
+    items = v if isinstance(v, (list, tuple)) else [v]
+    if len(items) not in (1, 2):
+        raise _Invalid(f"expected DX or DX DY, got {v!r}")
+    return [_positive(x) for x in items]
+
+
+def _point(v):
+    if not isinstance(v, (list, tuple)) or len(v) != 2:
+        raise _Invalid(f"expected X Y, got {v!r}")
+    return [_finite(x) for x in v]
+
+
+def _nodata(v) -> float:
+    return _real(v)  # any number (NaN is nodata anyway)
+
+
+def _option_kinds() -> dict:
+    from tinfit.fit import FEATURE_MODES, OPTIMIZE_LEVELS
+
+    return {
+        "tol": _positive, "tol_factor": _positive, "max_vertices": _integer(4), "max_triangles": _integer(2),
+        "nodata": _nodata, "channel": _text, "z_scale": _finite, "pixel_size": _sizes, "origin": _point,
+        "strict": _flag, "features": _choice(*FEATURE_MODES), "optimize": _choice(*OPTIMIZE_LEVELS),
+        "normals": _flag, "uv": _flag, "texture": _text, "format": _text, "tile_size": _integer(2),
+        "min_zoom": _integer(0), "max_zoom": _integer(0), "workers": _integer(1),
+    }
+
+
+def _checked(opts: dict, where: str | None = None) -> dict:
+    """Every option checked against its kind: one line naming the flag (``--max-vertices``)
+    or, for a preset's value, the file and its key (``preset.toml: max_vertices``)."""
+    from tinfit.errors import TinfitError
+
+    kinds = _option_kinds()
+    out = {}
+    for k, v in opts.items():
+        try:
+            out[k] = kinds[k](v) if k in kinds else v
+        except _Invalid as exc:
+            name = f"{where}: {k}" if where else "--" + k.replace("_", "-")
+            raise TinfitError(f"{name}: {exc}") from None
+    return out
+
+
+def _read_toml(path: str, what: str) -> dict:
+    """A TOML file as a dict; a missing, unreadable, non-UTF-8 or non-TOML file is one line."""
     import tomllib
 
-    from tinfit.display import KINDS
     from tinfit.errors import TinfitError
 
     try:
         with open(path, "rb") as f:
-            data = tomllib.load(f)
+            raw = f.read()
     except FileNotFoundError:
-        raise TinfitError(f"{path}: no such config file") from None
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise TinfitError(f"{path}: cannot read config ({' '.join(str(exc).split())})") from None
+        raise TinfitError(f"{path}: no such {what}") from None
+    except OSError as exc:
+        raise TinfitError(f"{path}: cannot read {what} ({exc.strerror})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise TinfitError(f"{path}: {what} is not UTF-8 text (byte {raw[exc.start]:#04x} at offset {exc.start})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise TinfitError(f"{path}: {what} is not valid TOML ({' '.join(str(exc).split())})") from None
+
+
+def _load_config(path: str, known=FIT_KEYS + DISPLAY_KEYS) -> dict:
+    """A TOML preset: keys = fit() keyword arguments = CLI flags (with - or _), each checked
+    against its kind. A texture file is relative to the preset's folder."""
+    from tinfit.display import KINDS
+    from tinfit.errors import TinfitError
+
+    data = _read_toml(path, "config file")
     out = {}
     for key, value in data.items():
         k = key.replace("-", "_")
         if k not in known:
             raise TinfitError(f"{path}: unknown config key {key!r} (known: {', '.join(known)})")
         out[k] = value
-    if "optimize" in out:
-        out["optimize"] = _check_optimize(out["optimize"], path)
+    out = _checked(out, path)
     texture = out.get("texture")
     if isinstance(texture, str) and texture not in KINDS and not os.path.isabs(texture):
         out["texture"] = os.path.join(os.path.dirname(os.path.abspath(path)), texture)
     return out
+
+
+def _same_file(a: str, b: str) -> bool:
+    """Whether two paths name one file: the same path once symlinks and ``..`` are resolved,
+    or (both existing) one inode — a hard link."""
+    if os.path.realpath(a) == os.path.realpath(b):
+        return True
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def _distinct(outputs: list[tuple[str, str]], inputs: list[tuple[str, str]]) -> None:
+    """No output may be another output or an input, whatever the spelling: (flag, path) pairs."""
+    from tinfit.errors import TinfitError
+
+    for i, (flag, path) in enumerate(outputs):
+        for other_flag, other in outputs[:i]:
+            if _same_file(path, other):
+                raise TinfitError(f"{flag} {path}: the same file as {other_flag} {other}; give each output its own name")
+        for in_flag, inp in inputs:
+            if inp and _same_file(path, inp):
+                raise TinfitError(f"{flag} {path}: would overwrite the {in_flag} {inp}; choose another output name")
+
+
+def _output_folders_exist(paths) -> None:
+    from tinfit.errors import TinfitError
+
+    for target in paths:
+        folder = os.path.dirname(os.path.abspath(target))
+        if not os.path.isdir(folder):
+            raise TinfitError(f"{target}: output directory {folder} does not exist")
+
+
+def _check_placement(opts: dict) -> None:
+    """--pixel-size and --origin alone (before any input is read)."""
+    from tinfit.raster import world_transform
+
+    world_transform(None, 2, pixel_size=opts.get("pixel_size"), origin=opts.get("origin"), names=("--pixel-size", "--origin"))
+
+
+def _flags(args, keys) -> dict:
+    """The options given on the command line (argparse's None and False mean not given)."""
+    return {k: v for k in keys if (v := getattr(args, k, None)) is not None and v is not False}
 
 
 def _transform(raster, opts: dict):
@@ -106,36 +277,34 @@ def _cmd_fit(args) -> int:
     import json
 
     import tinfit
-    from tinfit.atomic import atomic_write
-    from tinfit.display import Display, check_not_inputs, dress, filled, make_texture, sidecar_paths, valid_range
+    from tinfit.atomic import atomic_write, sweep, together
+    from tinfit.display import Display, dress, filled, make_texture, sidecar_paths, valid_range
     from tinfit.errors import TinfitError
     from tinfit.exchange import export, writer_for
+    from tinfit.fit import check_world_range
+    from tinfit.raster import valid_mask
     from tinfit.stats import mesh_stats
     from tinfit.texture import pad_halo
+    from tinfit.tiling import check_storable
 
+    # Everything is checked before the input is read, and the input before anything is written.
     opts = _load_config(args.config) if args.config else {}
-    for k in FIT_KEYS + DISPLAY_KEYS:
-        v = getattr(args, k, None)
-        if v is not None and v is not False:
-            opts[k] = v
+    opts.update(_checked(_flags(args, FIT_KEYS + DISPLAY_KEYS)))
     opts["tol"] = _check_tol(opts.get("tol"))
-    if "optimize" in opts:  # given by the flag or the preset; else the fit's own default
-        opts["optimize"] = _check_optimize(opts["optimize"])
     writer_for(args.output)  # an unknown suffix fails before any work
     suffix = os.path.splitext(args.output)[1].lower()
     if "format" in opts and "." + str(opts["format"]).lower() != suffix:
         raise TinfitError(f"{args.output}: the preset writes .{opts['format']}; name the output accordingly")
     display = Display.parse(normals=opts.get("normals", False), uv=opts.get("uv", False), texture=opts.get("texture"))
     display.check_output(suffix, args.output)
-    outputs = [args.output, *sidecar_paths(args.output, display)]
-    for target in filter(None, (*outputs, args.report)):
-        folder = os.path.dirname(os.path.abspath(target))
-        if not os.path.isdir(folder):
-            raise TinfitError(f"{target}: output directory {folder} does not exist")
-    check_not_inputs(outputs + ([args.report] if args.report else []), [args.input])
+    outputs = [("-o", args.output), *(("sidecar", p) for p in sidecar_paths(args.output, display)), *([("--report", args.report)] if args.report else [])]
+    _distinct(outputs, [("input", args.input), ("config file", args.config), ("texture", display.texture_file)])
+    _output_folders_exist(p for _, p in outputs)
+    _check_placement(opts)
     raster = tinfit.read(args.input, channel=opts.get("channel"), nodata=opts.get("nodata"))
     tf = _transform(raster, opts)
     z_scale = opts.get("z_scale", 1.0)
+    check_world_range(tf, raster.z, valid_mask(raster.z, raster.nodata), z_scale, names=("--pixel-size/--origin", "--z-scale"))
     tin = tinfit.fit(
         raster,
         tol=opts["tol"],
@@ -155,14 +324,21 @@ def _cmd_fit(args) -> int:
         whole = (0, h - 1, 0, w - 1)
         texture, span = make_texture(display, halo, whole, (h, w), transform=tf, z_scale=z_scale, elevation_range=valid_range(raster.z, raster.nodata))
     tin = dress(tin, display, full_shape=(h, w), span=span)
-    export(tin, args.output, texture=texture)
+    check_storable(tin.vertices, args.output)
     r = tin.report
+    report = None
     if args.report:
         doc = {"input": args.input, "output": args.output, "options": opts, **r.as_dict()}
         doc["display"] = display.record()
         doc["stats"] = mesh_stats(tin.vertices, tin.triangles)
-        with atomic_write(args.report, "wb") as f:
-            f.write(json.dumps(doc, indent=2).encode())
+        report = json.dumps(doc, indent=2).encode()
+    for folder in {os.path.dirname(os.path.abspath(p)) for _, p in outputs}:
+        sweep(folder)  # what killed runs left
+    with together():  # the mesh, its sidecars and its report appear together, or none of them
+        export(tin, args.output, texture=texture)
+        if report is not None:
+            with atomic_write(args.report, "wb") as f:
+                f.write(report)
     if not args.quiet:
         moves = ""
         if r.optimize != "none":
@@ -211,17 +387,23 @@ def build_fit_parser() -> argparse.ArgumentParser:
 def _cmd_features(args) -> int:
     import tinfit
     from tinfit.errors import TinfitError
-    from tinfit.fit import _finite
+    from tinfit.fit import check_world_range
+    from tinfit.raster import valid_mask
 
     if os.path.splitext(args.output)[1].lower() not in (".geojson", ".json"):
         raise TinfitError(f"{args.output}: features are written as GeoJSON: use a .geojson (or .json) output")
-    folder = os.path.dirname(os.path.abspath(args.output))
-    if not os.path.isdir(folder):
-        raise TinfitError(f"{args.output}: output directory {folder} does not exist")
-    z_scale = _finite("z_scale", 1.0 if args.z_scale is None else args.z_scale)
-    raster = tinfit.read(args.input, channel=args.channel, nodata=args.nodata)
-    tf = _transform(raster, {"pixel_size": args.pixel_size, "origin": args.origin})  # as `tinfit fit` places the TIN
+    _distinct([("-o", args.output)], [("input", args.input)])
+    _output_folders_exist([args.output])
+    placed = _checked(_flags(args, ("z_scale", "pixel_size", "origin")))
+    _check_placement(placed)
+    z_scale = placed.get("z_scale", 1.0)
     options = {k: getattr(args, k) for k in FEATURE_KEYS if getattr(args, k) is not None}
+    for k, v in options.items():
+        if k != "filter" and not math.isfinite(v):
+            raise TinfitError(f"--{k.replace('_', '-')}: expected a finite number, got {v!r}")
+    raster = tinfit.read(args.input, channel=args.channel, nodata=args.nodata)
+    tf = _transform(raster, placed)  # as `tinfit fit` places the TIN
+    check_world_range(tf, raster.z, valid_mask(raster.z, raster.nodata), z_scale, names=("--pixel-size/--origin", "--z-scale"))
     t0 = time.perf_counter()
     features = tinfit.features(raster, transform=tf, **options)
     features.write_geojson(args.output, z_scale=z_scale)
@@ -328,7 +510,10 @@ def _cmd_preview(args) -> int:
 
     if args.tol is not None:
         _check_tol(args.tol)
-    opts = {"pixel_size": args.pixel_size, "origin": args.origin}
+    _distinct([("-o", args.output)], [("mesh", args.mesh), ("--dem", args.dem)])
+    _output_folders_exist([args.output])
+    opts = _checked(_flags(args, ("pixel_size", "origin")))
+    _check_placement(opts)
     done = preview(
         args.mesh,
         args.dem,
@@ -371,16 +556,20 @@ def _tile_progress(quiet: bool):
     return show
 
 
-def _run_batch(args, tasks, options) -> int:
-    from tinfit.executors import make_executor
-    from tinfit.tiling import prepare_outdir, run_tasks
+def _run_batch(args, tasks, options, executor) -> int:
+    """Runs the tasks into the output directory (created, locked and swept only now, every
+    option and input having been checked) and reports how it went."""
+    from tinfit.tiling import run_folder, run_tasks
 
-    prepare_outdir(args.output)
-    with make_executor(args.workers, args.scheduler) as executor:
-        entries = run_tasks(tasks, options, args.output, executor, _tile_progress(args.quiet))
-    failed = [e for e in entries if e.get("status") != "ok"]
-    for e in failed:
-        print(f"tinfit: {e['file']}: {e.get('error')}", file=sys.stderr)
+    with executor:
+        with run_folder(args.output):
+            try:
+                entries = run_tasks(tasks, options, args.output, executor, _tile_progress(args.quiet))
+            except BaseException:
+                executor.close(abort=True)  # the workers stop (and clean up) before the folder is tidied
+                raise
+    if _report_failures(args.output, entries, options.get("input") or "batch", "files" if "inputs" in options else "tiles"):
+        return USAGE_ERROR
     if not args.quiet:
         ok = [e for e in entries if e.get("status") == "ok"]
         worst = max((e["max_error"] for e in ok), default=float("nan"))
@@ -389,16 +578,32 @@ def _run_batch(args, tasks, options) -> int:
             f"max error {worst:.6g}; manifest.json lists them",
             file=sys.stderr,
         )
-    return USAGE_ERROR if failed else 0
+    return 0
+
+
+def _report_failures(outdir: str, entries: list[dict], subject: str, unit: str) -> bool:
+    """One line on stderr if any task failed (the first failure, and how many); whether any did."""
+    from tinfit.tiling import MANIFEST
+
+    failed = [e for e in entries if e.get("status") != "ok"]
+    if not failed:
+        return False
+    errors = {e.get("error") for e in failed}
+    if len(failed) == len(entries) and len(errors) == 1:
+        line = f"{subject}: all {len(entries)} {unit} failed: {failed[0].get('error')}"
+    else:
+        line = f"{outdir}: {len(failed)} of {len(entries)} {unit} failed, first {failed[0]['file']}: {failed[0].get('error')}"
+    if os.path.exists(os.path.join(outdir, MANIFEST)):
+        line += f" ({MANIFEST} lists them)"
+    print(f"tinfit: {line}", file=sys.stderr)
+    return True
 
 
 def _batch_opts(args, known=TILE_KEYS) -> dict:
-    """The options of tinfit tiles / batch: a --config preset, overridden by the flags."""
+    """The options of tinfit tiles / batch: a --config preset, overridden by the flags, each
+    checked."""
     opts = _load_config(args.config, known) if args.config else {}
-    for k in known:
-        v = getattr(args, k, None)
-        if v is not None and v is not False:
-            opts[k] = v
+    opts.update(_checked(_flags(args, known)))
     opts.setdefault("format", "obj")
     return opts
 
@@ -407,9 +612,17 @@ def _display_kw(opts: dict) -> dict:
     return {k: opts.get(k) for k in ("channel", "nodata", "z_scale", "normals", "uv", "texture", "features", "optimize")}
 
 
+def _executor(args):
+    """The executor of a run, made before any output: a bad --workers or an unreachable
+    --scheduler fails here."""
+    from tinfit.executors import make_executor
+
+    return make_executor(args.workers, args.scheduler)
+
+
 def _cmd_tiles(args) -> int:
     from tinfit.errors import TinfitError
-    from tinfit.tiling import tile_tasks
+    from tinfit.tiling import check_outdir, tile_tasks
 
     opts = _batch_opts(args, TILE_KEYS + TERRAIN_KEYS)
     if any(getattr(args, k, None) is not None for k in ("tol", "tol_factor")):
@@ -425,11 +638,15 @@ def _cmd_tiles(args) -> int:
         for k in TILE_KEYS + TERRAIN_KEYS:
             setattr(args, k, opts.get(k))
         return _cmd_terrain(args)
+    for k in ("tol_factor", "min_zoom", "max_zoom"):
+        if k in opts:
+            raise TinfitError(f"--{k.replace('_', '-')}: only for --format terrain")
     if opts.get("tile_size") is None:
         raise TinfitError("--tile-size: samples per tile side are required (e.g. --tile-size 1024), except with --format terrain")
     tol = _check_tol(opts.get("tol"))
+    check_outdir(args.output)
     tasks, options = tile_tasks(args.input, args.output, tol, opts["tile_size"], opts["format"], **_display_kw(opts))
-    return _run_batch(args, tasks, options)
+    return _run_batch(args, tasks, options, _executor(args))
 
 
 # Keys of a `tinfit tiles --config` preset (configs/cesium-terrain.toml).
@@ -446,19 +663,22 @@ def _add_terrain_options(p) -> None:
 
 
 def _cmd_terrain(args) -> int:
+    import contextlib
+
     from tinfit.errors import TinfitError
-    from tinfit.executors import make_executor
     from tinfit.terrain import open_source, plan_zooms, run_pyramid
-    from tinfit.tiling import optimize_option, prepare_outdir
+    from tinfit.tiling import check_outdir, optimize_option, probe, run_folder
 
     if args.tile_size is not None:
         raise TinfitError("--tile-size: not used with --format terrain (each zoom's grid is chosen from the raster's resolution)")
     optimize = optimize_option(args.optimize)
     z_scale = 1.0 if args.z_scale is None else args.z_scale
     # Everything is checked before the output directory is touched: a refused input writes nothing.
+    check_outdir(args.output)
+    probe(args.input, channel=args.channel, nodata=args.nodata)
     src = open_source(args.input, channel=args.channel, nodata=args.nodata)
     zooms = plan_zooms(src, min_zoom=args.min_zoom, max_zoom=args.max_zoom, tol=args.tol, tol_factor=args.tol_factor, z_scale=z_scale)
-    make_executor(args.workers, None)  # a bad --workers fails here, before any output
+    _executor(args).close()  # a bad --workers or an unreachable --scheduler fails here, before any output
     for zm in zooms:
         if zm.chord_exceeds_tol:
             print(
@@ -466,26 +686,30 @@ def _cmd_terrain(args) -> int:
                 f"more than half of --tol {zm.tol:g}; the tolerance holds on the grid only",
                 file=sys.stderr,
             )
-    prepare_outdir(args.output)
-    entries = run_pyramid(
-        src, zooms, args.output, normals=bool(args.normals), z_scale=z_scale, optimize=optimize,
-        make_executor=lambda: make_executor(args.workers, args.scheduler), progress=_tile_progress(args.quiet),
-    )
-    failed = [e for e in entries if e.get("status") != "ok"]
-    for e in failed:
-        print(f"tinfit: {e['file']}: {e.get('error')}", file=sys.stderr)
+    with run_folder(args.output), contextlib.ExitStack() as executors:
+        # One executor per phase (run_pyramid asks); all stop — and stop their workers — with the run.
+
+        def new_executor():
+            return executors.enter_context(_executor(args))
+
+        entries = run_pyramid(
+            src, zooms, args.output, normals=bool(args.normals), z_scale=z_scale, optimize=optimize,
+            make_executor=new_executor, progress=_tile_progress(args.quiet),
+        )
+    if _report_failures(args.output, entries, args.input, "tiles"):
+        return USAGE_ERROR
     if not args.quiet:
         ok = [e for e in entries if e.get("status") == "ok"]
         print(
             f"{args.output}: {len(ok)} of {len(entries)} tiles, zooms {zooms[0].zoom}–{zooms[-1].zoom}, "
-            f"{sum(e['vertices'] for e in ok)} vertices; " + ("layer.json written" if not failed else "layer.json not written (tiles failed)"),
+            f"{sum(e['vertices'] for e in ok)} vertices; layer.json written",
             file=sys.stderr,
         )
-    return USAGE_ERROR if failed else 0
+    return 0
 
 
 def _cmd_batch(args) -> int:
-    from tinfit.tiling import batch_tasks
+    from tinfit.tiling import batch_tasks, check_outdir
 
     opts = _batch_opts(args, tuple(k for k in TILE_KEYS if k != "tile_size"))
     inputs, tol = list(args.inputs), opts.get("tol")
@@ -495,46 +719,29 @@ def _cmd_batch(args) -> int:
         if args.optimize is None and "optimize" in job:  # the flag, then the job, then a preset
             opts["optimize"] = job["optimize"]
     tol = _check_tol(tol)
+    check_outdir(args.output)
     tasks, options = batch_tasks(inputs, args.output, tol, opts["format"], **_display_kw(opts))
-    return _run_batch(args, tasks, options)
+    return _run_batch(args, tasks, options, _executor(args))
 
 
 def _load_job(path: str) -> dict:
     """A batch job file: inputs = [...] (relative to the file), tol = T, optimize = LEVEL."""
-    import tomllib
-
     from tinfit.errors import TinfitError
 
-    try:
-        with open(path, "rb") as f:
-            job = tomllib.load(f)
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise TinfitError(f"{path}: cannot read job file ({' '.join(str(exc).split())})") from None
+    job = _read_toml(path, "job file")
     unknown = set(job) - set(JOB_KEYS)
     if unknown:
         raise TinfitError(f"{path}: unknown job key {sorted(unknown)[0]!r} (known: {', '.join(JOB_KEYS)})")
-    if "optimize" in job:
-        job["optimize"] = _check_optimize(job["optimize"], path)
-    if not isinstance(job.get("inputs"), list) or not job["inputs"]:
+    inputs = job.pop("inputs", None)
+    if not isinstance(inputs, list) or not inputs or not all(isinstance(p, str) and p for p in inputs):
         raise TinfitError(f"{path}: expected inputs = [list of files]")
+    job = _checked(job, path)
     base = os.path.dirname(os.path.abspath(path))
-    job["inputs"] = [os.path.join(base, p) for p in job["inputs"]]
+    job["inputs"] = [os.path.join(base, p) for p in inputs]
     return job
 
 
 JOB_KEYS = ("inputs", "tol", "optimize")
-
-
-def _check_optimize(level, path=None) -> str:
-    """A level given by --optimize or a TOML file (``path``), or a one-line error naming
-    --optimize and the levels (and the file)."""
-    from tinfit.errors import TinfitError
-    from tinfit.tiling import optimize_option
-
-    try:
-        return optimize_option(level)
-    except TinfitError as exc:
-        raise TinfitError(f"{exc} (in {path})" if path else str(exc)) from None
 
 
 def _check_tol(tol):
@@ -600,7 +807,9 @@ def main(argv=None) -> int:
         parser.print_usage(sys.stderr)
         return USAGE_ERROR
     from tinfit.errors import InternalError, TinfitError
+    from tinfit.executors import Terminated, raise_on_termination
 
+    raise_on_termination()  # SIGTERM is stopped as Ctrl-C is: temporary files removed, one line
     try:
         return args.run(args)
     except InternalError as exc:
@@ -613,6 +822,9 @@ def main(argv=None) -> int:
             raise
         print(f"tinfit: {exc}", file=sys.stderr)
         return USAGE_ERROR
+    except Terminated as exc:
+        print(f"tinfit: stopped by {exc}", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print("tinfit: interrupted", file=sys.stderr)
         return 130

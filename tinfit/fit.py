@@ -243,6 +243,11 @@ def fit(
         raise TinfitError(f"max_vertices: expected at least 4 (the raster's corners), got {max_vertices}")
     if max_triangles is not None and max_triangles < 2:
         raise TinfitError(f"max_triangles: expected at least 2, got {max_triangles}")
+    # A budget beyond the samples never binds (and must not overflow the core's integers).
+    if max_vertices is not None and max_vertices >= z.size:
+        max_vertices = None
+    if max_triangles is not None and max_triangles >= 2 * z.size:
+        max_triangles = None
     georeference = transform if transform is not None else raster_transform
     tf = world_transform(georeference, full_height or z.shape[0], offset=offset, pixel_size=pixel_size, origin=origin)
 
@@ -250,6 +255,7 @@ def fit(
     n_valid = int(valid.sum())
     if n_valid == 0:
         raise TinfitError("heights: every sample is nodata")
+    check_world_range(tf, z, valid, z_scale)
     feature_seeds, segments = _feature_seeding(z, nodata, features, feature_options, fixed_border)
     mask = None
     if n_valid < valid.size:
@@ -296,6 +302,29 @@ def fit(
     )
     extras = {"constrained": out["constrained"]} if len(segments) else {}
     return Tin(vertices=vertices, triangles=triangles, report=report, grid=grid, transform=tf, z_scale=z_scale, shape=z.shape, extras=extras)
+
+
+# The largest world extent along an axis: squares of coordinate differences (lengths, areas,
+# normals, angles) stay finite in float64 below it.
+WORLD_LIMIT = 1e150
+
+
+def check_world_range(tf: Transform, z: np.ndarray, valid: np.ndarray, z_scale: float, names=("pixel_size/origin", "z_scale")) -> None:
+    """Refuses, before the fit, world coordinates that overflow: X and Y of the raster's corners
+    (from ``transform``, ``pixel_size``, ``origin``) and Z = height × ``z_scale`` of the lowest and
+    highest valid samples must be finite, and so must every length computed from them.
+    ``names``: how the message calls the options (keywords, or the CLI's flags)."""
+    h, w = z.shape
+    with np.errstate(over="ignore", invalid="ignore"):
+        xs, ys = tf.x([0, w - 1]), tf.y([0, h - 1])
+        lo = float(np.min(z, where=valid, initial=np.inf))
+        hi = float(np.max(z, where=valid, initial=-np.inf))
+        zs = np.array([lo, hi]) * z_scale if lo <= hi else np.zeros(2)  # (no valid sample: no Z)
+    for axis, pair, name in (("X", xs, names[0]), ("Y", ys, names[0]), ("Z", zs, names[1])):
+        a, b = float(np.min(pair)), float(np.max(pair))
+        if not (math.isfinite(a) and math.isfinite(b) and abs(a) < WORLD_LIMIT and abs(b) < WORLD_LIMIT):
+            what = "heights × z-scale" if axis == "Z" else f"world {axis}"
+            raise TinfitError(f"{name}: {what} from {a:.6g} to {b:.6g} overflow (beyond ±{WORLD_LIMIT:g})")
 
 
 FEATURE_MODES = ("none", "extrema", "ridges")

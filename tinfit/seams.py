@@ -20,6 +20,7 @@ The work directory is removed once every tile is done.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
 import json
@@ -196,14 +197,13 @@ def neighbours(tasks: list[dict], info: dict, ok: set) -> dict:
     return {f: sorted(v) for f, v in out.items()}
 
 
-def run_seamed(tasks: list[dict], options: dict, outdir: str, executor, done: dict, progress=None) -> list[dict]:
-    """Fits what is missing, then writes every tile that is missing or whose context changed."""
-    from tinfit.tiling import write_manifest
-
+def run_seamed(tasks: list[dict], options: dict, outdir: str, executor, done: dict, progress=None, *, save) -> list[dict]:
+    """Fits what is missing, then writes every tile that is missing or whose context changed.
+    ``save(entries)`` keeps the manifest current (``tinfit.tiling.ManifestWriter.write``)."""
     fp = fingerprint(options)
     by_file = {t["file"]: t for t in tasks}
     entries = dict(done)
-    write_manifest(outdir, options, list(entries.values()))  # the work directory belongs to these options
+    save(list(entries.values()))  # the work directory belongs to these options
     info = {f: {"extent": e.get("extent"), "z_range": e.get("z_range")} for f, e in done.items()}
     failed: dict[str, dict] = {}
 
@@ -251,7 +251,7 @@ def run_seamed(tasks: list[dict], options: dict, outdir: str, executor, done: di
     for f, s in failed.items():
         if f not in done:
             entries[f] = {k: v for k, v in s.items() if k not in ("extent", "z_range")}
-    write_manifest(outdir, options, list(entries.values()))
+    save(list(entries.values()))
     jobs = [
         dict(by_file[f], fingerprint=fp, neighbours=near[f], elevation_range=elevation, extent=info[f]["extent"], z_range=info[f]["z_range"])
         for f in rewrite
@@ -259,10 +259,13 @@ def run_seamed(tasks: list[dict], options: dict, outdir: str, executor, done: di
     ]
     for k, entry in enumerate(executor.map_unordered(write_from_work, jobs), 1):
         entries[entry["file"]] = entry
-        write_manifest(outdir, options, list(entries.values()))
+        save(list(entries.values()))
         if progress:
             progress(k, len(jobs), "writing")
-    write_manifest(outdir, options, list(entries.values()))
+    save(list(entries.values()))
     if all(entries.get(f, {}).get("status") == "ok" for f in by_file):
         shutil.rmtree(os.path.join(outdir, WORK_DIR), ignore_errors=True)
+    else:
+        with contextlib.suppress(OSError):
+            os.rmdir(os.path.join(outdir, WORK_DIR))  # if empty: every fit failed
     return sorted(entries.values(), key=lambda e: (e.get("row", 0), e.get("col", 0), e["file"]))

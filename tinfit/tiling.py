@@ -17,6 +17,7 @@ re-run skips the tiles whose file matches its entry. Tile files are written atom
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -119,7 +120,28 @@ def write_display(task: dict, tin, window, full_shape, *, normals=None, elevatio
             display, halo, window, full_shape, transform=tin.transform, z_scale=task.get("z_scale", 1.0), elevation_range=elevation_range
         )
     tin = dress(tin, display, full_shape=full_shape, offset=(window[0], window[2]), span=span, normals=normals)
+    check_storable(tin.vertices, task["file"], task.get("local_origin"))
     return export(tin, os.path.join(task["outdir"], task["file"]), texture=texture, local_origin=task.get("local_origin")), notes
+
+
+def check_storable(vertices, path: str, local_origin=None) -> None:
+    """Refuses a float32 format (PLY, STL, GLB) for a mesh whose coordinates, relative to the
+    local origin they are stored from, overflow float32 (OBJ stores float64 text)."""
+    import numpy as np
+
+    from tinfit.exchange.origin import FLOAT32_SUFFIXES
+    from tinfit.exchange.origin import local_origin as own_origin
+
+    if os.path.splitext(path)[1].lower() not in FLOAT32_SUFFIXES or len(vertices) == 0:
+        return
+    o = own_origin(vertices) if local_origin is None else np.asarray(local_origin, dtype=np.float64)
+    with np.errstate(over="ignore", invalid="ignore"):
+        reach = float(np.max(np.abs(vertices - o)))
+    if not reach < float(np.finfo(np.float32).max):
+        raise TinfitError(
+            f"{path}: coordinates reach {reach:.3g} from the local origin, beyond float32 (PLY, STL, GLB); "
+            "write .obj, or check --pixel-size, --origin and --z-scale"
+        )
 
 
 def finished_entry(entry: dict, tin, paths: list[str]) -> dict:
@@ -156,6 +178,74 @@ def fit_to_file(task: dict) -> dict:
     except TinfitError as exc:
         entry.update(status="failed", error=str(exc))
     return entry
+
+
+def probe(path: str, *, channel=None, nodata=None):
+    """Checks that a raster can be read, cheaply, before a run starts: its header, and the
+    samples of its first and last corners (a truncated file usually fails on its last block).
+    Returns its top-left 2×2 window, whose ``shape_full`` is the whole raster's (H, W)."""
+    import tinfit
+
+    try:
+        head = tinfit.read(path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
+    except TinfitError as exc:
+        if str(exc).startswith(os.fspath(path)):
+            raise
+        # A raster of fewer than two rows or columns has no 2×2 window, and it is small: read
+        # it whole for the reader's own message, which names the file and the shape.
+        tinfit.read(path, channel=channel, nodata=nodata)
+        raise TinfitError(f"{path}: {exc}") from None
+    h, w = head.shape_full
+    tinfit.read(path, window=(h - 2, h, w - 2, w), channel=channel, nodata=nodata)
+    return head
+
+
+def check_outdir(outdir: str) -> None:
+    """Refuses, before anything is written, an output directory that cannot be created or
+    written to."""
+    path = os.path.abspath(outdir)
+    if os.path.exists(path):
+        if not os.path.isdir(path):
+            raise TinfitError(f"{outdir}: cannot create output directory (a file of that name exists)")
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise TinfitError(f"{outdir}: output directory is not writable")
+        return
+    parent = os.path.dirname(path)
+    while not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise TinfitError(f"{outdir}: cannot create output directory ({parent} is a file)")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise TinfitError(f"{outdir}: cannot create output directory ({parent} is not writable)")
+
+
+@contextlib.contextmanager
+def run_folder(outdir: str):
+    """The output directory of a run, held for the run: created if need be, locked (a second
+    run into it is refused with one line), swept of the temporary files killed runs left. A
+    directory this run created and left without a single file (every task failed) is removed."""
+    from tinfit.atomic import locked_folder, sweep
+
+    check_outdir(outdir)
+    created = not os.path.isdir(outdir)
+    prepare_outdir(outdir)
+    try:
+        with locked_folder(outdir):
+            sweep(outdir, recursive=True)
+            yield
+    finally:
+        if created:
+            _remove_if_empty(outdir)
+
+
+def _remove_if_empty(folder: str) -> None:
+    """Removes ``folder`` if its tree holds no file (only empty directories)."""
+    for root, dirs, files in os.walk(folder):
+        if files:
+            return
+    for root, dirs, files in os.walk(folder, topdown=False):
+        with contextlib.suppress(OSError):
+            os.rmdir(root)
 
 
 def load_manifest(outdir: str) -> dict | None:
@@ -196,11 +286,29 @@ def prepare_outdir(outdir: str) -> None:
         raise TinfitError(f"{outdir}: output directory is not writable")
 
 
-def completed(outdir: str, options: dict, tasks: list[dict] | None = None) -> dict[str, dict]:
+class ManifestWriter:
+    """Keeps ``OUTDIR/manifest.json`` current as a run goes. A run whose options differ from
+    the manifest's on disk (or that finds none) writes it only once one of its tasks has
+    succeeded: a run that fails outright leaves an earlier run's manifest as it was."""
+
+    def __init__(self, outdir: str, options: dict, previous: dict | None):
+        self.outdir, self.options = outdir, options
+        self.armed = bool(previous) and previous.get("options") == options
+
+    def write(self, entries: list[dict]) -> None:
+        if not self.armed:
+            if not any(e.get("status") == "ok" for e in entries):
+                return
+            self.armed = True
+        write_manifest(self.outdir, self.options, entries)
+
+
+def completed(outdir: str, options: dict, tasks: list[dict] | None = None, previous: dict | None = None) -> dict[str, dict]:
     """The manifest entries of a previous run with the same options whose file is intact (and,
     given the ``tasks``, was written with its task's local origin: a tile stored relative to
-    another origin would not meet its neighbours bit for bit)."""
-    previous = load_manifest(outdir)
+    another origin would not meet its neighbours bit for bit). ``previous``: the manifest, if
+    already loaded."""
+    previous = load_manifest(outdir) if previous is None else previous
     origins = None if tasks is None else {t["file"]: t.get("local_origin") for t in tasks}
     done: dict[str, dict] = {}
     if previous and previous.get("options") == options:
@@ -215,21 +323,23 @@ def run_tasks(tasks: list[dict], options: dict, outdir: str, executor, progress=
     current after every finished task, so a killed run resumes where it stopped. ``work`` writes
     the task's file and returns its manifest entry (``fit_to_file``, or the terrain writer).
     Display outputs that depend on neighbouring tiles (seam normals) run in two phases."""
-    done = completed(outdir, options, tasks)
+    previous = load_manifest(outdir)
+    done = completed(outdir, options, tasks, previous)
+    manifest = ManifestWriter(outdir, options, previous)
     if work is fit_to_file and needs_neighbours(options):
         from tinfit.seams import run_seamed
 
-        return run_seamed(tasks, options, outdir, executor, done, progress)
+        return run_seamed(tasks, options, outdir, executor, done, progress, save=manifest.write)
     todo = [t for t in tasks if t["file"] not in done]
     entries = dict(done)
     if progress:
         progress(len(done), len(tasks))
     for entry in executor.map_unordered(work, todo):
         entries[entry["file"]] = entry
-        write_manifest(outdir, options, list(entries.values()))
+        manifest.write(list(entries.values()))
         if progress:
             progress(len(entries), len(tasks))
-    write_manifest(outdir, options, list(entries.values()))
+    manifest.write(list(entries.values()))
     return sorted(entries.values(), key=lambda e: (e.get("row", 0), e.get("col", 0), e["file"]))
 
 
@@ -275,12 +385,11 @@ def optimize_option(level) -> str:
 def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **opts) -> tuple[list[dict], dict]:
     """The tasks of a tiled run, and the run's options as the manifest records them. Float32
     formats get one local origin for all tiles: the whole raster's middle sample, at height 0."""
-    import tinfit
     from tinfit.exchange.origin import grid_origin
     from tinfit.raster import world_transform
 
     opts = _common_options(fmt, opts)
-    head = tinfit.read(input_path, window=(0, 2, 0, 2), channel=opts.get("channel"), nodata=opts.get("nodata"))
+    head = probe(input_path, channel=opts.get("channel"), nodata=opts.get("nodata"))
     h, w = head.shape_full
     tiles = plan(h, w, size)
     options = {"input": os.path.abspath(input_path), "tol": tol, "tile_size": size, "format": fmt, **opts}
@@ -339,21 +448,16 @@ def _float32(fmt: str) -> bool:
 
 
 def _shared_grid(inputs: list[str], opts: dict) -> tuple[list, list, list]:
-    """Each input's own transform; its transform on the grid it shares with other inputs (its
-    own where it shares none); and its (H, W). None where a file has no georeference or cannot
-    be read (its own task then reports why)."""
-    import tinfit
+    """Each input's own transform (None without a georeference); its transform on the grid it
+    shares with other inputs (its own where it shares none); and its (H, W). An input that
+    cannot be read stops the run before it starts."""
     from tinfit.raster import common_grid
 
     own, shapes = [], []
     for p in inputs:
-        try:
-            head = tinfit.read(p, window=(0, 2, 0, 2), channel=opts.get("channel"), nodata=opts.get("nodata"))
-            own.append(head.transform)
-            shapes.append(tuple(head.shape_full))
-        except TinfitError:
-            own.append(None)
-            shapes.append(None)
+        head = probe(p, channel=opts.get("channel"), nodata=opts.get("nodata"))
+        own.append(head.transform)
+        shapes.append(tuple(head.shape_full))
     return own, common_grid(own), shapes
 
 
