@@ -304,7 +304,11 @@ def _cmd_fit(args) -> int:
     raster = tinfit.read(args.input, channel=opts.get("channel"), nodata=opts.get("nodata"))
     tf = _transform(raster, opts)
     z_scale = opts.get("z_scale", 1.0)
-    check_world_range(tf, raster.z, valid_mask(raster.z, raster.nodata), z_scale, names=("--pixel-size/--origin", "--z-scale"))
+    valid = valid_mask(raster.z, raster.nodata)
+    if not valid.any():
+        raise TinfitError(f"{args.input}: every sample is nodata")
+    check_world_range(tf, raster.z, valid, z_scale, names=("--pixel-size/--origin", "--z-scale"))
+    del valid
     tin = tinfit.fit(
         raster,
         tol=opts["tol"],
@@ -403,7 +407,16 @@ def _cmd_features(args) -> int:
             raise TinfitError(f"--{k.replace('_', '-')}: expected a finite number, got {v!r}")
     raster = tinfit.read(args.input, channel=args.channel, nodata=args.nodata)
     tf = _transform(raster, placed)  # as `tinfit fit` places the TIN
-    check_world_range(tf, raster.z, valid_mask(raster.z, raster.nodata), z_scale, names=("--pixel-size/--origin", "--z-scale"))
+    valid = valid_mask(raster.z, raster.nodata)
+    if not valid.any():
+        raise TinfitError(f"{args.input}: every sample is nodata")
+    check_world_range(tf, raster.z, valid, z_scale, names=("--pixel-size/--origin", "--z-scale"))
+    del valid
+    # The Gaussian reaches 4σ samples each way (and pads the raster by as much): no further
+    # than the raster's larger side, which it then averages whole.
+    widest = max(raster.shape) / 4
+    if options.get("sigma", 0) > widest:
+        raise TinfitError(f"--sigma: expected at most a quarter of the raster's larger side ({widest:g} samples), got {options['sigma']!r}")
     t0 = time.perf_counter()
     features = tinfit.features(raster, transform=tf, **options)
     features.write_geojson(args.output, z_scale=z_scale)
@@ -568,7 +581,7 @@ def _run_batch(args, tasks, options, executor) -> int:
             except BaseException:
                 executor.close(abort=True)  # the workers stop (and clean up) before the folder is tidied
                 raise
-    if _report_failures(args.output, entries, options.get("input") or "batch", "files" if "inputs" in options else "tiles"):
+    if _report_failures(args.output, entries, options, options.get("input") or "batch", "files" if "inputs" in options else "tiles"):
         return USAGE_ERROR
     if not args.quiet:
         ok = [e for e in entries if e.get("status") == "ok"]
@@ -581,9 +594,9 @@ def _run_batch(args, tasks, options, executor) -> int:
     return 0
 
 
-def _report_failures(outdir: str, entries: list[dict], subject: str, unit: str) -> bool:
+def _report_failures(outdir: str, entries: list[dict], options: dict, subject: str, unit: str) -> bool:
     """One line on stderr if any task failed (the first failure, and how many); whether any did."""
-    from tinfit.tiling import MANIFEST
+    from tinfit.tiling import MANIFEST, load_manifest
 
     failed = [e for e in entries if e.get("status") != "ok"]
     if not failed:
@@ -593,7 +606,7 @@ def _report_failures(outdir: str, entries: list[dict], subject: str, unit: str) 
         line = f"{subject}: all {len(entries)} {unit} failed: {failed[0].get('error')}"
     else:
         line = f"{outdir}: {len(failed)} of {len(entries)} {unit} failed, first {failed[0]['file']}: {failed[0].get('error')}"
-    if os.path.exists(os.path.join(outdir, MANIFEST)):
+    if (load_manifest(outdir) or {}).get("options") == options:  # (not an earlier run's, left alone)
         line += f" ({MANIFEST} lists them)"
     print(f"tinfit: {line}", file=sys.stderr)
     return True
@@ -666,7 +679,7 @@ def _cmd_terrain(args) -> int:
     import contextlib
 
     from tinfit.errors import TinfitError
-    from tinfit.terrain import open_source, plan_zooms, run_pyramid
+    from tinfit.terrain import open_source, plan_zooms, pyramid_tasks, run_pyramid
     from tinfit.tiling import check_outdir, optimize_option, probe, run_folder
 
     if args.tile_size is not None:
@@ -696,7 +709,8 @@ def _cmd_terrain(args) -> int:
             src, zooms, args.output, normals=bool(args.normals), z_scale=z_scale, optimize=optimize,
             make_executor=new_executor, progress=_tile_progress(args.quiet),
         )
-    if _report_failures(args.output, entries, args.input, "tiles"):
+    pyramid_options = pyramid_tasks(src, zooms, args.output, normals=bool(args.normals), z_scale=z_scale, optimize=optimize)[1]
+    if _report_failures(args.output, entries, pyramid_options, args.input, "tiles"):
         return USAGE_ERROR
     if not args.quiet:
         ok = [e for e in entries if e.get("status") == "ok"]
