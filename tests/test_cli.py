@@ -126,3 +126,98 @@ def test_delaunay_subcommand(tmp_path):
     assert np.load(tmp_path / "t.npy").shape[1] == 3
     r = run("delaunay", tmp_path / "missing.npy")
     assert r.returncode == 2 and r.stderr.count("\n") == 1
+
+
+def test_config_files_that_are_not_toml_or_not_utf8_or_mistyped(dem, tmp_path):
+    cases = {
+        "nontoml.toml": (b"tol = [1\n", "nontoml.toml: config file is not valid TOML"),
+        "latin1.toml": (b"tol = 1.0\n# caf\xe9\n", "latin1.toml: config file is not UTF-8 text"),
+        "string.toml": (b'tol = "abc"\n', "string.toml: tol: expected a number, got 'abc'"),
+        "bool.toml": (b"tol = true\n", "bool.toml: tol: expected a number, got True"),
+        "infinite.toml": (b"tol = 1.0\nmax_vertices = 1e400\n", "infinite.toml: max_vertices: expected an integer of at least 4, got inf"),
+        "table.toml": (b"tol = 1.0\n[fit]\ntol = 2\n", "table.toml: unknown config key 'fit'"),
+        "strict.toml": (b'tol = 1.0\nstrict = "yes"\n', "strict.toml: strict: expected true or false, got 'yes'"),
+    }
+    out = tmp_path / "out.obj"
+    for name, (content, message) in cases.items():
+        (tmp_path / name).write_bytes(content)
+        for argv in ([dem, "--config", tmp_path / name, "-o", out], ["tiles", dem, "--config", tmp_path / name, "--tile-size", 32, "-o", tmp_path / "tiles"]):
+            r = run(*argv)
+            if argv[0] == "tiles" and name in ("infinite.toml", "strict.toml"):
+                message = f"{name}: unknown config key"  # not keys of a tiles preset
+            assert r.returncode == 2 and message in r.stderr, (argv, r.stderr)
+            assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+            assert not out.exists() and not (tmp_path / "tiles").exists()
+
+
+def test_numbers_out_of_range_are_refused_or_harmless(dem, tmp_path):
+    out = tmp_path / "out.obj"
+    for args, message in [
+        (["--max-vertices", 3], "--max-vertices: expected an integer of at least 4, got 3"),
+        (["--max-triangles", 1], "--max-triangles: expected an integer of at least 2, got 1"),
+        (["--z-scale", "inf"], "--z-scale: expected a finite number"),
+        (["--pixel-size", "nan"], "--pixel-size: expected a positive number"),
+        (["--origin", "inf", "0"], "--origin: expected a finite number"),
+    ]:
+        r = run(dem, "--tol", 1, *args, "-o", out)
+        assert r.returncode == 2 and message in r.stderr and r.stderr.count("\n") == 1, (args, r.stderr)
+        assert not out.exists()
+    # A budget beyond the raster's samples never binds: the fit runs as without one.
+    r = run(dem, "--tol", 1, "--max-vertices", 10**25, "--max-triangles", 10**30, "-o", out, "--report", tmp_path / "r.json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "r.json").read_text())["stop_reason"] == "tolerance"
+
+
+def test_world_coordinates_that_overflow_are_refused_before_writing(dem, tmp_path):
+    good = tmp_path / "good.obj"
+    assert run(dem, "--tol", 5, "-o", good).returncode == 0
+    before = good.read_bytes()
+    for args, message in [
+        (["--pixel-size", "1e308"], "--pixel-size/--origin: world X"),
+        (["--origin", "1.7e308", "0"], "--pixel-size/--origin: world X"),
+        (["--origin", "0", "1e300"], "--pixel-size/--origin: world Y"),
+        (["--z-scale", "1e308"], "--z-scale: heights × z-scale"),
+    ]:
+        for out in (good, tmp_path / "new.glb"):
+            r = run(dem, "--tol", 5, *args, "-o", out)
+            assert r.returncode == 2 and message in r.stderr and r.stderr.count("\n") == 1, (args, r.stderr)
+    assert good.read_bytes() == before and not (tmp_path / "new.glb").exists()
+    # Finite in float64, but beyond float32 relative to the local origin: not for PLY, STL, GLB.
+    r = run(dem, "--tol", 5, "--pixel-size", "1e100", "-o", tmp_path / "far.ply")
+    assert r.returncode == 2 and "beyond float32" in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    assert not (tmp_path / "far.ply").exists()
+    r = run(dem, "--tol", 5, "--pixel-size", "1e100", "-o", tmp_path / "far.obj")  # OBJ holds float64
+    assert r.returncode == 0, r.stderr
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".tinfit-")] == []
+
+
+def test_no_output_may_be_another_output_or_an_input(dem, tmp_path):
+    out = tmp_path / "mesh.obj"
+    assert run(dem, "--tol", 5, "-o", out).returncode == 0
+    before = out.read_bytes()
+    (tmp_path / "link.json").symlink_to(out)
+    os.link(out, tmp_path / "hard.json")
+    cfg = tmp_path / "p.toml"
+    cfg.write_text("tol = 5.0\n")
+    for report, message in [
+        (out, "the same file as -o"),
+        (tmp_path / "." / "mesh.obj", "the same file as -o"),
+        (tmp_path / "link.json", "the same file as -o"),
+        (tmp_path / "hard.json", "the same file as -o"),
+        (dem, "would overwrite the input"),
+        (cfg, "would overwrite the config file"),
+    ]:
+        r = run(dem, "--tol", 5, "--config", cfg, "-o", out, "--report", report)
+        assert r.returncode == 2 and message in r.stderr and r.stderr.count("\n") == 1, (report, r.stderr)
+        assert out.read_bytes() == before and cfg.read_text() == "tol = 5.0\n"
+    r = run("features", dem, "-o", tmp_path / "f.geojson", "--z-scale", 1)
+    assert r.returncode == 0, r.stderr
+    r = run("delaunay", tmp_path / "pts.npy", "-o", tmp_path / "pts.npy")
+    assert r.returncode == 2 and "would overwrite the input" in r.stderr
+
+
+def test_an_input_of_nodata_only_is_named(tmp_path):
+    nan = tmp_path / "nan.npy"
+    np.save(nan, np.full((9, 9), np.nan, dtype=np.float32))
+    r = run(nan, "--tol", 1, "-o", tmp_path / "out.obj")
+    assert r.returncode == 2 and f"{nan}: every sample is nodata" in r.stderr, r.stderr

@@ -204,8 +204,9 @@ def test_unreachable_scheduler_fails_fast(tmp_path):
     np.save(src, hf.fbm(20))
     t0 = time.monotonic()
     r = cli("tiles", src, "--tol", 1, "--tile-size", 8, "-o", tmp_path / "x", "--scheduler", "tcp://127.0.0.1:9")
-    assert r.returncode == 2 and "cannot reach" in r.stderr, r.stderr
+    assert r.returncode == 2 and "cannot reach" in r.stderr and r.stderr.count("\n") == 1, r.stderr
     assert time.monotonic() - t0 < 30
+    assert not (tmp_path / "x").exists()  # refused before the output directory is made
 
 
 def test_batch_job_file(tmp_path):
@@ -222,3 +223,42 @@ def test_batch_job_file(tmp_path):
     bad.write_text('inputs = ["a.npy"]\ntolerance = 1\n')
     r = cli("batch", bad, "-o", tmp_path / "out2")
     assert r.returncode == 2 and "unknown job key 'tolerance'" in r.stderr
+
+
+def test_a_refused_run_leaves_no_folder_and_an_earlier_manifest_alone(tmp_path):
+    src = tmp_path / "dem.npy"
+    np.save(src, hf.fbm(65, seed=8))
+    garbage = tmp_path / "garbage.tif"
+    garbage.write_bytes(b"II*\x00" + b"\x07" * 300)
+    strip = tmp_path / "strip.npy"
+    np.save(strip, np.zeros((1, 9), dtype=np.float32))
+    nan = tmp_path / "nan.npy"
+    np.save(nan, np.full((65, 65), np.nan, dtype=np.float32))
+    earlier = tmp_path / "earlier"
+    assert cli("tiles", src, "--tol", 2, "--tile-size", 32, "-o", earlier).returncode == 0
+    before = {p: (earlier / p).read_bytes() for p in os.listdir(earlier)}
+    for args, message in [
+        ([garbage, "--tol", 1, "--tile-size", 32], "garbage.tif: cannot read"),
+        ([strip, "--tol", 1, "--tile-size", 32], "strip.npy: expected a raster of at least 2×2 samples, got 1×9"),
+        ([nan, "--tol", 1, "--tile-size", 32], "nan.npy: all 4 tiles failed: heights: every sample is nodata"),
+        ([src, "--tol", 1, "--tile-size", 32, "--workers", 0], "--workers"),
+        ([src, "--tol", 1, "--tile-size", 32, "--min-zoom", 2], "--min-zoom: only for --format terrain"),
+    ]:
+        for out in (tmp_path / "fresh", earlier):
+            r = cli("tiles", *args, "-o", out)
+            assert r.returncode == 2 and message in r.stderr, (args, r.stderr)
+            assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr, r.stderr
+        assert not (tmp_path / "fresh").exists(), args
+        assert {p: (earlier / p).read_bytes() for p in os.listdir(earlier)} == before, args
+
+
+def test_a_partly_failed_run_says_so_in_one_line(tmp_path):
+    z = hf.fbm(65, seed=9)
+    z[:33, :33] = np.nan  # the first tile is all nodata
+    src = tmp_path / "holes.npy"
+    np.save(src, z)
+    r = cli("tiles", src, "--tol", 2, "--tile-size", 32, "-o", tmp_path / "out")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "1 of 4 tiles failed, first tile_r0000_c0000.obj: heights: every sample is nodata (manifest.json lists them)" in r.stderr
+    m = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    assert [e["status"] for e in m["tiles"]] == ["failed", "ok", "ok", "ok"]
