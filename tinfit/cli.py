@@ -850,6 +850,16 @@ def main(argv=None) -> int:
         # stdout at /dev/null so the interpreter's final flush does not complain either.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except Exception as exc:
+        if args.debug:
+            raise
+        if isinstance(exc, OSError) and exc.filename:  # the file system refused: not a bug of ours
+            print(f"tinfit: {exc.filename}: {exc.strerror}", file=sys.stderr)
+            return USAGE_ERROR
+        # A bug: one line all the same (the traceback with --debug).
+        detail = " ".join(str(exc).split())
+        print(f"tinfit: internal error: {type(exc).__name__}{': ' + detail if detail else ''} (please report this; --debug shows where)", file=sys.stderr)
+        return INTERNAL_ERROR
 
 
 def _one_line_errors(parser: argparse.ArgumentParser) -> None:
