@@ -184,19 +184,19 @@ def probe(path: str, *, channel=None, nodata=None):
     """Checks that a raster can be read, cheaply, before a run starts: its header, and the
     samples of its first and last corners (a truncated file usually fails on its last block).
     Returns its top-left 2×2 window, whose ``shape_full`` is the whole raster's (H, W)."""
-    import tinfit
+    from tinfit.raster import read
 
     try:
-        head = tinfit.read(path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
+        head = read(path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
     except TinfitError as exc:
         if str(exc).startswith(os.fspath(path)):
             raise
         # A raster of fewer than two rows or columns has no 2×2 window, and it is small: read
         # it whole for the reader's own message, which names the file and the shape.
-        tinfit.read(path, channel=channel, nodata=nodata)
+        read(path, channel=channel, nodata=nodata)
         raise TinfitError(f"{path}: {exc}") from None
     h, w = head.shape_full
-    tinfit.read(path, window=(h - 2, h, w - 2, w), channel=channel, nodata=nodata)
+    read(path, window=(h - 2, h, w - 2, w), channel=channel, nodata=nodata)
     return head
 
 
@@ -229,13 +229,13 @@ def run_folder(outdir: str):
     check_outdir(outdir)
     created = not os.path.isdir(outdir)
     prepare_outdir(outdir)
-    try:
-        with locked_folder(outdir):
+    with locked_folder(outdir):
+        try:
             sweep(outdir, recursive=True)
             yield
-    finally:
-        if created:
-            _remove_if_empty(outdir)
+        finally:
+            if created:  # (only the holder tidies: a refused run leaves the holder's folder be)
+                _remove_if_empty(outdir)
 
 
 def _remove_if_empty(folder: str) -> None:
