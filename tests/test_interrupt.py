@@ -119,13 +119,14 @@ def test_fit_killed_at_random_moments(mid_dem, tmp_path):
     old = out.read_bytes()
     rng = random.Random(12)
     for sig in (signal.SIGKILL, signal.SIGTERM, signal.SIGKILL, signal.SIGINT, signal.SIGKILL):
+        left = temporaries(tmp_path)  # what earlier kills left, if no run has reached its sweep since
         p = start(*args)
         time.sleep(rng.uniform(0.3, 1.0) * duration)
         p.send_signal(sig)
         p.communicate(timeout=30)
         assert out.read_bytes() in (old, reference)
         if sig != signal.SIGKILL:
-            assert temporaries(tmp_path) == [], sig
+            assert set(temporaries(tmp_path)) <= set(left), sig  # a run that is told to stop removes its own
         if out.read_bytes() == reference:  # it finished before the signal: start from the old file again
             out.write_bytes(old)
     r = run(*args)
@@ -143,6 +144,7 @@ def test_tiles_killed_at_random_moments_resume_to_the_same_bytes(mid_dem, tmp_pa
     out = tmp_path / "tiles"
     rng = random.Random(7)
     for sig in (signal.SIGKILL, signal.SIGTERM, signal.SIGKILL, signal.SIGINT):
+        left = temporaries(out)
         p = start(*args, "-o", out)
         time.sleep(rng.uniform(0.3, 1.0) * duration)
         workers = children(p.pid)
@@ -153,7 +155,7 @@ def test_tiles_killed_at_random_moments_resume_to_the_same_bytes(mid_dem, tmp_pa
             time.sleep(0.05)
         assert not any(alive(w) for w in workers), f"workers outlived their parent ({sig!r})"
         if sig != signal.SIGKILL:
-            assert temporaries(out) == [], sig
+            assert set(temporaries(out)) <= set(left), sig
         for name, data in snapshot(out).items() if out.exists() else ():
             if name.endswith(".obj"):
                 assert data == reference[name], name  # a tile is whole or absent
