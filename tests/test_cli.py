@@ -91,7 +91,7 @@ def _errors_cases(tmp, dem):
         ([dem, "--tol", 1, "--config", badcfg], "unknown config key 'tolerance'"),
         ([dem, "--tol", "abc"], "invalid float value"),
         ([dem, "--tol", 1, "--optimize", "max"], "--optimize"),
-        ([dem, "--config", badlevel], "level.toml: optimize: expected one of none, remove, relocate, got 'max'"),
+        ([dem, "--config", badlevel], "--optimize: expected one of none, remove, relocate, got 'max'"),
     ]
 
 
@@ -132,11 +132,11 @@ def test_config_files_that_are_not_toml_or_not_utf8_or_mistyped(dem, tmp_path):
     cases = {
         "nontoml.toml": (b"tol = [1\n", "nontoml.toml: config file is not valid TOML"),
         "latin1.toml": (b"tol = 1.0\n# caf\xe9\n", "latin1.toml: config file is not UTF-8 text"),
-        "string.toml": (b'tol = "abc"\n', "string.toml: tol: expected a number, got 'abc'"),
-        "bool.toml": (b"tol = true\n", "bool.toml: tol: expected a number, got True"),
-        "infinite.toml": (b"tol = 1.0\nmax_vertices = 1e400\n", "infinite.toml: max_vertices: expected an integer of at least 4, got inf"),
+        "string.toml": (b'tol = "abc"\n', "--tol: expected a number, got 'abc' (in "),
+        "bool.toml": (b"tol = true\n", "--tol: expected a number, got True (in "),
+        "infinite.toml": (b"tol = 1.0\nmax_vertices = 1e400\n", "--max-vertices: expected an integer of at least 4, got inf (in "),
         "table.toml": (b"tol = 1.0\n[fit]\ntol = 2\n", "table.toml: unknown config key 'fit'"),
-        "strict.toml": (b'tol = 1.0\nstrict = "yes"\n', "strict.toml: strict: expected true or false, got 'yes'"),
+        "strict.toml": (b'tol = 1.0\nstrict = "yes"\n', "--strict: expected true or false, got 'yes' (in "),
     }
     out = tmp_path / "out.obj"
     for name, (content, message) in cases.items():
@@ -145,7 +145,7 @@ def test_config_files_that_are_not_toml_or_not_utf8_or_mistyped(dem, tmp_path):
             r = run(*argv)
             if argv[0] == "tiles" and name in ("infinite.toml", "strict.toml"):
                 message = f"{name}: unknown config key"  # not keys of a tiles preset
-            assert r.returncode == 2 and message in r.stderr, (argv, r.stderr)
+            assert r.returncode == 2 and message in r.stderr and name in r.stderr, (argv, r.stderr)
             assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
             assert not out.exists() and not (tmp_path / "tiles").exists()
 

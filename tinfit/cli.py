@@ -155,8 +155,8 @@ def _option_kinds() -> dict:
 
 
 def _checked(opts: dict, where: str | None = None) -> dict:
-    """Every option checked against its kind: one line naming the flag (``--max-vertices``)
-    or, for a preset's value, the file and its key (``preset.toml: max_vertices``)."""
+    """Every option checked against its kind: one line naming the flag (``--max-vertices``),
+    and for a value from a TOML file (``where``), the file too."""
     from tinfit.errors import TinfitError
 
     kinds = _option_kinds()
@@ -165,8 +165,8 @@ def _checked(opts: dict, where: str | None = None) -> dict:
         try:
             out[k] = kinds[k](v) if k in kinds else v
         except _Invalid as exc:
-            name = f"{where}: {k}" if where else "--" + k.replace("_", "-")
-            raise TinfitError(f"{name}: {exc}") from None
+            flag = "--" + k.replace("_", "-")
+            raise TinfitError(f"{flag}: {exc}" + (f" (in {where})" if where else "")) from None
     return out
 
 
