@@ -241,3 +241,37 @@ def test_files_written_together_appear_together(tmp_path):
                 f.write(b"new " + name.encode())
     assert (tmp_path / "a").read_bytes() == b"new a" and (tmp_path / "b").read_bytes() == b"new b"
     assert temporaries(tmp_path) == []
+
+
+def test_a_cancelled_fit_stops_within_a_step_in_the_greedy_loop_or_the_optimizer():
+    """``FitProgress.cancel`` (what Ctrl-C sets) stops the core wherever it is: here a third of
+    the way through the greedy loop, and through the optimizer, as timed by an uncancelled fit
+    (timed again, and tried again, if the machine got faster and the fit ended first)."""
+    import threading
+
+    from tinfit import _core
+
+    z = np.ascontiguousarray(hf.fbm(513, seed=5), dtype=np.float64)
+
+    def fit(progress=None):
+        return _core.refine_grid(z, tol=0.5, optimize="relocate", threads=1, progress=progress)
+
+    for phase in ("greedy", "optimize"):
+        for attempt in range(3):
+            seconds = fit()["report"]["phase_seconds"]
+            at = seconds["greedy"] / 3 if phase == "greedy" else seconds["greedy"] + seconds["optimize"] / 3
+            handle = _core.FitProgress()
+            cancelled = []
+            timer = threading.Timer(at, lambda: (cancelled.append(time.monotonic()), handle.cancel()))
+            timer.start()
+            try:
+                fit(handle)
+            except KeyboardInterrupt as exc:
+                latency = time.monotonic() - cancelled[0]
+                assert str(exc) == "fit cancelled"
+                assert latency < 0.25, f"the core took {latency:.3f} s to stop ({phase})"
+                break
+            finally:
+                timer.join()
+        else:
+            pytest.fail(f"three fits ended before their cancel ({phase})")
