@@ -179,13 +179,14 @@ def test_tiles_beside_a_failed_one_are_rewritten_once_it_succeeds(tmp_path, norm
     bad = bytearray(good)
     bad[off + 10 : off + cnt - 10] = bytes((b * 7 + 3) % 256 for b in bad[off + 10 : off + cnt - 10])
     src.write_bytes(bytes(bad))
-    # Their normals need the failed tile's faces; their hillshade its samples (the halo).
+    # Their normals need the failed tiles' faces. Tiles whose border band (BORDER_BAND = 32
+    # samples around each border) reaches the bad block fail with it: columns 0–1 of the 3×3
+    # tiles; column 2 succeeds.
     args = ("--tol", 5, "--tile-size", 32, "--texture", "hillshade", "--format", "glb", "--workers", 1) + (("--normals",) if normals else ())
     r = cli("tiles", src, *args, "-o", tmp_path / "t")
     assert r.returncode == 2 and "corrupt" in r.stderr
     m = json.loads((tmp_path / "t" / "manifest.json").read_text())
-    assert 0 < sum(e["status"] != "ok" for e in m["tiles"]) < len(m["tiles"])
-    assert any(e.get("texture_halo") == "replicated" for e in m["tiles"])
+    assert sorted((e["row"], e["col"]) for e in m["tiles"] if e["status"] == "ok") == [(0, 2), (1, 2), (2, 2)]
     assert (tmp_path / "t" / ".fitted").is_dir() == normals
     src.write_bytes(good)  # repaired: the failed tiles succeed, their neighbours get their faces
     assert cli("tiles", src, *args, "-o", tmp_path / "t").returncode == 0

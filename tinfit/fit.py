@@ -251,7 +251,6 @@ def fit(
         context = (z, valid_mask(z, nodata), (top, left))
         full_height = full_height or z.shape[0]  # an array's halo is part of its raster
         z = np.ascontiguousarray(z[top : z.shape[0] - bottom, left : z.shape[1] - right])
-        offset = (offset[0] + top, offset[1] + left)
     z_scale = _finite("z_scale", z_scale)
     for name, v in (("max_vertices", max_vertices), ("max_triangles", max_triangles)):
         if v is not None and (not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1):
@@ -267,6 +266,8 @@ def fit(
         max_triangles = None
     georeference = transform if transform is not None else raster_transform
     tf = world_transform(georeference, full_height or z.shape[0], offset=offset, pixel_size=pixel_size, origin=origin)
+    if context is not None:
+        tf = tf.window(*context[2])  # the fitted part starts after the halo
 
     valid = valid_mask(z, nodata)
     n_valid = int(valid.sum())

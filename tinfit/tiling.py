@@ -2,10 +2,11 @@
 
 A tiling of an H×W raster with tile size S: tile (i, j) covers rows [i·S, min((i+1)·S, H−1)] and
 columns [j·S, min((j+1)·S, W−1)], inclusive, so neighbours share one row or column of samples.
-Each tile is fitted with ``fixed_border=True``: the vertices of a shared border depend on that
-border's samples and the tolerance alone, so both neighbours emit the same ones, and interior
-refinement never adds any. Each task reads only its window of the file; tasks carry paths and
-windows, never arrays, so they run the same on a local process pool or a Dask cluster.
+Each tile is fitted with ``fixed_border=True`` and a halo of ``BORDER_BAND`` samples: the
+vertices of a shared border depend on that border's samples, a band of samples on both sides
+of it and the tolerance alone, so both neighbours emit the same ones, and interior refinement
+never adds any. Each task reads only its window of the file (and the halo); tasks carry paths
+and windows, never arrays, so they run the same on a local process pool or a Dask cluster.
 
 The float32 formats (PLY, STL, GLB) store every tile of a run relative to one local origin
 (``tinfit.exchange.origin.grid_origin``), so shared vertices decode identically in both tiles.
@@ -86,15 +87,22 @@ def fit_window(task: dict):
     from tinfit.raster import Transform
 
     win = task.get("window")
-    read_window = None if win is None else (win[0], win[1] + 1, win[2], win[3] + 1)
+    # A tile reads a halo around its window too: the border rule's band (both neighbours read
+    # the same samples around their shared border, so their border vertices agree).
+    halo = tuple(task.get("halo") or (0, 0, 0, 0))
+    read_window = None if win is None else (win[0] - halo[0], win[1] + 1 + halo[1], win[2] - halo[2], win[3] + 1 + halo[3])
     raster = tinfit.read(task["input"], window=read_window, channel=task.get("channel"), nodata=task.get("nodata"))
     full = tuple(raster.shape_full or raster.shape)
     tf = Transform(**task["transform"]) if task.get("transform") else None
     # One thread per task: the parallelism is across tasks (and threads never change a TIN).
     tin = tinfit.fit(
         raster, tol=task["tol"], z_scale=task.get("z_scale", 1.0), transform=tf, fixed_border=True, threads=1,
-        features=task.get("features", "none"), optimize=task.get("optimize", UNOPTIMIZED),
+        features=task.get("features", "none"), optimize=task.get("optimize", UNOPTIMIZED), **({"halo": halo} if any(halo) else {}),
     )
+    if any(halo):
+        top, bottom, left, right = halo
+        h, w = raster.shape
+        raster = dataclasses.replace(raster, z=raster.z[top : h - bottom, left : w - right], offset=(raster.offset[0] + top, raster.offset[1] + left))
     window = tuple(win) if win is not None else (0, raster.shape[0] - 1, 0, raster.shape[1] - 1)
     return raster, tin, window, full
 
@@ -392,7 +400,11 @@ def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **
     head = probe(input_path, channel=opts.get("channel"), nodata=opts.get("nodata"))
     h, w = head.shape_full
     tiles = plan(h, w, size)
-    options = {"input": os.path.abspath(input_path), "tol": tol, "tile_size": size, "format": fmt, **opts}
+    from tinfit.fit import BORDER_BAND
+
+    # Recorded so that a run made with the 1-D border rule (before the band) is not resumed
+    # into this one: its tiles' borders would not meet these.
+    options = {"input": os.path.abspath(input_path), "tol": tol, "tile_size": size, "format": fmt, "border_band": BORDER_BAND, **opts}
     if _float32(fmt):
         opts = {**opts, "local_origin": list(grid_origin(world_transform(head.transform, h), (0, h - 1), (0, w - 1)))}
     tasks = []
@@ -405,6 +417,7 @@ def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **
                 "row": t.row,
                 "col": t.col,
                 "window": [t.r0, t.r1, t.c0, t.c1],
+                "halo": [min(BORDER_BAND, t.r0), min(BORDER_BAND, h - 1 - t.r1), min(BORDER_BAND, t.c0), min(BORDER_BAND, w - 1 - t.c1)],
                 "tol": tol,
                 **opts,
             }
