@@ -64,11 +64,11 @@ impl Optimize {
 /// Relocation rounds stop once a round removes fewer than this fraction of the vertices, and
 /// after `MAX_ROUNDS` rounds at most. Measured (fBm 1025² and 2049², jacksboro): at 1 % of the
 /// relief the rounds' gains fall fast (8, 2, 0.7, 0.3 %), at 2 % slowly (18, 6, 3, 2, 1.3, 0.9,
-/// 0.7 %…); stopping below 0.5 % instead of 1 % takes 0.65–0.66× pydelatin's vertices to
-/// 0.64 in the median of the goal cells for 1–2 more rounds at 1 % and up to 5 more at 2 %.
+/// 0.7 %…). Stopping below 1 % ends the 1 % cells after three rounds and lets the 2 % cells
+/// go on to six; below 0.5 %, the 1 % cells gained 0.1–0.3 % more for 1.3–1.5× the time.
 /// Relocations that remove nothing are kept: forbidding them (a relocation kept only if a
 /// removal follows) halves the time but ends 2–3 % higher.
-pub const ROUND_GAIN: f64 = 0.005;
+pub const ROUND_GAIN: f64 = 0.01;
 pub const MAX_ROUNDS: usize = 8;
 /// The failing refill triangles whose worst sample is tried as the relocated vertex (measured:
 /// 4 instead of 2 gains 0.5–1 % of the vertices for 5 % more time; a candidate that cannot
