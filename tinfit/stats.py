@@ -27,18 +27,23 @@ def triangle_angles(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
 
     atan2(|cross|, dot) is accurate for every angle, small or near π.
     """
+    return _angles_and_doubled_area(vertices, triangles)[0]
+
+
+def _angles_and_doubled_area(vertices, triangles) -> tuple[np.ndarray, np.ndarray]:
+    """The (M, 3) angles and the (M,) doubled signed areas, from one gather of the corners.
+
+    The corners are taken relative to vertex 0, so large world coordinates lose no digits."""
     v = np.asarray(vertices, dtype=np.float64)[:, :2]
     v = v - v[0] if len(v) else v
-    t = np.asarray(triangles, dtype=np.int64)
-    p = v[t]  # (M, 3, 2)
-    out = np.empty(t.shape)
-    for k in range(3):
-        a = p[:, (k + 1) % 3] - p[:, k]
-        b = p[:, (k + 2) % 3] - p[:, k]
-        cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-        dot = (a * b).sum(axis=1)
-        out[:, k] = np.arctan2(np.abs(cross), dot)
-    return out
+    p = v[np.asarray(triangles, dtype=np.int64).reshape(-1, 3)]  # (M, 3, 2)
+    # Edge k runs from corner k to corner k+1; corner k's angle lies between edge k and the
+    # reverse of edge k+2 (p[k+2] − p[k] = −(p[k] − p[k+2]) exactly in floating point).
+    ahead = np.roll(p, -1, axis=1) - p
+    back = -np.roll(ahead, 1, axis=1)
+    cross = ahead[..., 0] * back[..., 1] - ahead[..., 1] * back[..., 0]
+    dot = ahead[..., 0] * back[..., 0] + ahead[..., 1] * back[..., 1]
+    return np.arctan2(np.abs(cross), dot), cross[:, 0]
 
 
 def miles_density(alpha) -> np.ndarray:
@@ -58,12 +63,9 @@ def mesh_stats(vertices: np.ndarray, triangles: np.ndarray, bin_deg: float = HIS
     """Counts, angle figures (degrees) and the angle histogram (fraction of all angles per bin)
     beside Miles' probability of each bin. Zero-area triangles are counted, not measured."""
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
-    angles = triangle_angles(vertices, t) if len(t) else np.zeros((0, 3))
-    v = np.asarray(vertices, dtype=np.float64)[:, :2]
-    p = v[t] if len(t) else np.zeros((0, 3, 2))
-    doubled_area = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0])
+    angles, doubled_area = _angles_and_doubled_area(vertices, t)
     good = doubled_area != 0
-    deg = np.degrees(angles[good])
+    deg = np.degrees(angles if good.all() else angles[good])
     edges = np.arange(0.0, 180.0 + bin_deg / 2, bin_deg)
     counts, _ = np.histogram(deg.ravel(), bins=edges)
     total = max(int(deg.size), 1)
