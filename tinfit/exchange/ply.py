@@ -37,8 +37,8 @@ def write_ply(tin, f, local_origin=None) -> None:
     head.extend(f"property float {n}" for n in names)
     head += [f"element face {len(faces)}", "property list uchar int vertex_indices", "end_header\n"]
     f.write("\n".join(head).encode("ascii"))
-    f.write(vertex.tobytes())
-    f.write(faces.tobytes())
+    f.write(vertex)  # through the buffer protocol: no copy
+    f.write(faces)
 
 
 WRITERS = {".ply": write_ply}

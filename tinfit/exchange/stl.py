@@ -14,13 +14,14 @@ def write_stl(tin, f, local_origin=None) -> None:
     o, rel = relative(tin.vertices, local_origin)
     facets = np.zeros(len(tin.triangles), dtype=FACET)
     facets["corners"] = rel[tin.triangles]
-    corners = facets["corners"].astype(np.float64)  # the normal of what readers will see
-    cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    corners = facets["corners"]  # the normal of what readers will see, in float64
+    first = corners[:, 0].astype(np.float64)
+    cross = np.cross(corners[:, 1] - first, corners[:, 2] - first)
     length = np.linalg.norm(cross, axis=1, keepdims=True)
     facets["normal"] = np.divide(cross, length, out=np.zeros_like(cross), where=length > 0)
     f.write(origin_text(o).encode("ascii")[:80].ljust(80, b" "))
     f.write(np.uint32(len(facets)).astype("<u4").tobytes())
-    f.write(facets.tobytes())
+    f.write(facets)  # through the buffer protocol: no copy
 
 
 WRITERS = {".stl": write_stl}
