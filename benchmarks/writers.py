@@ -5,7 +5,7 @@
     python benchmarks/writers.py --alternatives  # also the OBJ text formatters measured for obj.py
 
 Prints wall seconds of each step (and CPU seconds: CPU well below wall means another process had
-the CPU), the ratio write/fit per format, and, in fresh processes, what a writer costs to import
+the CPU), the ratio write/fit per format (a first write, with its imports, then a second), and, in fresh processes, what a writer costs to import
 and whether it pulls in trimesh or scipy. Runs against the tinfit on sys.path (an installed one,
 or the repo's with PYTHONPATH); data_synth comes from the repo root when not importable.
 Timings run with the garbage collector on, as the command does.
@@ -114,10 +114,12 @@ def main(argv=None) -> int:
         row("fit", fit_wall, cpu, f"{len(tin.vertices)} vertices, {len(tin.triangles)} triangles")
         wall, cpu, _ = timed(mesh_stats, tin.vertices, tin.triangles)
         row("stats (--report)", wall, cpu, f"{wall / fit_wall:.2f} × fit")
-        for fmt in FORMATS:  # each first write pays its writer's imports, as the command does
+        for fmt in FORMATS:
             path = os.path.join(tmp, "tile." + fmt)
-            wall, cpu, _ = timed(export, tin, path)
-            row(f"write {fmt}", wall, cpu, f"{os.path.getsize(path) / 1e6:6.1f} MB, {wall / fit_wall:.2f} × fit")
+            # The first write pays the writer's imports, as the command does; the second does not.
+            cold, cpu, _ = timed(export, tin, path)
+            warm, _, _ = timed(export, tin, path)
+            row(f"write {fmt}", cold, cpu, f"{os.path.getsize(path) / 1e6:6.1f} MB, {cold / fit_wall:.2f} × fit; again {warm:.2f} s")
             os.unlink(path)
         if args.alternatives:
             obj_alternatives(np.asarray(tin.vertices, dtype=np.float64))
