@@ -162,10 +162,10 @@ def fill_nodata(z: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """Each nodata sample takes the height of its nearest valid sample (ties broken the same
     way every run), so vertices over nodata stay within the valid data's range. With every
     sample valid, or none (nothing to fill from), the heights come back as they are."""
-    from scipy import ndimage
-
     if valid.all() or not valid.any():
         return z
+    from scipy import ndimage  # (only here: most rasters have nothing to fill)
+
     idx = ndimage.distance_transform_edt(~valid, return_distances=False, return_indices=True)
     return np.ascontiguousarray(z[tuple(idx)])
 
