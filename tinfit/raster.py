@@ -819,6 +819,9 @@ def _tiff_layout(path) -> _TiffLayout:
             if typ not in types:
                 got = _TIFF_TYPES.get(typ, (f"type {typ}",))[0]
                 raise TinfitError(f"{path}: TIFF tag {name} ({tag}) has type {got}, expected {' or '.join(_TIFF_TYPES[t][0] for t in types)}")
+            expected = _TIFF_TAGS[tag][2]
+            if isinstance(expected, int) and count != expected:
+                raise TinfitError(f"{path}: TIFF tag {name} ({tag}) has {count} values, expected {expected}")
             _, code, item = _TIFF_TYPES[typ]
             nbytes = count * item
             if count < 1 or nbytes > size:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import re
+import stat
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,8 +33,11 @@ class Mesh:
 
 def read_mesh(path) -> Mesh:
     path = os.fspath(path)
-    if not os.path.isfile(path):
+    if not os.path.exists(path):
         raise TinfitError(f"{path}: no such file")
+    if not os.path.isfile(path):  # a FIFO would block the parsers forever: refused before opening
+        kind = "a directory" if os.path.isdir(path) else "a FIFO" if stat.S_ISFIFO(os.stat(path).st_mode) else "not a file"
+        raise TinfitError(f"{path}: is {kind}, not a regular file: meshes are read from files")
     suffix = os.path.splitext(path)[1].lower()
     readers = {".obj": _read_obj, ".ply": _read_ply, ".stl": _read_stl, ".glb": _read_glb}
     if suffix not in readers:
