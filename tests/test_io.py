@@ -432,15 +432,16 @@ def test_tifffile_geokeys_agree_with_the_raw_directory():
     names = {1024: "GTModelTypeGeoKey", 1025: "GTRasterTypeGeoKey", 2048: "GeographicTypeGeoKey", 3072: "ProjectedCSTypeGeoKey"}
     checked = 0
     for name in sorted(os.listdir(CORPUS)):
+        path = os.path.join(CORPUS, name)
         if name.endswith(".tif"):
-            path = os.path.join(CORPUS, name)
             with tifffile.TiffFile(path) as tif:
-                raw = tif.pages.first.tags["GeoKeyDirectoryTag"].value
+                tags = tif.pages.first.tags
+                raw = tags["GeoKeyDirectoryTag"].value if "GeoKeyDirectoryTag" in tags else ()
             inline = {names[raw[k]]: raw[k + 3] for k in range(4, len(raw), 4) if raw[k + 1] == 0}
             _, _, keys = _geotiff(path, _tiff_layout(path))
             assert {k: int(v) for k, v in keys.items()} == inline
-            checked += 1
-    assert checked >= 4
+            checked += bool(raw)
+    assert checked >= 5
 
 
 @pytest.mark.filterwarnings("error")

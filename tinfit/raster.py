@@ -229,7 +229,8 @@ def valid_mask(z: np.ndarray, nodata=None) -> np.ndarray:
 # it would only spin over garbage.
 
 # Decoded bytes per stored byte, at most (each codec's worst case, rounded up): packbits turns
-# 2 bytes into 128, deflate ~1:1032, LZW's 12-bit codes at most ~1:3800 per code.
+# 2 bytes into 128, deflate expands at most ~1032-fold, an LZW code of 9–12 bits stands for at
+# most ~3,800 bytes, EXR's RLE turns 2 bytes into 128, B44 stores 32 bytes of flat halfs in 3.
 MAX_EXPANSION = {"none": 1, "packbits": 64, "deflate": 1100, "lzw": 4096, "rle": 128, "pxr24": 1500, "b44": 16}
 UNBOUNDED_EXPANSION = 1 << 15  # codecs without a small bound (zstd, lzma, JPEG, PIZ, DWA…)
 
@@ -292,9 +293,14 @@ def read(path, *, window=None, channel: str | None = None, nodata=None) -> Raste
     is wrong with the file is a one-line ``TinfitError`` naming it; the libraries underneath
     print nothing (their messages, if any, end up in that one line)."""
     path = os.fspath(path)
-    kind = detect_format(path)
-    reader = {"exr": _read_oiio, "tiff": _read_tiff, "png": _read_oiio, "npy": _read_npy, "asc": _read_asc, "hgt": _read_hgt}[kind]
+    if nodata is not None:
+        try:
+            nodata = float(nodata)
+        except (TypeError, ValueError):
+            raise TinfitError(f"nodata: expected a number, got {nodata!r}") from None
     try:
+        kind = detect_format(path)
+        reader = {"exr": _read_oiio, "tiff": _read_tiff, "png": _read_oiio, "npy": _read_npy, "asc": _read_asc, "hgt": _read_hgt}[kind]
         with _quiet_tifffile():
             r = reader(path, window, channel)
     except TinfitError:
@@ -304,7 +310,7 @@ def read(path, *, window=None, channel: str | None = None, nodata=None) -> Raste
     except (OSError, ValueError, EOFError, IndexError, KeyError, RuntimeError) as exc:
         raise TinfitError(f"{path}: cannot read ({_one_line(exc)})") from None
     if nodata is not None:
-        r = replace(r, nodata=float(nodata))
+        r = replace(r, nodata=nodata)
     if r.z.ndim != 2 or r.z.shape[0] < 2 or r.z.shape[1] < 2:
         raise TinfitError(f"{path}: expected a raster of at least 2×2 samples, got {'×'.join(map(str, r.z.shape))}")
     return r
@@ -598,33 +604,44 @@ class _CapturedStderr:
 
     def __init__(self):
         self.text = ""
+        self._saved = self._sink = None
 
     def __enter__(self):
         _STDERR_LOCK.acquire()
-        self._saved = None
         try:
-            sys.stderr.flush()
-        except (AttributeError, OSError, ValueError):
-            pass
-        try:
+            try:
+                sys.stderr.flush()
+            except (AttributeError, OSError, ValueError):
+                pass
+            try:
+                self._saved = os.dup(2)
+            except OSError:  # no fd 2: nothing can reach a terminal either
+                return self
             self._sink = tempfile.TemporaryFile()
-            self._saved = os.dup(2)
             os.dup2(self._sink.fileno(), 2)
-        except OSError:  # no fd 2 to redirect: nothing can reach a terminal either
-            self._saved = None
+        except BaseException:
+            self._restore()
+            _STDERR_LOCK.release()
+            raise
         return self
 
     def __exit__(self, *exc):
         try:
-            if self._saved is not None:
-                os.dup2(self._saved, 2)
-                os.close(self._saved)
-                self._sink.seek(0)
-                self.text = " ".join(self._sink.read(2000).decode("utf-8", errors="replace").split())
-                self._sink.close()
+            self._restore()
         finally:
             _STDERR_LOCK.release()
         return False
+
+    def _restore(self):
+        if self._saved is not None:
+            os.dup2(self._saved, 2)
+            os.close(self._saved)
+            self._saved = None
+        if self._sink is not None:
+            self._sink.seek(0)
+            self.text = " ".join(self._sink.read(2000).decode("utf-8", errors="replace").split())
+            self._sink.close()
+            self._sink = None
 
 
 class _quiet_tifffile:
@@ -667,25 +684,28 @@ def _read_oiio(path, window, channel, transform=None, nodata=None, *, check_size
         try:
             z, full, win = _oiio_pixels(oiio, path, window, channel, size, check_size)
         except _OiioFailure as failure:
-            why = failure.why
-    if "z" in locals():
-        return _finish(path, z, full, win, transform, nodata)
-    raise TinfitError(f"{path}: cannot read ({why or printed.text or 'damaged data'})")
+            z, why = None, failure.why
+    if z is None:
+        raise TinfitError(f"{path}: cannot read ({why or printed.text or 'damaged data'})")
+    return _finish(path, z, full, win, transform, nodata)
 
 
 class _OiioFailure(Exception):
+    """OpenImageIO returned nothing; ``why`` is what it said (maybe nothing)."""
+
     def __init__(self, why):
         self.why = why
 
 
 def _oiio_error(oiio, inp=None) -> str:
     """The errors OpenImageIO holds (the reader's, then the global ones), each once."""
-    texts = []
-    for text in (inp.geterror() if inp is not None else "", oiio.geterror()):
-        text = " ".join(text.split())
-        if text and not any(text in seen for seen in texts):
-            texts = [seen for seen in texts if seen not in text] + [text]
-    return "; ".join(texts)
+    mine = " ".join((inp.geterror() if inp is not None else "").split())
+    others = " ".join(oiio.geterror().split())
+    if others in mine:
+        return mine
+    if mine in others:
+        return others
+    return f"{mine}; {others}"
 
 
 def _oiio_pixels(oiio, path, window, channel, size, check_size):

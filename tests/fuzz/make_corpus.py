@@ -1,7 +1,8 @@
 """Writes the fuzzing seeds into ``corpus/``: small valid files of every format ``tinfit.read``
 takes, each exercising a different branch of its reader (scanline and tiled EXR, half and
-float; strip, tiled and deflate GeoTIFF with each way of georeferencing; 16-bit PNG; SRTM
-.hgt; ESRI ASCII grid with corner and centre origins; .npy in both orders). Small files keep
+float; strip, tiled, deflate, LZMA, LZW and BigTIFF GeoTIFF with each way of
+georeferencing; 16-bit PNG; SRTM .hgt; ESRI ASCII grid with corner and centre origins; .npy
+in both orders). Small files keep
 mutations close to the headers, where the readers decide what to trust.
 
 Run ``python tests/fuzz/make_corpus.py`` to rewrite them; the committed seeds are the corpus
@@ -70,6 +71,12 @@ def write_corpus(folder: str = CORPUS) -> list[str]:
     matrix = (1 / 3600, 0, 0, -122.0, 0, -1 / 3600, 0, 38.0, 0, 0, 0, 0, 0, 0, 0, 1)
     keys = (1, 1, 0, 3, 1024, 0, 1, 2, 1025, 0, 1, 2, 2048, 0, 1, 4326)
     tifffile.imwrite(at("geo-matrix-bigendian.tif"), z, byteorder=">", extratags=[(34264, "d", 16, matrix), (34735, "H", 16, keys)])
+
+    # Codecs: LZMA (which OpenImageIO's libtiff lacks: tifffile decodes it), LZW with a
+    # predictor; a BigTIFF.
+    tifffile.imwrite(at("geo-lzma.tif"), zi, extratags=geo, compression="lzma", rowsperstrip=8)
+    _oiio_write(at("lzw-predictor.tif"), z, "float", compression="lzw")
+    tifffile.imwrite(at("bigtiff-int16.tif"), zi.astype(np.int16), bigtiff=True, extratags=geo, rowsperstrip=7)
 
     _oiio_write(at("u16.png"), (z * 100).astype(np.uint16), "uint16")
     _oiio_write(at("u16-small.png"), (z[:5, :6] * 100).astype(np.uint16), "uint16")
