@@ -523,6 +523,8 @@ def test_codec_openimageio_lacks_is_decoded_or_named(tmp_path):
     r = tinfit.read(p, window=(2, 9, 1, 6))
     np.testing.assert_array_equal(r.z, SMALL[2:9, 1:6])
     assert r.transform == tinfit.Transform(500015.0, 4099985.0, 30.0, 30.0, row0=2, col0=1)
+    damaged = tiff_bytes(SMALL, compression=34925, encode=lambda b: lzma.compress(b)[:12] + b"\xff" * 20 + lzma.compress(b)[32:])
+    assert "cannot decode its LZMA data (LZMAError: " in _read_error(tmp_path, "bad-lzma.tif", damaged)
 
 
 def _png_with_chunk(data: bytes, kind: bytes, body: bytes) -> bytes:

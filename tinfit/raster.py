@@ -961,8 +961,13 @@ def _geotiff(path, layout: _TiffLayout):
             import tifffile
         except ImportError:
             raise TinfitError("reading GeoTIFF tags needs tifffile: pip install tifffile") from None
-        with tifffile.TiffFile(path) as tif:
-            geo = tif.pages.first.geotiff_tags or {}
+        try:
+            with tifffile.TiffFile(path) as tif:
+                geo = tif.pages.first.geotiff_tags or {}
+        except MemoryError:
+            raise
+        except Exception as exc:  # noqa: BLE001 — tifffile's parser on a damaged file: any type
+            raise TinfitError(f"{path}: cannot read its GeoTIFF keys ({type(exc).__name__}: {_one_line(exc)})") from None
         keys = {name: value for name, value in geo.items() if isinstance(name, int) or name.endswith("GeoKey")}
     if 33922 in v and len(v[33922]) % 6:
         raise TinfitError(f"{path}: TIFF tag ModelTiepointTag (33922) has {len(v[33922])} values, expected a multiple of 6")
@@ -1040,10 +1045,12 @@ def _read_tifffile(path, window, channel, layout: _TiffLayout, tf, nodata):
     try:
         with tifffile.TiffFile(path) as tif:
             a = tif.pages.first.asarray(maxworkers=1)
-    except (ImportError, ValueError, KeyError, NotImplementedError) as exc:
+    except MemoryError:
+        raise
+    except Exception as exc:  # noqa: BLE001 — a codec on damaged data raises its own types (LZMAError…)
         if isinstance(exc, ImportError) or "imagecodecs" in str(exc):
             raise TinfitError(f"{path}: the TIFF is {layout.codec}-compressed; decoding it needs the imagecodecs package: pip install imagecodecs") from None
-        raise TinfitError(f"{path}: cannot decode its {layout.codec} compression ({_one_line(exc)})") from None
+        raise TinfitError(f"{path}: cannot decode its {layout.codec} data ({type(exc).__name__}: {_one_line(exc)})") from None
     planar = layout.values.get(284, (1,))[0] == 2 and layout.samples > 1
     a = a.reshape((layout.samples, layout.height, layout.width) if planar else (layout.height, layout.width, layout.samples))
     names = ["Y"] if layout.samples == 1 else list("RGBA"[: layout.samples]) if layout.samples <= 4 else [f"channel{k}" for k in range(layout.samples)]
