@@ -15,7 +15,7 @@ from tinfit.exchange import export
 Z = hf.fbm(70, seed=3)[:, :61].copy()  # not square: catches transposes
 
 
-def _oiio_write(path, data, fmt, channels=("Z",), tile=None):
+def _oiio_write(path, data, fmt, channels=("Z",), tile=None, compression=None):
     import OpenImageIO as oiio
 
     data = data.reshape(data.shape[0], data.shape[1], -1)
@@ -23,6 +23,8 @@ def _oiio_write(path, data, fmt, channels=("Z",), tile=None):
     spec.channelnames = channels
     if tile:
         spec.tile_width = spec.tile_height = tile
+    if compression:
+        spec.attribute("compression", compression)
     out = oiio.ImageOutput.create(str(path))
     assert out.open(str(path), spec) and out.write_image(data) and out.close(), oiio.geterror()
 
@@ -137,7 +139,7 @@ def test_npy_window_and_content_sniffing(tmp_path):
 # --- hostile input: readers check before they trust ------------------------------------------------
 
 CORPUS = os.path.join(os.path.dirname(__file__), "fuzz", "corpus")
-_TIFF_CODES = {1: "B", 3: "H", 4: "I", 11: "f", 12: "d", 16: "Q"}
+_TIFF_CODES = {1: "B", 3: "H", 4: "I", 9: "i", 11: "f", 12: "d", 16: "Q"}
 
 
 def tiff_bytes(z, *, tags=(), drop=(), compression=1, encode=None, order="<", rows_per_strip=None):
@@ -213,22 +215,24 @@ def test_hand_written_tiff_reads_as_written(tmp_path):
 @pytest.mark.parametrize(
     "tags, drop, expected",
     [
-        ([(256, 12, (9.0,))], (), r"ImageWidth \(256\) has type DOUBLE, expected SHORT or LONG or LONG8"),
+        ([(256, 12, (9.0,))], (), r"ImageWidth \(256\) has type DOUBLE, expected an integer type$"),
+        ([(256, 3, (0,))], (), r"image of 0×12 samples"),
         ([(257, 4, (12, 12))], (), r"ImageLength \(257\) has 2 values, expected 1"),
         ([(258, 3, (12,))], (), r"12-bit float samples"),
         ([(258, 3, (32, 32))], (), r"BitsPerSample \(258\) has 2 values for 1 samples per pixel"),
         ([(339, 3, (7,))], (), r"SampleFormat 7"),
         ([(262, 3, (3,))], (), r"PhotometricInterpretation 3"),
-        ([(33550, 3, (30, 30, 0))], (), r"ModelPixelScaleTag \(33550\) has type SHORT, expected DOUBLE"),
+        ([(33550, 3, (30, 30, 0))], (), r"ModelPixelScaleTag \(33550\) has type SHORT, expected FLOAT or DOUBLE"),
         ([(33550, 12, (30.0, 30.0))], (), r"ModelPixelScaleTag \(33550\) has 2 values, expected 3"),
         ([(33922, 12, (0.0, 0.0, 0.0, 500000.0, 4100000.0))], (), r"ModelTiepointTag \(33922\) has 5 values, expected a multiple of 6"),
-        ([(34735, 3, (1, 1, 0, 2, 1024, 0, 1, 1))], (), r"damaged GeoKeyDirectoryTag"),
+        ([(34735, 3, (1, 1, 0, 2, 1024, 0, 1, 1))], (), r"damaged GeoKeyDirectoryTag \(version 1, 8 values for 2 keys\)"),
         ([(34735, 4, (1, 1, 0, 0))], (), r"GeoKeyDirectoryTag \(34735\) has type LONG, expected SHORT"),
         ([(34735, 3, (1, 1, 0, 1, 1025, 0, 1, 9))], (), r"GTRasterTypeGeoKey 9 is neither"),
         ([(42113, 2, "nodata!")], (), r"GDAL_NODATA 'nodata!' is not a number"),
         ([(273, 4, (8, 16))], (), r"StripOffsets \(273\) has 2 values, the 12×9 image needs 1"),
         ([(279, 4, (40,))], (), r"uncompressed strip 0 holds 40 bytes, the header claims 432"),
-        ([(273, 4, (1 << 30,))], (), r"strip 0 \(432 bytes at 1073741824\) lies beyond"),
+        ([(273, 4, (1 << 30,))], (), r"strip 0 \(432 bytes at 1073741824\) lies outside"),
+        ([(273, 9, (-400,))], (), r"strip 0 \(432 bytes at -400\) lies outside"),
         ([], (273,), r"lacks the StripOffsets tag"),
         ([(322, 3, (20,)), (323, 3, (16,)), (324, 4, (8,)), (325, 4, (8,))], (), r"tiles of 20×16 samples"),
         ([(317, 3, (3,)), (339, 3, (1,)), (258, 3, (16,))], (), r"Predictor 3 does not fit"),
@@ -238,6 +242,15 @@ def test_hand_written_tiff_reads_as_written(tmp_path):
 def test_tiff_tags_of_unexpected_type_count_or_range(tmp_path, tags, drop, expected):
     message = _read_error(tmp_path, "bad.tif", tiff_bytes(SMALL, tags=tags, drop=drop))
     assert re.search(expected, message), message
+
+
+def test_tiff_integer_fields_of_any_integer_type_read_as_libtiff_reads_them(tmp_path):
+    """SHORT where LONG is usual and the reverse, as sloppy writers do: the same raster."""
+    p = tmp_path / "types.tif"
+    p.write_bytes(tiff_bytes(SMALL, tags=GEO + [(256, 3, (9,)), (257, 3, (12,)), (258, 4, (32,)), (259, 4, (1,)), (339, 4, (3,)), (278, 3, (5,))], rows_per_strip=5))
+    r = tinfit.read(p)
+    np.testing.assert_array_equal(r.z, SMALL)
+    assert r.transform == tinfit.Transform(500015.0, 4099985.0, 30.0, 30.0)
 
 
 def test_tiff_tag_values_beyond_the_file_and_duplicate_tags(tmp_path):
@@ -326,6 +339,7 @@ def _npy(header: str, body=b"\0" * 64, version=(1, 0)) -> bytes:
         ("{'descr': '<c16', 'fortran_order': False, 'shape': (2, 2), }", "expected numeric heights"),
         ("{'descr': '|O', 'fortran_order': False, 'shape': (2, 2), }", "expected numeric heights"),
         ("{'descr': 'xx', 'fortran_order': False, 'shape': (2, 2), }", "descr 'xx' is not a dtype"),
+        ("{'descr': ' True,  True, >i2', 'fortran_order': False, 'shape': (2, 2), }", "is not a dtype"),  # numpy: SyntaxError
         ("{'descr': '<f4', 'fortran_order': 1, 'shape': (2, 2), }", "fortran_order 1 is not True or False"),
         ("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 2), 'x': 1}", "exactly the keys"),
         ("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 2", "not a dictionary literal"),
@@ -573,6 +587,31 @@ def test_no_numpy_warning_for_a_sentinel_beyond_the_dtype():
     z = np.array([[1, 2], [np.inf, 65504]], dtype=np.float16)
     np.testing.assert_array_equal(valid_mask(z, -1e10), [[True, True], [False, True]])
     np.testing.assert_array_equal(valid_mask(z, 2.0), [[True, False], [False, True]])
+
+
+def test_flat_rasters_of_every_codec_are_not_taken_for_damage(tmp_path):
+    """A constant raster compresses as far as a codec goes: each still reads (the size bounds
+    are each codec's worst case, not a guess at real DEMs)."""
+    import tifffile
+
+    flat = np.full((600, 700), 7, np.uint16)
+    p = tmp_path / "flat.png"
+    _oiio_write(p, flat, "uint16")
+    assert os.path.getsize(p) * 300 < flat.nbytes
+    np.testing.assert_array_equal(tinfit.read(p).z, flat)
+    for compression in ("none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab"):
+        for fmt in ("half", "float"):
+            p = tmp_path / f"flat-{compression}-{fmt}.exr"
+            _oiio_write(p, flat.astype(np.float32), fmt, compression=compression)
+            np.testing.assert_array_equal(tinfit.read(p).z, flat.astype(np.float32), err_msg=p.name)
+    for compression in ("lzw", "packbits", "zip"):
+        p = tmp_path / f"flat-{compression}.tif"
+        _oiio_write(p, flat, "uint16", compression=compression)
+        np.testing.assert_array_equal(tinfit.read(p).z, flat, err_msg=p.name)
+    for compression in ("zlib", "lzma"):
+        p = tmp_path / f"flat-tifffile-{compression}.tif"
+        tifffile.imwrite(p, flat.astype(np.float32), compression=compression)
+        np.testing.assert_array_equal(tinfit.read(p).z, flat, err_msg=p.name)
 
 
 def test_oversized_exr_and_png_claims_are_refused(tmp_path):

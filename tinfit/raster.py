@@ -300,7 +300,7 @@ def read(path, *, window=None, channel: str | None = None, nodata=None) -> Raste
             raise TinfitError(f"nodata: expected a number, got {nodata!r}") from None
     try:
         kind = detect_format(path)
-        reader = {"exr": _read_oiio, "tiff": _read_tiff, "png": _read_oiio, "npy": _read_npy, "asc": _read_asc, "hgt": _read_hgt}[kind]
+        reader = {"exr": _read_exr, "tiff": _read_tiff, "png": _read_png, "npy": _read_npy, "asc": _read_asc, "hgt": _read_hgt}[kind]
         with _quiet_tifffile():
             r = reader(path, window, channel)
     except TinfitError:
@@ -435,7 +435,7 @@ def _npy_header(path, raw: bytes, encoding: str):
         raise TinfitError(f"{path}: expected numeric heights, got dtype {descr!r}")
     try:
         dtype = np.dtype(descr)
-    except (TypeError, ValueError):
+    except Exception:  # noqa: BLE001 — numpy parses the string with ast too: SyntaxError and more
         raise TinfitError(f"{path}: .npy descr {descr!r} is not a dtype") from None
     _check_heights_dtype(path, dtype)
     if not isinstance(fortran, bool):
@@ -672,17 +672,28 @@ def _pick_channel(path, names, channel):
     return 0
 
 
-# OpenImageIO's spec "compression" names → the bound on their expansion (MAX_EXPANSION keys).
-_OIIO_CODECS = {"none": "none", "": "none", "rle": "rle", "zip": "deflate", "zips": "deflate", "pxr24": "pxr24", "b44": "b44", "b44a": "b44", "packbits": "packbits", "lzw": "lzw", "png": "deflate"}
+# An EXR's compression as OpenImageIO names it → its bound on expansion (MAX_EXPANSION keys;
+# the others, PIZ, DWAA, DWAB, HTJ2K, have no small one).
+_EXR_CODECS = {"none": "none", "rle": "rle", "zip": "deflate", "zips": "deflate", "pxr24": "pxr24", "b44": "b44", "b44a": "b44"}
 _BYTES = {"uint8": 1, "int8": 1, "uint16": 2, "int16": 2, "half": 2, "uint32": 4, "int32": 4, "float": 4, "uint64": 8, "int64": 8, "double": 8}
 
 
-def _read_oiio(path, window, channel, transform=None, nodata=None, *, check_size=True):
+def _read_exr(path, window, channel):
+    return _read_oiio(path, window, channel, codec="exr")
+
+
+def _read_png(path, window, channel):
+    return _read_oiio(path, window, channel, codec="deflate")
+
+
+def _read_oiio(path, window, channel, transform=None, nodata=None, *, codec=None):
+    """Pixels through OpenImageIO. ``codec``: the size bound to check ("exr": the file's own
+    compression, or a MAX_EXPANSION key), None when the caller checked it already."""
     oiio = _oiio()
     size = _regular_file_size(path)
     with _CapturedStderr() as printed:
         try:
-            z, full, win = _oiio_pixels(oiio, path, window, channel, size, check_size)
+            z, full, win = _oiio_pixels(oiio, path, window, channel, size, codec)
         except _OiioFailure as failure:
             z, why = None, failure.why
     if z is None:
@@ -708,7 +719,7 @@ def _oiio_error(oiio, inp=None) -> str:
     return f"{mine}; {others}"
 
 
-def _oiio_pixels(oiio, path, window, channel, size, check_size):
+def _oiio_pixels(oiio, path, window, channel, size, codec):
     inp = oiio.ImageInput.open(path)
     if inp is None:
         raise _OiioFailure(_oiio_error(oiio))
@@ -721,10 +732,11 @@ def _oiio_pixels(oiio, path, window, channel, size, check_size):
             raise TinfitError(f"{path}: an image without channels")
         _check_shape(path, h, w)
         fmt = spec.format
-        if check_size:
-            codec = spec.get_string_attribute("compression").lower()
-            item = _BYTES.get(str(fmt), 8)
-            _check_decoded_size(path, f"{h}×{w}×{nch} samples", h * w * nch * item, size, _OIIO_CODECS.get(codec, codec or "none"))
+        if codec is not None:
+            if codec == "exr":
+                named = spec.get_string_attribute("compression").lower()
+                codec = _EXR_CODECS.get(named, named or "unknown")
+            _check_decoded_size(path, f"{h}×{w}×{nch} samples", h * w * nch * _BYTES.get(str(fmt), 8), size, codec)
         full = (h, w)
         win = _window(full, window)
         r0, r1, c0, c1 = win
@@ -763,20 +775,24 @@ _TIFF_TYPES = {
     6: ("SBYTE", "b", 1), 7: ("UNDEFINED", "B", 1), 8: ("SSHORT", "h", 2), 9: ("SLONG", "i", 4), 10: ("SRATIONAL", "i", 8),
     11: ("FLOAT", "f", 4), 12: ("DOUBLE", "d", 8), 13: ("IFD", "I", 4), 16: ("LONG8", "Q", 8), 17: ("SLONG8", "q", 8), 18: ("IFD8", "Q", 8),
 }  # fmt: skip
-_SHORT, _INTEGER, _OFFSETS, _DOUBLE, _ASCII = (3,), (3, 4, 16), (3, 4, 16), (12,), (2,)
+# libtiff reads an integer field stored as any integer type whose value fits, and writers rely
+# on it: so does this check (the ranges are checked after). A float, a rational or text where a
+# count of samples belongs is refused. GeoTIFF's own tags have the types its specification gives.
+_INTEGER, _REAL, _SHORT, _ASCII = (1, 3, 4, 6, 8, 9, 16, 17), (11, 12), (3,), (2,)
+_NUMPY_CODES = {1: "u1", 3: "u2", 4: "u4", 6: "i1", 8: "i2", 9: "i4", 16: "u8", 17: "i8", 11: "f4", 12: "f8"}
 
 # The tags tinfit, tifffile or libtiff act on, each with its allowed types and count rule: an
 # int, "spp" (one or SamplesPerPixel), "segments" (one per strip or tile), or None (any).
 _TIFF_TAGS = {
-    256: ("ImageWidth", _INTEGER, 1), 257: ("ImageLength", _INTEGER, 1), 258: ("BitsPerSample", _SHORT, "spp"),
-    259: ("Compression", _SHORT, 1), 262: ("PhotometricInterpretation", _SHORT, 1), 273: ("StripOffsets", _OFFSETS, "segments"),
-    277: ("SamplesPerPixel", _SHORT, 1), 278: ("RowsPerStrip", _INTEGER, 1), 279: ("StripByteCounts", _OFFSETS, "segments"),
-    284: ("PlanarConfiguration", _SHORT, 1), 317: ("Predictor", _SHORT, 1), 320: ("ColorMap", _SHORT, None),
-    322: ("TileWidth", _INTEGER, 1), 323: ("TileLength", _INTEGER, 1), 324: ("TileOffsets", _OFFSETS, "segments"),
-    325: ("TileByteCounts", _OFFSETS, "segments"), 338: ("ExtraSamples", _SHORT, None), 339: ("SampleFormat", _SHORT, "spp"),
-    530: ("YCbCrSubSampling", _SHORT, 2), 32997: ("ImageDepth", _INTEGER, 1), 32998: ("TileDepth", _INTEGER, 1),
-    33550: ("ModelPixelScaleTag", _DOUBLE, 3), 33922: ("ModelTiepointTag", _DOUBLE, None), 34264: ("ModelTransformationTag", _DOUBLE, 16),
-    34735: ("GeoKeyDirectoryTag", _SHORT, None), 34736: ("GeoDoubleParamsTag", _DOUBLE, None), 34737: ("GeoAsciiParamsTag", _ASCII, None),
+    256: ("ImageWidth", _INTEGER, 1), 257: ("ImageLength", _INTEGER, 1), 258: ("BitsPerSample", _INTEGER, "spp"),
+    259: ("Compression", _INTEGER, 1), 262: ("PhotometricInterpretation", _INTEGER, 1), 273: ("StripOffsets", _INTEGER, "segments"),
+    277: ("SamplesPerPixel", _INTEGER, 1), 278: ("RowsPerStrip", _INTEGER, 1), 279: ("StripByteCounts", _INTEGER, "segments"),
+    284: ("PlanarConfiguration", _INTEGER, 1), 317: ("Predictor", _INTEGER, 1), 320: ("ColorMap", _INTEGER, None),
+    322: ("TileWidth", _INTEGER, 1), 323: ("TileLength", _INTEGER, 1), 324: ("TileOffsets", _INTEGER, "segments"),
+    325: ("TileByteCounts", _INTEGER, "segments"), 338: ("ExtraSamples", _INTEGER, None), 339: ("SampleFormat", _INTEGER, "spp"),
+    530: ("YCbCrSubSampling", _INTEGER, 2), 32997: ("ImageDepth", _INTEGER, 1), 32998: ("TileDepth", _INTEGER, 1),
+    33550: ("ModelPixelScaleTag", _REAL, 3), 33922: ("ModelTiepointTag", _REAL, None), 34264: ("ModelTransformationTag", _REAL, 16),
+    34735: ("GeoKeyDirectoryTag", _SHORT, None), 34736: ("GeoDoubleParamsTag", _REAL, None), 34737: ("GeoAsciiParamsTag", _ASCII, None),
     42113: ("GDAL_NODATA", _ASCII, None),
 }  # fmt: skip
 _TIFF_CODECS = {1: "none", 5: "lzw", 8: "deflate", 32946: "deflate", 32773: "packbits", 7: "JPEG", 34925: "LZMA", 50000: "ZSTD", 50001: "WebP", 34887: "LERC", 50002: "JPEG XL", 34712: "JPEG 2000"}
@@ -838,7 +854,8 @@ def _tiff_layout(path) -> _TiffLayout:
                 raise TinfitError(f"{path}: TIFF tag {name} ({tag}) appears twice")
             if typ not in types:
                 got = _TIFF_TYPES.get(typ, (f"type {typ}",))[0]
-                raise TinfitError(f"{path}: TIFF tag {name} ({tag}) has type {got}, expected {' or '.join(_TIFF_TYPES[t][0] for t in types)}")
+                want = "an integer type" if types == _INTEGER else " or ".join(_TIFF_TYPES[t][0] for t in types)
+                raise TinfitError(f"{path}: TIFF tag {name} ({tag}) has type {got}, expected {want}")
             expected = _TIFF_TAGS[tag][2]
             if isinstance(expected, int) and count != expected:
                 raise TinfitError(f"{path}: TIFF tag {name} ({tag}) has {count} values, expected {expected}")
@@ -857,10 +874,9 @@ def _tiff_layout(path) -> _TiffLayout:
                 data = f.read(nbytes)
             if typ == 2:
                 values[tag] = data.split(b"\x00", 1)[0].decode("latin-1")
-            elif typ in (3, 4, 16):
-                values[tag] = tuple(int(v) for v in np.frombuffer(data, dtype=e + {3: "u2", 4: "u4", 16: "u8"}[typ]))
             else:
-                values[tag] = tuple(float(v) for v in np.frombuffer(data, dtype=e + "f8"))
+                number = int if typ in _INTEGER else float
+                values[tag] = tuple(number(v) for v in np.frombuffer(data, dtype=e + _NUMPY_CODES[typ]))
     return _tiff_check_image(path, values, size)
 
 
@@ -936,8 +952,8 @@ def _tiff_check_image(path, values, size) -> _TiffLayout:
         if len(v) != segments:
             raise TinfitError(f"{path}: TIFF tag {_TIFF_TAGS[tag][0]} ({tag}) has {len(v)} values, the {h}×{w} image needs {segments}")
     for k, (at, n) in enumerate(zip(offsets, counts)):
-        if at + n > size:
-            raise TinfitError(f"{path}: TIFF: {'tile' if tiled else 'strip'} {k} ({n} bytes at {at}) lies beyond the {size}-byte file")
+        if at < 0 or n < 0 or at + n > size:
+            raise TinfitError(f"{path}: TIFF: {'tile' if tiled else 'strip'} {k} ({n} bytes at {at}) lies outside the {size}-byte file")
         if compression == 1 and n < segment_bytes(k):
             raise TinfitError(f"{path}: TIFF: uncompressed {'tile' if tiled else 'strip'} {k} holds {n} bytes, the header claims {segment_bytes(k)}")
     layout = _TiffLayout(h, w, spp, bits, sample_format, compression, values)
@@ -955,7 +971,7 @@ def _geotiff(path, layout: _TiffLayout):
     keys = {}
     if 34735 in v:
         d = v[34735]
-        if len(d) < 4 or d[0] != 1 or len(d) != 4 + 4 * d[3]:
+        if len(d) < 4 or d[0] != 1 or len(d) < 4 + 4 * d[3]:
             raise TinfitError(f"{path}: TIFF: damaged GeoKeyDirectoryTag (version {d[0]}, {len(d)} values for {d[3] if len(d) > 3 else '?'} keys)")
         try:
             import tifffile
@@ -1031,7 +1047,7 @@ def _read_tiff(path, window, channel):
     tf, nodata, _ = _geotiff(path, layout)
     try:
         # The size bound is checked on the strips or tiles already (a tighter one than the file).
-        return _read_oiio(path, window, channel, tf, nodata, check_size=False)
+        return _read_oiio(path, window, channel, tf, nodata)
     except TinfitError as exc:
         if layout.compression in (1, 5, 8, 32946, 32773) or "not configured" not in str(exc):
             raise
