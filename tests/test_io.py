@@ -280,6 +280,11 @@ def test_truncated_tiff_headers(tmp_path, cut):
     _read_error(tmp_path, "cut.tif", tiff_bytes(SMALL, tags=GEO)[:cut])
 
 
+def test_tiff_version_must_be_42_or_43(tmp_path):
+    data = tiff_bytes(SMALL)
+    assert "not a TIFF (version 44" in _read_error(tmp_path, "v.tif", data[:2] + struct.pack("<H", 44) + data[4:])
+
+
 @pytest.mark.filterwarnings("error")
 @pytest.mark.parametrize("name", sorted(os.listdir(CORPUS)))
 def test_every_truncation_of_every_seed_is_a_tinfit_error_or_a_raster(tmp_path, name):

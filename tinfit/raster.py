@@ -695,17 +695,18 @@ def _read_oiio(path, window, channel, transform=None, nodata=None, *, codec=None
         try:
             z, full, win = _oiio_pixels(oiio, path, window, channel, size, codec)
         except _OiioFailure as failure:
-            z, why = None, failure.why
+            z, where, why = None, failure.where, failure.why
     if z is None:
-        raise TinfitError(f"{path}: cannot read ({why or printed.text or 'damaged data'})")
+        raise TinfitError(f"{path}: cannot read{where} (corrupt data: {why or printed.text or 'no reason given'})")
     return _finish(path, z, full, win, transform, nodata)
 
 
 class _OiioFailure(Exception):
-    """OpenImageIO returned nothing; ``why`` is what it said (maybe nothing)."""
+    """OpenImageIO returned nothing; ``why`` is what it said (maybe nothing), ``where`` the
+    rows and columns it failed on, if it got that far."""
 
-    def __init__(self, why):
-        self.why = why
+    def __init__(self, why, where=""):
+        self.why, self.where = why, where
 
 
 def _oiio_error(oiio, inp=None) -> str:
@@ -750,8 +751,9 @@ def _oiio_pixels(oiio, path, window, channel, size, codec):
         else:
             a = inp.read_scanlines(0, 0, spec.y + r0, spec.y + r1, 0, ch, ch + 1, fmt)
             off = (0, c0)
+        where = f" rows {r0}–{r1 - 1}, columns {c0}–{c1 - 1}"
         if a is None or not hasattr(a, "shape") or a.size == 0:
-            raise _OiioFailure(_oiio_error(oiio, inp))
+            raise _OiioFailure(_oiio_error(oiio, inp), where)
         a = np.asarray(a)
         a = a.reshape(a.shape[0], a.shape[1], -1)[..., 0]
         z = a[off[0] : off[0] + (r1 - r0), off[1] : off[1] + (c1 - c0)]
@@ -761,7 +763,7 @@ def _oiio_pixels(oiio, path, window, channel, size, codec):
             z = z.astype(np.float32)
         err = _oiio_error(oiio, inp)
         if err:
-            raise _OiioFailure(err)
+            raise _OiioFailure(err, where)
         return z, full, win
     finally:
         inp.close()
@@ -769,7 +771,7 @@ def _oiio_pixels(oiio, path, window, channel, size, codec):
 
 # --- TIFF: the first IFD checked by hand, then tifffile for GeoTIFF and OpenImageIO for pixels -------
 
-# TIFF field types: name, struct code, bytes.
+# TIFF field types: name, struct code, bytes per value.
 _TIFF_TYPES = {
     1: ("BYTE", "B", 1), 2: ("ASCII", "s", 1), 3: ("SHORT", "H", 2), 4: ("LONG", "I", 4), 5: ("RATIONAL", "I", 8),
     6: ("SBYTE", "b", 1), 7: ("UNDEFINED", "B", 1), 8: ("SSHORT", "h", 2), 9: ("SLONG", "i", 4), 10: ("SRATIONAL", "i", 8),
@@ -827,6 +829,8 @@ def _tiff_layout(path) -> _TiffLayout:
         if e is None or len(head) < 8:
             raise TinfitError(f"{path}: truncated TIFF header")
         version = struct.unpack(e + "H", head[2:4])[0]
+        if version not in (42, 43):
+            raise TinfitError(f"{path}: not a TIFF (version {version}, expected 42, or 43 for BigTIFF)")
         big = version == 43
         if big:
             if len(head) < 16 or struct.unpack(e + "HH", head[4:8]) != (8, 0):
@@ -859,8 +863,7 @@ def _tiff_layout(path) -> _TiffLayout:
             expected = _TIFF_TAGS[tag][2]
             if isinstance(expected, int) and count != expected:
                 raise TinfitError(f"{path}: TIFF tag {name} ({tag}) has {count} values, expected {expected}")
-            _, code, item = _TIFF_TYPES[typ]
-            nbytes = count * item
+            nbytes = count * _TIFF_TYPES[typ][2]
             if count < 1 or nbytes > size:
                 raise TinfitError(f"{path}: TIFF tag {name} ({tag}) has {count} values, more than the file holds" if count else f"{path}: TIFF tag {name} ({tag}) has no value")
             field = raw[entry_size - inline :]  # the value itself, or its offset
