@@ -78,10 +78,26 @@ def mid_dem(tmp_path_factory):
     return p
 
 
+def wait_until_fitting(p, timeout=30.0):
+    """Waits until process p runs the core's fit (its thread "tinfit-refine" exists), so that a
+    signal sent next lands in the fit, not in the imports (a fixed sleep raced a slow start)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and p.poll() is None:
+        try:
+            names = [open(f"/proc/{p.pid}/task/{t}/comm").read().strip() for t in os.listdir(f"/proc/{p.pid}/task")]
+        except OSError:
+            names = []
+        if "tinfit-refine" in names:
+            time.sleep(0.2)  # well inside the fit (it takes seconds)
+            return
+        time.sleep(0.02)
+    pytest.fail("the fit never started (or ended first)")
+
+
 def test_ctrl_c_stops_a_long_fit_within_a_second(long_dem, tmp_path):
     out = tmp_path / "long.obj"
     p = start(long_dem, "--tol", 0.5, "--optimize", "none", "-o", out)
-    time.sleep(2.0)  # imports and reading done: the core is fitting (the whole fit takes several seconds)
+    wait_until_fitting(p)
     assert p.poll() is None, "the fit finished before it could be interrupted"
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
@@ -96,7 +112,7 @@ def test_sigterm_is_handled_like_ctrl_c(long_dem, tmp_path):
     out = tmp_path / "long.obj"
     out.write_bytes(b"a good mesh from before")
     p = start(long_dem, "--tol", 0.5, "--optimize", "remove", "-o", out)
-    time.sleep(2.0)
+    wait_until_fitting(p)
     t0 = time.monotonic()
     p.send_signal(signal.SIGTERM)
     err = p.communicate(timeout=30)[1]

@@ -238,7 +238,7 @@ def test_a_refused_run_leaves_no_folder_and_an_earlier_manifest_alone(tmp_path):
     assert cli("tiles", src, "--tol", 2, "--tile-size", 32, "-o", earlier).returncode == 0
     before = {p: (earlier / p).read_bytes() for p in os.listdir(earlier)}
     for args, message in [
-        ([garbage, "--tol", 1, "--tile-size", 32], "garbage.tif: cannot read"),
+        ([garbage, "--tol", 1, "--tile-size", 32], "garbage.tif: TIFF: the first IFD"),
         ([strip, "--tol", 1, "--tile-size", 32], "strip.npy: expected a raster of at least 2×2 samples, got 1×9"),
         ([nan, "--tol", 1, "--tile-size", 32], "nan.npy: all 4 tiles failed: heights: every sample is nodata"),
         ([src, "--tol", 1, "--tile-size", 32, "--workers", 0], "--workers"),
