@@ -22,10 +22,20 @@ pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="si
 CLI = [sys.executable, "-m", "tinfit.cli"]
 
 
+def _default_signals():
+    # As from a terminal: a process started with SIGINT ignored (a shell's background job, or
+    # a parent that ignores it — as this test process may after other tests) keeps ignoring
+    # it, which Python and tinfit rightly honour; Ctrl-C latency is about the other case.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def start(*args):
     # A session of its own: a signal to the test's group does not reach it, and killpg reaches
     # the run and its workers alike (as Ctrl-C in a terminal does).
-    return subprocess.Popen([*CLI, *map(str, args)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    return subprocess.Popen(
+        [*CLI, *map(str, args)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=_default_signals
+    )
 
 
 def run(*args):
