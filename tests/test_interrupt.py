@@ -23,9 +23,9 @@ CLI = [sys.executable, "-m", "tinfit.cli"]
 
 
 def _default_signals():
-    # As from a terminal: a process started with SIGINT ignored (a shell's background job, or
-    # a parent that ignores it — as this test process may after other tests) keeps ignoring
-    # it, which Python and tinfit rightly honour; Ctrl-C latency is about the other case.
+    # As from a terminal: a process started with SIGINT ignored keeps ignoring it, which Python
+    # and tinfit rightly honour — and a shell starts its background jobs so (`.ci/run &`, then
+    # pytest, then this child, all inherit it). Ctrl-C latency is about the other case.
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
