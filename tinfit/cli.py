@@ -13,15 +13,15 @@ INTERNAL_ERROR = 1
 
 
 def _version() -> str:
-    import tinfit
+    from tinfit._core import __version__, build_profile
 
-    return f"tinfit {tinfit.__version__} ({tinfit.build_profile()} build)"
+    return f"tinfit {__version__} ({build_profile()} build)"
 
 
 def _cmd_delaunay(args) -> int:
     import numpy as np
 
-    import tinfit
+    from tinfit.delaunay import delaunay
     from tinfit.errors import TinfitError
 
     if args.output:
@@ -43,7 +43,7 @@ def _cmd_delaunay(args) -> int:
     else:
         raise TinfitError("delaunay: give an INPUT .npy file of (N, 2) points or --uniform N")
     t0 = time.perf_counter()
-    tri = tinfit.delaunay(pts, method=args.method, strict=args.strict)
+    tri = delaunay(pts, method=args.method, strict=args.strict)
     dt = time.perf_counter() - t0
     if args.output:
         from tinfit.atomic import atomic_write
@@ -276,7 +276,8 @@ def _transform(raster, opts: dict):
 def _cmd_fit(args) -> int:
     import json
 
-    import tinfit
+    from tinfit.fit import fit
+    from tinfit.raster import read
     from tinfit.atomic import atomic_write, sweep, together
     from tinfit.display import Display, dress, filled, make_texture, sidecar_paths, valid_range
     from tinfit.errors import TinfitError
@@ -301,7 +302,7 @@ def _cmd_fit(args) -> int:
     _distinct(outputs, [("input", args.input), ("config file", args.config), ("texture", display.texture_file)])
     _output_folders_exist(p for _, p in outputs)
     _check_placement(opts)
-    raster = tinfit.read(args.input, channel=opts.get("channel"), nodata=opts.get("nodata"))
+    raster = read(args.input, channel=opts.get("channel"), nodata=opts.get("nodata"))
     tf = _transform(raster, opts)
     z_scale = opts.get("z_scale", 1.0)
     valid = valid_mask(raster.z, raster.nodata)
@@ -309,7 +310,7 @@ def _cmd_fit(args) -> int:
         raise TinfitError(f"{args.input}: every sample is nodata")
     check_world_range(tf, raster.z, valid, z_scale, names=("--pixel-size/--origin", "--z-scale"))
     del valid
-    tin = tinfit.fit(
+    tin = fit(
         raster,
         tol=opts["tol"],
         max_vertices=opts.get("max_vertices"),
@@ -389,7 +390,8 @@ def build_fit_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_features(args) -> int:
-    import tinfit
+    from tinfit.features import extract as extract_features
+    from tinfit.raster import read
     from tinfit.errors import TinfitError
     from tinfit.fit import check_world_range
     from tinfit.raster import valid_mask
@@ -405,7 +407,7 @@ def _cmd_features(args) -> int:
     for k, v in options.items():
         if k != "filter" and not math.isfinite(v):
             raise TinfitError(f"--{k.replace('_', '-')}: expected a finite number, got {v!r}")
-    raster = tinfit.read(args.input, channel=args.channel, nodata=args.nodata)
+    raster = read(args.input, channel=args.channel, nodata=args.nodata)
     tf = _transform(raster, placed)  # as `tinfit fit` places the TIN
     valid = valid_mask(raster.z, raster.nodata)
     if not valid.any():
@@ -418,7 +420,7 @@ def _cmd_features(args) -> int:
     if options.get("sigma", 0) > widest:
         raise TinfitError(f"--sigma: expected at most a quarter of the raster's larger side ({widest:g} samples), got {options['sigma']!r}")
     t0 = time.perf_counter()
-    features = tinfit.features(raster, transform=tf, **options)
+    features = extract_features(raster, transform=tf, **options)
     features.write_geojson(args.output, z_scale=z_scale)
     if not args.quiet:
         c = features.counts()

@@ -83,21 +83,21 @@ def heights_with_halo(path: str, window, full_shape, *, channel=None, nodata=Non
     does not; nodata filled from the nearest valid sample (as the fit does). A halo that cannot
     be read (a corrupt block beyond the window, whose tile fails anyway) is replicated too.
     Returns (heights, whether the halo is as asked)."""
-    import tinfit
+    from tinfit.raster import read
     from tinfit.texture import pad_halo
 
     r0, r1, c0, c1 = window
     H, W = full_shape
     have = (r0 > 0, r1 < H - 1, c0 > 0, c1 < W - 1) if halo else (False,) * 4
-    read = (r0 - have[0], r1 + 1 + have[1], c0 - have[2], c1 + 1 + have[3])
+    with_halo = (r0 - have[0], r1 + 1 + have[1], c0 - have[2], c1 + 1 + have[3])
     try:
-        raster = tinfit.read(path, window=read, channel=channel, nodata=nodata)
+        raster = read(path, window=with_halo, channel=channel, nodata=nodata)
         complete = True
     except TinfitError:
         if not any(have):
             raise
         have, complete = (False,) * 4, False
-        raster = tinfit.read(path, window=(r0, r1 + 1, c0, c1 + 1), channel=channel, nodata=nodata)
+        raster = read(path, window=(r0, r1 + 1, c0, c1 + 1), channel=channel, nodata=nodata)
     return pad_halo(filled(raster.z, raster.nodata), have), complete
 
 

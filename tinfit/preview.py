@@ -185,7 +185,7 @@ def preview(mesh_path: str, dem_path: str, out_path: str, *, tol=None, make_tran
     ``tol``: default, the tolerance the mesh file records. ``make_transform(raster)``: the
     world transform of the whole DEM as the fit used it (default: the file's georeference, or
     DESIGN §2's default). Returns the tolerance used and the DEM window shown."""
-    import tinfit
+    from tinfit.raster import read
     from tinfit.atomic import atomic_write
     from tinfit.exchange.read import read_mesh
     from tinfit.raster import Transform, valid_mask
@@ -196,12 +196,12 @@ def preview(mesh_path: str, dem_path: str, out_path: str, *, tol=None, make_tran
     tol = tol if tol is not None else mesh.tol
     if tol is None:
         raise TinfitError(f"{mesh_path}: the file records no tolerance; give --tol")
-    head = tinfit.read(dem_path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
+    head = read(dem_path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
     _matplotlib()
     full = head.shape_full or head.shape
     tf = make_transform(head) if make_transform else (head.transform or Transform.default(full[0]))
     r0, r1, c0, c1 = dem_window(mesh.vertices, tf, full, mesh_path, dem_path)
-    raster = tinfit.read(dem_path, window=(r0, r1 + 1, c0, c1 + 1), channel=channel, nodata=nodata)
+    raster = read(dem_path, window=(r0, r1 + 1, c0, c1 + 1), channel=channel, nodata=nodata)
     valid = valid_mask(raster.z, raster.nodata)
     png = render(mesh, raster.z, valid, tf.window(r0, c0), z_scale=z_scale, tol=float(tol), title=os.path.basename(mesh_path))
     with atomic_write(out_path, "wb") as f:

@@ -72,11 +72,11 @@ class Source:
 def open_source(path, *, channel=None, nodata=None) -> Source:
     """The raster's header, if it is in longitude and latitude degrees; otherwise a one-line
     TinfitError saying why not."""
-    import tinfit
+    from tinfit.raster import read
     from tinfit.raster import coordinate_system
 
     path = os.fspath(path)
-    head = tinfit.read(path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
+    head = read(path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
     crs = coordinate_system(path)
     if crs.kind is None:
         raise TinfitError(f"{path}: terrain tiles need longitude/latitude rasters; this file has no coordinate system (a GeoTIFF with a geographic GeoKey, or an SRTM .hgt)")
@@ -241,13 +241,13 @@ def _axis(pos: np.ndarray, count: int):
 def _read_samples(src: Source, rows: np.ndarray, cols: np.ndarray):
     """Heights and validity of the raster at rows × cols (sorted unique indices), reading one
     window when it is small, else the needed rows in runs (coarse zooms of big rasters)."""
-    import tinfit
+    from tinfit.raster import read
     from tinfit.raster import valid_mask
 
     c0, c1 = int(cols[0]), int(cols[-1]) + 1
 
     def window(r0, r1):
-        r = tinfit.read(src.path, window=(r0, r1, c0, c1), channel=src.channel, nodata=src.nodata)
+        r = read(src.path, window=(r0, r1, c0, c1), channel=src.channel, nodata=src.nodata)
         return r.z, valid_mask(r.z, r.nodata)
 
     r_lo, r_hi = int(rows[0]), int(rows[-1]) + 1
@@ -329,8 +329,7 @@ def fit_grid(z: np.ndarray, tol: float, block: int, optimize: str | None = None,
     ``optimize``: the optimizer level of every piece (default: the fit's). ``z`` may carry
     ``margin`` more samples on each side (of the same global lattice): each piece then gets a
     halo of up to ``BORDER_BAND`` of them, so its border triangles are well shaped."""
-    import tinfit
-    from tinfit.fit import BORDER_BAND
+    from tinfit.fit import BORDER_BAND, fit
 
     n = z.shape[0] - 1 - 2 * margin
     if block == 1:
@@ -342,7 +341,7 @@ def fit_grid(z: np.ndarray, tol: float, block: int, optimize: str | None = None,
             r0, c0 = margin + i0, margin + j0
             piece = z[r0 - k : r0 + block + 1 + k, c0 - k : c0 + block + 1 + k]
             halo = {"halo": (k, k, k, k)} if k else {}
-            tin = tinfit.fit(piece, tol=tol, fixed_border=True, threads=1, **halo, **({} if optimize is None else {"optimize": optimize}))
+            tin = fit(piece, tol=tol, fixed_border=True, threads=1, **halo, **({} if optimize is None else {"optimize": optimize}))
             grids.append(tin.grid.astype(np.int64) + (j0, i0))
             tris.append(tin.triangles.astype(np.int64) + offset)
             offset += len(tin.grid)

@@ -83,7 +83,8 @@ def fit_window(task: dict):
     global sample index (``Transform``): the task's ``transform`` (a batch file placed on the
     grid it shares with the others), else the file's georeference or DESIGN §2's default for
     the whole raster, shifted to the window."""
-    import tinfit
+    from tinfit.fit import fit
+    from tinfit.raster import read
     from tinfit.raster import Transform
 
     win = task.get("window")
@@ -91,11 +92,11 @@ def fit_window(task: dict):
     # the same samples around their shared border, so their border vertices agree).
     halo = tuple(task.get("halo") or (0, 0, 0, 0))
     read_window = None if win is None else (win[0] - halo[0], win[1] + 1 + halo[1], win[2] - halo[2], win[3] + 1 + halo[3])
-    raster = tinfit.read(task["input"], window=read_window, channel=task.get("channel"), nodata=task.get("nodata"))
+    raster = read(task["input"], window=read_window, channel=task.get("channel"), nodata=task.get("nodata"))
     full = tuple(raster.shape_full or raster.shape)
     tf = Transform(**task["transform"]) if task.get("transform") else None
     # One thread per task: the parallelism is across tasks (and threads never change a TIN).
-    tin = tinfit.fit(
+    tin = fit(
         raster, tol=task["tol"], z_scale=task.get("z_scale", 1.0), transform=tf, fixed_border=True, threads=1,
         features=task.get("features", "none"), optimize=task.get("optimize", UNOPTIMIZED), **({"halo": halo} if any(halo) else {}),
     )

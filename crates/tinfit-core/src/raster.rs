@@ -112,6 +112,22 @@ pub fn corner_heights<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3]) -> [f64; 3] {
     [r.at(p[0][0], p[0][1]), r.at(p[1][0], p[1][1]), r.at(p[2][0], p[2][1])]
 }
 
+/// Edge function of the edge opposite corner i of `p`: w_i(x, y) = a_i·x + b_i·y + c_i, twice
+/// the area of the sub-triangle facing corner i; and d = w_0 + w_1 + w_2 (twice the area).
+#[inline(always)]
+fn edge_functions(p: [[i64; 2]; 3]) -> ([i64; 3], [i64; 3], [i64; 3], i64) {
+    let mut a = [0i64; 3];
+    let mut b = [0i64; 3];
+    let mut c = [0i64; 3];
+    for i in 0..3 {
+        let (s, t) = (p[(i + 1) % 3], p[(i + 2) % 3]);
+        a[i] = s[1] - t[1];
+        b[i] = t[0] - s[0];
+        c[i] = s[0] * t[1] - s[1] * t[0];
+    }
+    (a, b, c, a[0] * p[0][0] + b[0] * p[0][1] + c[0])
+}
+
 /// [`for_each_sample`] restricted to the rows `rows.0 ..= rows.1` (a band of a big triangle),
 /// with the corner heights `zc` already read. With `STEPPED`, the heights along a wide row are
 /// v₀ + k·Δv (two operations a sample instead of five); their rounding stays within a few ulps
@@ -126,18 +142,7 @@ fn for_each_sample_in_rows<Z: Height, const STEPPED: bool>(
     rows: (i64, i64),
     mut visit: impl FnMut(usize, i64, i64, f64, f64, [f64; 3]),
 ) {
-    // Edge function of the edge opposite corner i: w_i(x, y) = a_i·x + b_i·y + c_i, which is
-    // twice the area of the sub-triangle facing corner i; w_0 + w_1 + w_2 = d.
-    let mut a = [0i64; 3];
-    let mut b = [0i64; 3];
-    let mut c = [0i64; 3];
-    for i in 0..3 {
-        let (s, t) = (p[(i + 1) % 3], p[(i + 2) % 3]);
-        a[i] = s[1] - t[1];
-        b[i] = t[0] - s[0];
-        c[i] = s[0] * t[1] - s[1] * t[0];
-    }
-    let d = a[0] * p[0][0] + b[0] * p[0][1] + c[0];
+    let (a, b, c, d) = edge_functions(p);
     if d <= 0 {
         return; // degenerate or clockwise: covers nothing
     }
@@ -242,16 +247,7 @@ fn for_each_sample_in_columns<Z: Height, const STEPPED: bool>(
     rows: (i64, i64),
     mut visit: impl FnMut(usize, i64, i64, f64, f64, [f64; 3]),
 ) {
-    let mut a = [0i64; 3];
-    let mut b = [0i64; 3];
-    let mut c = [0i64; 3];
-    for i in 0..3 {
-        let (s, t) = (p[(i + 1) % 3], p[(i + 2) % 3]);
-        a[i] = s[1] - t[1];
-        b[i] = t[0] - s[0];
-        c[i] = s[0] * t[1] - s[1] * t[0];
-    }
-    let d = a[0] * p[0][0] + b[0] * p[0][1] + c[0];
+    let (a, b, c, d) = edge_functions(p);
     if d <= 0 {
         return;
     }
