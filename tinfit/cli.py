@@ -762,7 +762,7 @@ JOB_KEYS = ("inputs", "tol", "optimize")
 
 def _check_tol(tol):
     from tinfit.errors import TinfitError
-    from tinfit.fit import positive
+    from tinfit.validate import positive
 
     if tol is None:
         raise TinfitError("--tol: a vertical tolerance is required (e.g. --tol 2.0)")

@@ -19,6 +19,7 @@ import numpy as np
 
 from tinfit import _core
 from tinfit.errors import TinfitError
+from tinfit.validate import choice, finite, positive, positive_int
 from tinfit.raster import Raster, Transform, valid_mask, world_transform
 
 # The optimizer's level when none is asked for (``fit(optimize=...)``, ``--optimize``): the one
@@ -251,10 +252,10 @@ def fit(
         context = (z, valid_mask(z, nodata), (top, left))
         full_height = full_height or z.shape[0]  # an array's halo is part of its raster
         z = np.ascontiguousarray(z[top : z.shape[0] - bottom, left : z.shape[1] - right])
-    z_scale = _finite("z_scale", z_scale)
+    z_scale = finite("z_scale", z_scale)
     for name, v in (("max_vertices", max_vertices), ("max_triangles", max_triangles)):
-        if v is not None and (not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1):
-            raise TinfitError(f"{name}: expected a positive integer, got {v!r}")
+        if v is not None:
+            positive_int(name, v)
     if max_vertices is not None and max_vertices < 4:
         raise TinfitError(f"max_vertices: expected at least 4 (the raster's corners), got {max_vertices}")
     if max_triangles is not None and max_triangles < 2:
@@ -287,8 +288,8 @@ def fit(
         seeds = np.ascontiguousarray(np.vstack([seeds, feature_seeds]), dtype=np.uint32)
 
     t0 = time.perf_counter()
-    if threads is not None and (not isinstance(threads, (int, np.integer)) or threads < 1):
-        raise TinfitError(f"threads: expected a positive integer, got {threads!r}")
+    if threads is not None:
+        positive_int("threads", threads)
     out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds, threads, segments=segments, lock_border=fixed_border, optimize=optimize)
     seconds = time.perf_counter() - t0
 
@@ -351,17 +352,14 @@ OPTIMIZE_LEVELS = ("none", "remove", "relocate")
 
 def optimize_level(level) -> str:
     """An ``optimize`` level, or a one-line TinfitError naming the allowed values."""
-    if not isinstance(level, str) or level not in OPTIMIZE_LEVELS:
-        raise TinfitError(f"optimize: expected one of {', '.join(OPTIMIZE_LEVELS)}, got {level!r}")
-    return level
+    return choice("optimize", level, OPTIMIZE_LEVELS)
 
 
 def _feature_seeding(z, nodata, mode, options, fixed_border):
     """The seeds (N, 2) uint32 and segments (S, 2) uint32 (indices into the seeds) of
     ``features=mode``: nothing, the extrema, or Section 4.4's seeding of extrema and ridges."""
     none = np.zeros((0, 2), dtype=np.uint32)
-    if mode not in FEATURE_MODES:
-        raise TinfitError(f"features: expected one of {', '.join(FEATURE_MODES)}, got {mode!r}")
+    choice("features", mode, FEATURE_MODES)
     if mode == "none":
         return none, none
     from tinfit.features import extract, section44
@@ -490,25 +488,3 @@ def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None
     finally:
         done.set()
         bar.join()
-
-
-def _number(name: str, v) -> float:
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        raise TinfitError(f"{name}: expected a number, got {v!r}") from None
-
-
-def _finite(name: str, v) -> float:
-    f = _number(name, v)
-    if not math.isfinite(f):
-        raise TinfitError(f"{name}: expected a finite number, got {v!r}")
-    return f
-
-
-def positive(name: str, v) -> float:
-    """A positive finite number (a tolerance), or a one-line TinfitError naming the option."""
-    f = _number(name, v)
-    if not (math.isfinite(f) and f > 0):
-        raise TinfitError(f"{name}: expected a positive number, got {v!r}")
-    return f

@@ -171,7 +171,7 @@ def plan_zooms(src: Source, *, min_zoom=None, max_zoom=None, tol=None, tol_facto
     The tolerance of a zoom is ``tol`` (height units) if given, else ``tol_factor`` (default
     0.5) × the metres of one grid step, converted to height units by ``z_scale``.
     """
-    from tinfit.fit import positive
+    from tinfit.validate import positive
 
     natural = natural_max_zoom(src.resolution)
     lo = 0 if min_zoom is None else min_zoom

@@ -54,6 +54,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tinfit.errors import TinfitError
+from tinfit.validate import choice, nonnegative, positive
 from tinfit.features import extrema as _extrema
 from tinfit.features import flow as _flow
 from tinfit.features import lines as _lines
@@ -120,16 +121,6 @@ class Features:
         return {"peaks": len(self.peaks), "pits": len(self.pits), "ridges": len(self.ridges), "valleys": len(self.valleys)}
 
 
-def _nonnegative(name: str, v) -> float:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise TinfitError(f"{name}: expected a number, got {v!r}") from None
-    if not (math.isfinite(f) and f >= 0):
-        raise TinfitError(f"{name}: expected a finite number ≥ 0, got {v!r}")
-    return f
-
-
 def extract(
     heights,
     *,
@@ -158,17 +149,14 @@ def extract(
     that must climb through a ridge sample (default 2 × min_length). ``lines=False``: extrema only.
     Lines keep 6·sigma samples away from nodata, where the filters see one side only.
     """
-    from tinfit.fit import positive
-
     z, valid, tf = _heights(heights, nodata, transform)
-    if filter not in _surface.FILTERS:
-        raise TinfitError(f"filter: expected one of {', '.join(_surface.FILTERS)}, got {filter!r}")
+    choice("filter", filter, _surface.FILTERS)
     sigma = positive("sigma", sigma)
-    separation = _nonnegative("separation", separation)
-    segment_tol = _nonnegative("segment_tol", segment_tol)
-    min_length = _nonnegative("min_length", min_length)
+    separation = nonnegative("separation", separation)
+    segment_tol = nonnegative("segment_tol", segment_tol)
+    min_length = nonnegative("min_length", min_length)
     prominence, ridge_strength, min_accumulation = (
-        None if v is None else _nonnegative(name, v)
+        None if v is None else nonnegative(name, v)
         for name, v in (("prominence", prominence), ("ridge_strength", ridge_strength), ("min_accumulation", min_accumulation))
     )
 

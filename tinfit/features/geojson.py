@@ -15,6 +15,7 @@ import json
 import numpy as np
 
 from tinfit.raster import Transform
+from tinfit.validate import finite
 
 
 def _xyz(tf: Transform, cr: np.ndarray, z, z_scale: float) -> list:
@@ -25,9 +26,7 @@ def _xyz(tf: Transform, cr: np.ndarray, z, z_scale: float) -> list:
 
 
 def to_geojson(features, *, z_scale: float = 1.0) -> dict:
-    from tinfit.fit import _finite
-
-    z_scale = _finite("z_scale", z_scale)
+    z_scale = finite("z_scale", z_scale)
     tf = features.transform or Transform.default(features.shape[0])
     out = []
     for kind, pts, zs, prom in (
