@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 import tinfit
-from tinfit.exchange import export
+from tinfit.io.mesh import export
 from tinfit.stats import mesh_stats
 
 try:
@@ -56,7 +56,7 @@ def writer_import_costs() -> None:
         "import sys, time, io\n"
         "t0 = time.perf_counter()\n"
         "import numpy as np, tinfit\n"
-        "from tinfit.exchange import WRITERS\n"
+        "from tinfit.io.mesh import WRITERS\n"
         "t1 = time.perf_counter()\n"
         "tin = tinfit.fit(np.arange(81, dtype=np.float32).reshape(9, 9) % 7, tol=0.5)\n"
         "WRITERS['.' + sys.argv[1]](tin, io.BytesIO())\n"

@@ -33,7 +33,7 @@ import pytest
 import tinfit
 from data_synth import heightfields as hf
 from quantized_mesh_decoder import decode
-from tinfit.exchange import export
+from tinfit.io.mesh import export
 
 CLIENTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "clients")
 NODE_MODULES = os.path.join(CLIENTS, "node_modules")

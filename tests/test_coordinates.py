@@ -14,7 +14,7 @@ import pytest
 import tinfit
 from data_synth import heightfields as hf
 from test_tiles import check_watertight, load_obj, merged
-from tinfit.raster import Transform, common_grid
+from tinfit.io.transform import Transform, common_grid
 
 CORNER_X, CORNER_Y, CELL = 512345.67, 4412345.89, 0.1  # GeoTIFF tie point: the top-left *corner*
 
@@ -274,8 +274,8 @@ def mode(path) -> int:
 
 @pytest.mark.parametrize("mask", [0o022, 0o027])
 def test_written_files_get_the_umasks_mode_like_open(tmp_path, mask):
-    from tinfit.atomic import atomic_write, atomic_write_all
-    from tinfit.exchange import export
+    from tinfit.io.atomic import atomic_write, atomic_write_all
+    from tinfit.io.mesh import export
 
     with umask(mask):
         with atomic_write(tmp_path / "a.bin") as f:
@@ -296,7 +296,7 @@ def test_written_files_get_the_umasks_mode_like_open(tmp_path, mask):
 
 
 def test_replacing_a_file_keeps_its_mode_as_open_would(tmp_path):
-    from tinfit.atomic import atomic_write
+    from tinfit.io.atomic import atomic_write
 
     target = tmp_path / "t.bin"
     target.write_bytes(b"old")

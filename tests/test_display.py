@@ -16,8 +16,8 @@ import pytest
 
 import tinfit
 from data_synth import heightfields as hf
-from tinfit.exchange import export
-from tinfit.exchange.glb import Z_UP_TO_Y_UP
+from tinfit.io.mesh import export
+from tinfit.io.mesh.glb import Z_UP_TO_Y_UP
 from tinfit.normals import vertex_normals
 from mesh_merge import merge_exact
 from tinfit.tiling import plan

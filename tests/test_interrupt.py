@@ -219,7 +219,7 @@ def test_workers_die_with_their_killed_parent_and_a_second_run_is_refused(long_d
 
 
 def test_a_held_directory_is_refused_before_anything_is_written(mid_dem, tmp_path):
-    from tinfit.atomic import locked_folder
+    from tinfit.io.atomic import locked_folder
 
     out = tmp_path / "tiles"
     assert run("tiles", mid_dem, "--tol", 2, "--tile-size", 128, "-o", out).returncode == 0
@@ -231,7 +231,7 @@ def test_a_held_directory_is_refused_before_anything_is_written(mid_dem, tmp_pat
 
 
 def test_sweep_removes_what_dead_writers_left_and_spares_live_ones(tmp_path):
-    from tinfit.atomic import atomic_write, sweep
+    from tinfit.io.atomic import atomic_write, sweep
 
     stale = tmp_path / ".tinfit-0123456789abcdef.part"
     stale.write_bytes(b"half a mesh")  # no process holds it: a killed run's
@@ -248,7 +248,7 @@ def test_sweep_removes_what_dead_writers_left_and_spares_live_ones(tmp_path):
 
 
 def test_files_written_together_appear_together(tmp_path):
-    from tinfit.atomic import atomic_write, together
+    from tinfit.io.atomic import atomic_write, together
 
     (tmp_path / "a").write_bytes(b"old a")
     with pytest.raises(RuntimeError):

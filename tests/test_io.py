@@ -10,7 +10,7 @@ import pytest
 
 import tinfit
 from data_synth import heightfields as hf
-from tinfit.exchange import export
+from tinfit.io.mesh import export
 
 Z = hf.fbm(70, seed=3)[:, :61].copy()  # not square: catches transposes
 
@@ -389,7 +389,7 @@ def test_fifo_and_devices_are_refused_at_once_with_one_line(tmp_path):
     import subprocess
     import sys
 
-    from tinfit.exchange.read import read_mesh
+    from tinfit.io.mesh.read import read_mesh
 
     fifo = tmp_path / "dem.asc"
     os.mkfifo(fifo)
@@ -446,7 +446,7 @@ def test_tifffile_geokeys_agree_with_the_raw_directory():
     inline shorts of the raw GeoKeyDirectoryTag (the hand parsing they replaced)."""
     import tifffile
 
-    from tinfit.raster import _geotiff, _tiff_layout
+    from tinfit.io.raster import _geotiff, _tiff_layout
 
     names = {1024: "GTModelTypeGeoKey", 1025: "GTRasterTypeGeoKey", 2048: "GeographicTypeGeoKey", 3072: "ProjectedCSTypeGeoKey"}
     checked = 0
@@ -587,7 +587,7 @@ def test_tifffile_logger_is_quiet_during_a_read_and_restored_after(tmp_path, cap
 
 @pytest.mark.filterwarnings("error")
 def test_no_numpy_warning_for_a_sentinel_beyond_the_dtype():
-    from tinfit.raster import valid_mask
+    from tinfit.io.nodata import valid_mask
 
     z = np.array([[1, 2], [np.inf, 65504]], dtype=np.float16)
     np.testing.assert_array_equal(valid_mask(z, -1e10), [[True, True], [False, True]])
@@ -684,7 +684,7 @@ def test_stl_round_trips_through_its_local_origin(tmp_path):
 def test_glb_round_trips_with_its_node_translation(tmp_path):
     import trimesh
 
-    from tinfit.exchange.glb import Z_UP_TO_Y_UP
+    from tinfit.io.mesh.glb import Z_UP_TO_Y_UP
 
     export(TIN, tmp_path / "m.glb")
     scene = trimesh.load(tmp_path / "m.glb", process=False)

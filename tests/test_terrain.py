@@ -18,7 +18,7 @@ import tinfit
 from data_synth import heightfields as hf
 from error_oracle import errors
 from quantized_mesh_decoder import decode
-from tinfit import terrain
+from tinfit.cesium import pyramid as terrain
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 WEST, NORTH, STEP, SIZE = 10.0, 46.0, 1.0 / 120.0, 121  # a 1°×1° raster, 30″ samples
@@ -361,7 +361,7 @@ def test_available_ranges_cover_exactly_an_l_shape():
 
 
 def test_encoder_index_width_and_oct_normals_by_the_independent_decoder():
-    from tinfit.exchange.quantized_mesh import encode_tile
+    from tinfit.cesium.quantized_mesh import encode_tile
 
     def grid_mesh(nu, nv):
         c, r = np.meshgrid(np.arange(nu), np.arange(nv))

@@ -4,7 +4,7 @@ bit-identical world position in each (as OBJ's exact coordinates do), within flo
 of the fitted float64 position.
 
 The files are decoded here by hand, as any reader would (the recorded origin plus the stored
-float32), sharing no code with ``tinfit.exchange``."""
+float32), sharing no code with ``tinfit.io.mesh``."""
 
 import json
 import re
@@ -17,7 +17,7 @@ import pytest
 
 import tinfit
 from data_synth import heightfields as hf
-from tinfit.raster import Transform
+from tinfit.io.transform import Transform
 
 CORNER_X, CORNER_Y, CELL = 512345.67, 4412345.89, 0.1  # GeoTIFF tie point: the top-left *corner*
 TILE = 16
@@ -208,7 +208,7 @@ def test_float32_tile_seams_decode_bit_identically(dem, fmt):
 def test_tinfit_reads_the_tiles_back_as_decoded(dem, fmt):
     """``tinfit stats``/``preview``'s reader finds the same world positions, and its bound on
     the file's rounding of heights covers the rounding relative to a height-0 origin."""
-    from tinfit.exchange.read import read_mesh
+    from tinfit.io.mesh.read import read_mesh
 
     _, _, grid, exact = dem
     out = tiles_run(dem, fmt)
@@ -299,7 +299,7 @@ def test_float32_batch_files_on_one_grid_decode_bit_identically(two_files, fmt):
 
 
 def test_export_takes_a_given_origin_and_keeps_its_own_by_default(tmp_path):
-    from tinfit.exchange import export
+    from tinfit.io.mesh import export
 
     tin = tinfit.fit(hf.fbm(33, seed=2), tol=5.0, transform=(CORNER_X, CORNER_Y, CELL, CELL))
     v = tin.vertices

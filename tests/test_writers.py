@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import tinfit
-from tinfit.exchange import obj, ply, stl
+from tinfit.io.mesh import obj, ply, stl
 
 # Awkward float64 values: the extremes of the exponent range, a subnormal, negative zero (a
 # height of -0.0 times z_scale stays -0.0), a value with no short decimal form, integers, and
@@ -87,7 +87,7 @@ def test_obj_text_is_repr_per_value_whatever_the_block_size(monkeypatch):
 
 def test_obj_of_a_fit_is_byte_identical_run_to_run_and_reads_back_exactly(tmp_path):
     from data_synth import heightfields as hf
-    from tinfit.exchange import export
+    from tinfit.io.mesh import export
 
     tf = tinfit.Transform(x0=500000.25, y0=4100000.75, dx=0.1, dy=0.1)
     z = hf.fbm(65, seed=2)
@@ -174,7 +174,7 @@ def test_writing_obj_ply_stl_imports_neither_trimesh_nor_scipy(tmp_path):
     code = (
         "import json, sys\n"
         "import numpy as np, tinfit\n"
-        "from tinfit.exchange import export\n"
+        "from tinfit.io.mesh import export\n"
         "tin = tinfit.fit(np.arange(81, dtype=np.float32).reshape(9, 9) % 7, tol=0.5).with_normals().with_uv()\n"
         f"for suffix in ('obj', 'ply'):\n"
         f"    export(tin, {str(tmp_path)!r} + '/m.' + suffix)\n"

@@ -6,7 +6,8 @@ from tinfit.errors import InternalError, TinfitError
 from tinfit.features import Features, section44
 from tinfit.features import extract as features
 from tinfit.fit import Report, Tin, fit
-from tinfit.raster import Raster, Transform, read
+from tinfit.io.raster import Raster, read
+from tinfit.io.transform import Transform
 
 __all__ = [
     "__version__",

@@ -3,13 +3,41 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
+import re
 import sys
 import time
 
 USAGE_ERROR = 2
 INTERNAL_ERROR = 1
+
+
+@contextlib.contextmanager
+def _as_flags(*keywords: str, paths=()):
+    """The library names its keywords (``tile_size: expected …``), the command line its flags:
+    a TinfitError raised in the block gets each of ``keywords`` it names — a whole word, or
+    words joined by "/" — as the flag (``--tile-size``). A message that starts with one of
+    ``paths`` (the file it is about) keeps that path as it is."""
+    from tinfit.errors import TinfitError
+
+    try:
+        yield
+    except TinfitError as exc:
+        text = str(exc)
+        lead = next((f"{p}: " for p in map(str, paths) if p and text.startswith(f"{p}: ")), "")
+        exc.args = (lead + _flag_words(text[len(lead) :], keywords),)
+        raise
+
+
+def _flag_words(text: str, keywords) -> str:
+    """``text`` with each whole-word keyword (or "a/b" run of them) spelt as its flag."""
+    if not keywords:
+        return text
+    word = "|".join(sorted(map(re.escape, keywords), key=len, reverse=True))
+    run = re.compile(rf"(?<![\w./-])(?:{word})(?:/(?:{word}))*(?![\w./-])")
+    return run.sub(lambda m: "/".join("--" + k.replace("_", "-") for k in m.group(0).split("/")), text)
 
 
 def _version() -> str:
@@ -46,7 +74,7 @@ def _cmd_delaunay(args) -> int:
     tri = delaunay(pts, method=args.method, strict=args.strict)
     dt = time.perf_counter() - t0
     if args.output:
-        from tinfit.atomic import atomic_write
+        from tinfit.io.atomic import atomic_write
 
         with atomic_write(args.output, "wb") as f:
             np.save(f, tri.triangles)
@@ -248,9 +276,10 @@ def _output_folders_exist(paths) -> None:
 
 def _check_placement(opts: dict) -> None:
     """--pixel-size and --origin alone (before any input is read)."""
-    from tinfit.raster import world_transform
+    from tinfit.io.transform import world_transform
 
-    world_transform(None, 2, pixel_size=opts.get("pixel_size"), origin=opts.get("origin"), names=("--pixel-size", "--origin"))
+    with _as_flags("pixel_size", "origin"):
+        world_transform(None, 2, pixel_size=opts.get("pixel_size"), origin=opts.get("origin"))
 
 
 def _flags(args, keys) -> dict:
@@ -261,29 +290,30 @@ def _flags(args, keys) -> dict:
 def _transform(raster, opts: dict):
     """The world transform: the file's georeference (or DESIGN §2's default), with
     --pixel-size and --origin applied (as ``tinfit.fit`` applies them)."""
-    from tinfit.raster import world_transform
+    from tinfit.io.transform import world_transform
 
-    return world_transform(
-        raster.transform,
-        (raster.shape_full or raster.shape)[0],
-        offset=raster.offset,
-        pixel_size=opts.get("pixel_size"),
-        origin=opts.get("origin"),
-        names=("--pixel-size", "--origin"),
-    )
+    with _as_flags("pixel_size", "origin"):
+        return world_transform(
+            raster.transform,
+            (raster.shape_full or raster.shape)[0],
+            offset=raster.offset,
+            pixel_size=opts.get("pixel_size"),
+            origin=opts.get("origin"),
+        )
 
 
 def _cmd_fit(args) -> int:
     import json
 
     from tinfit.fit import fit
-    from tinfit.raster import read
-    from tinfit.atomic import atomic_write, sweep, together
-    from tinfit.display import Display, dress, filled, make_texture, sidecar_paths, valid_range
+    from tinfit.io.raster import read
+    from tinfit.io.atomic import atomic_write, sweep, together
+    from tinfit.display import Display, dress, make_texture, sidecar_paths
+    from tinfit.io.nodata import filled, valid_range
     from tinfit.errors import TinfitError
-    from tinfit.exchange import export, writer_for
-    from tinfit.fit import check_world_range
-    from tinfit.raster import valid_mask
+    from tinfit.io.mesh import export, writer_for
+    from tinfit.io.transform import check_world_range
+    from tinfit.io.nodata import valid_mask
     from tinfit.stats import mesh_stats
     from tinfit.texture import pad_halo
     from tinfit.tiling import check_storable
@@ -308,7 +338,8 @@ def _cmd_fit(args) -> int:
     valid = valid_mask(raster.z, raster.nodata)
     if not valid.any():
         raise TinfitError(f"{args.input}: every sample is nodata")
-    check_world_range(tf, raster.z, valid, z_scale, names=("--pixel-size/--origin", "--z-scale"))
+    with _as_flags("pixel_size", "origin", "z_scale"):
+        check_world_range(tf, raster.z, valid, z_scale)
     del valid
     tin = fit(
         raster,
@@ -391,10 +422,10 @@ def build_fit_parser() -> argparse.ArgumentParser:
 
 def _cmd_features(args) -> int:
     from tinfit.features import extract as extract_features
-    from tinfit.raster import read
+    from tinfit.io.raster import read
     from tinfit.errors import TinfitError
-    from tinfit.fit import check_world_range
-    from tinfit.raster import valid_mask
+    from tinfit.io.transform import check_world_range
+    from tinfit.io.nodata import valid_mask
 
     if os.path.splitext(args.output)[1].lower() not in (".geojson", ".json"):
         raise TinfitError(f"{args.output}: features are written as GeoJSON: use a .geojson (or .json) output")
@@ -412,7 +443,8 @@ def _cmd_features(args) -> int:
     valid = valid_mask(raster.z, raster.nodata)
     if not valid.any():
         raise TinfitError(f"{args.input}: every sample is nodata")
-    check_world_range(tf, raster.z, valid, z_scale, names=("--pixel-size/--origin", "--z-scale"))
+    with _as_flags("pixel_size", "origin", "z_scale"):
+        check_world_range(tf, raster.z, valid, z_scale)
     del valid
     # The Gaussian reaches 4σ samples each way (and pads the raster by as much): no further
     # than the raster's larger side, which it then averages whole.
@@ -511,7 +543,7 @@ SUBCOMMANDS = ("delaunay", "tiles", "batch", "stats", "preview", "features")
 def _cmd_stats(args) -> int:
     import json
 
-    from tinfit.exchange.read import read_mesh
+    from tinfit.io.mesh.read import read_mesh
     from tinfit.stats import format_stats, mesh_stats
 
     mesh = read_mesh(args.mesh)
@@ -681,7 +713,7 @@ def _cmd_terrain(args) -> int:
     import contextlib
 
     from tinfit.errors import TinfitError
-    from tinfit.terrain import open_source, plan_zooms, pyramid_tasks, run_pyramid
+    from tinfit.cesium.pyramid import open_source, plan_zooms, pyramid_tasks, run_pyramid
     from tinfit.tiling import check_outdir, optimize_option, probe, run_folder
 
     if args.tile_size is not None:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tinfit.errors import TinfitError
+from tinfit.io.nodata import filled
 
 KINDS = ("hillshade", "elevation")
 CARRIES = {".obj": ("normals", "uv", "texture"), ".glb": ("normals", "uv", "texture"), ".ply": ("normals", "uv"), ".stl": ()}
@@ -83,7 +84,7 @@ def heights_with_halo(path: str, window, full_shape, *, channel=None, nodata=Non
     does not; nodata filled from the nearest valid sample (as the fit does). A halo that cannot
     be read (a corrupt block beyond the window, whose tile fails anyway) is replicated too.
     Returns (heights, whether the halo is as asked)."""
-    from tinfit.raster import read
+    from tinfit.io.raster import read
     from tinfit.texture import pad_halo
 
     r0, r1, c0, c1 = window
@@ -99,23 +100,6 @@ def heights_with_halo(path: str, window, full_shape, *, channel=None, nodata=Non
         have, complete = (False,) * 4, False
         raster = read(path, window=(r0, r1 + 1, c0, c1 + 1), channel=channel, nodata=nodata)
     return pad_halo(filled(raster.z, raster.nodata), have), complete
-
-
-def filled(z: np.ndarray, nodata=None) -> np.ndarray:
-    """Heights as float64 with nodata replaced by the nearest valid sample's height."""
-    from tinfit.fit import fill_nodata
-    from tinfit.raster import valid_mask
-
-    valid = valid_mask(z, nodata)
-    return fill_nodata(np.asarray(z, dtype=np.float64), valid)
-
-
-def valid_range(z: np.ndarray, nodata=None) -> tuple[float, float] | None:
-    """(min, max) of the valid heights, or None if there are none."""
-    from tinfit.raster import valid_mask
-
-    v = np.asarray(z)[valid_mask(z, nodata)]
-    return (float(v.min()), float(v.max())) if v.size else None
 
 
 def make_texture(display: Display, halo: np.ndarray | None, window, full_shape, *, transform, z_scale=1.0, elevation_range=None):

@@ -20,7 +20,9 @@ import numpy as np
 from tinfit import _core
 from tinfit.errors import TinfitError
 from tinfit.validate import choice, finite, positive, positive_int
-from tinfit.raster import Raster, Transform, valid_mask, world_transform
+from tinfit.io.heights import unwrap
+from tinfit.io.nodata import fill_nodata, valid_mask
+from tinfit.io.transform import Transform, check_world_range, world_transform
 
 # The optimizer's level when none is asked for (``fit(optimize=...)``, ``--optimize``): the one
 # place that says it; the CLI, TOML presets and tiles pass a level only when the user gives one.
@@ -127,48 +129,6 @@ class Tin:
         z = np.ascontiguousarray(self.vertices[:, 2])
         tris = np.ascontiguousarray(self.triangles, dtype=np.uint32)
         return _core.sample_tin(xy, z, tris, np.ascontiguousarray(q)).reshape(shape)
-
-
-def unwrap(heights, nodata):
-    """The input of ``fit`` (and of ``tinfit.features``) taken apart: (heights array, nodata,
-    the raster's georeference or None, its window offset (row0, col0), the whole raster's
-    height or None). A ``Raster`` gives its own nodata unless one is passed."""
-    if isinstance(heights, Raster):
-        full_height = (heights.shape_full or heights.shape)[0]
-        return _as_heights(heights.z), heights.nodata if nodata is None else nodata, heights.transform, heights.offset, full_height
-    return _as_heights(heights), nodata, None, (0, 0), None
-
-
-def _as_heights(heights) -> np.ndarray:
-    try:
-        z = np.asarray(heights)
-    except Exception as exc:
-        raise TinfitError(f"heights: expected a 2-D array of numbers ({exc})") from None
-    if z.dtype == object or z.dtype.kind not in "iufb":
-        raise TinfitError(f"heights: expected a 2-D array of numbers, got dtype {z.dtype}")
-    if z.ndim != 2:
-        raise TinfitError(f"heights: expected a 2-D array, got shape {z.shape}")
-    if z.shape[0] < 2 or z.shape[1] < 2:
-        raise TinfitError(f"heights: expected a raster of at least 2×2 samples, got {z.shape[0]}×{z.shape[1]}")
-    # Integers of up to 16 bits are exact in float32 (half the memory); wider ones in float64.
-    if z.dtype.kind in "iub":
-        wide = z.dtype.itemsize > 2
-        z = z.astype(np.float64 if wide else np.float32)
-    elif z.dtype == np.float16:
-        z = z.astype(np.float32)
-    return np.ascontiguousarray(z)
-
-
-def fill_nodata(z: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Each nodata sample takes the height of its nearest valid sample (ties broken the same
-    way every run), so vertices over nodata stay within the valid data's range. With every
-    sample valid, or none (nothing to fill from), the heights come back as they are."""
-    if valid.all() or not valid.any():
-        return z
-    from scipy import ndimage  # (only here: most rasters have nothing to fill)
-
-    idx = ndimage.distance_transform_edt(~valid, return_distances=False, return_indices=True)
-    return np.ascontiguousarray(z[tuple(idx)])
 
 
 def _progress_bar(progress, tol: float, stop_event, stream) -> None:
@@ -321,29 +281,6 @@ def fit(
     )
     extras = {"constrained": out["constrained"]} if len(segments) else {}
     return Tin(vertices=vertices, triangles=triangles, report=report, grid=grid, transform=tf, z_scale=z_scale, shape=z.shape, extras=extras)
-
-
-# The largest world extent along an axis: squares of coordinate differences (lengths, areas,
-# normals, angles) stay finite in float64 below it.
-WORLD_LIMIT = 1e150
-
-
-def check_world_range(tf: Transform, z: np.ndarray, valid: np.ndarray, z_scale: float, names=("pixel_size/origin", "z_scale")) -> None:
-    """Refuses, before the fit, world coordinates that overflow: X and Y of the raster's corners
-    (from ``transform``, ``pixel_size``, ``origin``) and Z = height × ``z_scale`` of the lowest and
-    highest valid samples must be finite, and so must every length computed from them.
-    ``names``: how the message calls the options (keywords, or the CLI's flags)."""
-    h, w = z.shape
-    with np.errstate(over="ignore", invalid="ignore"):
-        xs, ys = tf.x([0, w - 1]), tf.y([0, h - 1])
-        lo = float(np.min(z, where=valid, initial=np.inf))
-        hi = float(np.max(z, where=valid, initial=-np.inf))
-        zs = np.array([lo, hi]) * z_scale if lo <= hi else np.zeros(2)  # (no valid sample: no Z)
-    for axis, pair, name in (("X", xs, names[0]), ("Y", ys, names[0]), ("Z", zs, names[1])):
-        a, b = float(np.min(pair)), float(np.max(pair))
-        if not (math.isfinite(a) and math.isfinite(b) and abs(a) < WORLD_LIMIT and abs(b) < WORLD_LIMIT):
-            what = "heights × z-scale" if axis == "Z" else f"world {axis}"
-            raise TinfitError(f"{name}: {what} from {a:.6g} to {b:.6g} overflow (beyond ±{WORLD_LIMIT:g})")
 
 
 FEATURE_MODES = ("none", "extrema", "ridges")

@@ -30,7 +30,7 @@ import zipfile
 
 import numpy as np
 
-from tinfit.atomic import atomic_write
+from tinfit.io.atomic import atomic_write
 from tinfit.errors import TinfitError
 
 WORK_DIR = ".fitted"
@@ -79,7 +79,7 @@ def border_keys(tin, window, by_world: bool):
 
 def fit_to_work(task: dict) -> dict:
     """Phase 1: fit a tile and keep it, with its border partial sums, in the work directory."""
-    from tinfit.display import valid_range
+    from tinfit.io.nodata import valid_range
     from tinfit.normals import vertex_normal_sums
     from tinfit.tiling import fit_window
 
@@ -120,7 +120,7 @@ def fit_to_work(task: dict) -> dict:
 
 def _tin(a: dict):
     from tinfit.fit import Report, Tin
-    from tinfit.raster import Transform
+    from tinfit.io.transform import Transform
 
     return Tin(
         vertices=a["vertices"],

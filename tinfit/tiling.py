@@ -9,7 +9,7 @@ never adds any. Each task reads only its window of the file (and the halo); task
 and windows, never arrays, so they run the same on a local process pool or a Dask cluster.
 
 The float32 formats (PLY, STL, GLB) store every tile of a run relative to one local origin
-(``tinfit.exchange.origin.grid_origin``), so shared vertices decode identically in both tiles.
+(``tinfit.io.mesh.origin.grid_origin``), so shared vertices decode identically in both tiles.
 
 ``OUTDIR/manifest.json`` lists every tile (file, row, column, window, the local origin, world
 bounds, counts, achieved max error, size and SHA-256 of the file) and the run's options; a
@@ -25,7 +25,7 @@ import json
 import os
 from dataclasses import dataclass
 
-from tinfit.atomic import atomic_write
+from tinfit.io.atomic import atomic_write
 from tinfit.errors import TinfitError
 
 FORMATS = ("obj", "ply", "stl", "glb")
@@ -84,8 +84,8 @@ def fit_window(task: dict):
     grid it shares with the others), else the file's georeference or DESIGN §2's default for
     the whole raster, shifted to the window."""
     from tinfit.fit import fit
-    from tinfit.raster import read
-    from tinfit.raster import Transform
+    from tinfit.io.raster import read
+    from tinfit.io.transform import Transform
 
     win = task.get("window")
     # A tile reads a halo around its window too: the border rule's band (both neighbours read
@@ -113,7 +113,7 @@ def write_display(task: dict, tin, window, full_shape, *, normals=None, elevatio
     and sidecars); returns the paths written, the mesh first, and what the manifest entry must
     note (a hillshade whose halo had to be replicated, to be redone on resume)."""
     from tinfit.display import Display, dress, heights_with_halo, make_texture
-    from tinfit.exchange import export
+    from tinfit.io.mesh import export
 
     display = Display.parse(normals=task.get("normals", False), uv=task.get("uv", False), texture=task.get("texture"))
     texture = span = halo = None
@@ -138,8 +138,8 @@ def check_storable(vertices, path: str, local_origin=None) -> None:
     local origin they are stored from, overflow float32 (OBJ stores float64 text)."""
     import numpy as np
 
-    from tinfit.exchange.origin import FLOAT32_SUFFIXES
-    from tinfit.exchange.origin import local_origin as own_origin
+    from tinfit.io.mesh.origin import FLOAT32_SUFFIXES
+    from tinfit.io.mesh.origin import local_origin as own_origin
 
     if os.path.splitext(path)[1].lower() not in FLOAT32_SUFFIXES or len(vertices) == 0:
         return
@@ -193,7 +193,7 @@ def probe(path: str, *, channel=None, nodata=None):
     """Checks that a raster can be read, cheaply, before a run starts: its header, and the
     samples of its first and last corners (a truncated file usually fails on its last block).
     Returns its top-left 2×2 window, whose ``shape_full`` is the whole raster's (H, W)."""
-    from tinfit.raster import read
+    from tinfit.io.raster import read
 
     try:
         head = read(path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
@@ -233,7 +233,7 @@ def run_folder(outdir: str):
     """The output directory of a run, held for the run: created if need be, locked (a second
     run into it is refused with one line), swept of the temporary files killed runs left. A
     directory this run created and left without a single file (every task failed) is removed."""
-    from tinfit.atomic import locked_folder, sweep
+    from tinfit.io.atomic import locked_folder, sweep
 
     check_outdir(outdir)
     created = not os.path.isdir(outdir)
@@ -394,8 +394,8 @@ def optimize_option(level) -> str:
 def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **opts) -> tuple[list[dict], dict]:
     """The tasks of a tiled run, and the run's options as the manifest records them. Float32
     formats get one local origin for all tiles: the whole raster's middle sample, at height 0."""
-    from tinfit.exchange.origin import grid_origin
-    from tinfit.raster import world_transform
+    from tinfit.io.mesh.origin import grid_origin
+    from tinfit.io.transform import world_transform
 
     opts = _common_options(fmt, opts)
     head = probe(input_path, channel=opts.get("channel"), nodata=opts.get("nodata"))
@@ -430,7 +430,7 @@ def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **
 def batch_tasks(inputs: list[str], outdir: str, tol: float, fmt: str, **opts) -> tuple[list[dict], dict]:
     """One task per file, each fitted whole and seam-compatibly. Files that share a border row
     or column (like overlapping SRTM blocks) meet exactly: georeferenced files on one sample
-    grid (``tinfit.raster.common_grid``) get their coordinates from that grid's global sample
+    grid (``tinfit.io.transform.common_grid``) get their coordinates from that grid's global sample
     index, so a shared sample has the same coordinates in both, bit for bit."""
     opts = _common_options(fmt, opts)
     names = [os.path.splitext(os.path.basename(p))[0] + "." + fmt for p in inputs]
@@ -456,7 +456,7 @@ def batch_tasks(inputs: list[str], outdir: str, tol: float, fmt: str, **opts) ->
 
 
 def _float32(fmt: str) -> bool:
-    from tinfit.exchange.origin import FLOAT32_SUFFIXES
+    from tinfit.io.mesh.origin import FLOAT32_SUFFIXES
 
     return "." + fmt in FLOAT32_SUFFIXES
 
@@ -465,7 +465,7 @@ def _shared_grid(inputs: list[str], opts: dict) -> tuple[list, list, list]:
     """Each input's own transform (None without a georeference); its transform on the grid it
     shares with other inputs (its own where it shares none); and its (H, W). An input that
     cannot be read stops the run before it starts."""
-    from tinfit.raster import common_grid
+    from tinfit.io.transform import common_grid
 
     own, shapes = [], []
     for p in inputs:
@@ -482,7 +482,7 @@ def _grid_origins(placed: list, shapes: list) -> list:
     own, as one mesh does)."""
     from dataclasses import replace
 
-    from tinfit.exchange.origin import grid_origin
+    from tinfit.io.mesh.origin import grid_origin
 
     grids: dict = {}
     for i, tf in enumerate(placed):

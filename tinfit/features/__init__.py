@@ -63,7 +63,8 @@ from tinfit.features.geojson import dumps as _dumps
 from tinfit.features.geojson import to_geojson as _to_geojson
 from tinfit.features.geojson import write_geojson
 from tinfit.features.section44 import Seeding, section44
-from tinfit.raster import Transform, valid_mask, world_transform
+from tinfit.io.transform import Transform, world_transform
+from tinfit.io.nodata import valid_mask
 
 __all__ = ["Features", "Seeding", "extract", "section44", "write_geojson"]
 
@@ -227,7 +228,7 @@ def extract(
 
 def _heights(heights, nodata, transform):
     """(heights, valid mask, Transform or None), normalised as ``tinfit.fit`` does."""
-    from tinfit.fit import unwrap
+    from tinfit.io.heights import unwrap
 
     z, nodata, raster_transform, offset, full_height = unwrap(heights, nodata)
     # The transform the fit of the same input uses, so features lie on its TIN (a window of a

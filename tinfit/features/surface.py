@@ -42,7 +42,7 @@ def gaussian(z: np.ndarray, valid: np.ndarray, sigma: float) -> np.ndarray:
     """Gaussian smoothing where nodata has no weight; planes stay planes up to the raster's edge."""
     from scipy import ndimage
 
-    from tinfit.fit import fill_nodata
+    from tinfit.io.nodata import fill_nodata
 
     r = int(4.0 * sigma + 0.5)  # scipy's kernel radius for truncate=4
     full = bool(valid.all())
@@ -66,7 +66,7 @@ def wiener(z: np.ndarray, valid: np.ndarray, sigma: float, noise: float) -> np.n
     """``scipy.signal.wiener`` with a window matching ``sigma`` and the estimated noise power."""
     from scipy import signal
 
-    from tinfit.fit import fill_nodata
+    from tinfit.io.nodata import fill_nodata
 
     size = wiener_window(sigma)
     zf = fill_nodata(z, valid)

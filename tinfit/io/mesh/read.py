@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tinfit.errors import TinfitError
+from tinfit.errors import TinfitError, TinfitFileError
 
 _ORIGIN = re.compile(r"tinfit_origin (\S+) (\S+) (\S+)")
 _TOL = re.compile(r"tinfit_tol (\S+)")
@@ -34,10 +34,10 @@ class Mesh:
 def read_mesh(path) -> Mesh:
     path = os.fspath(path)
     if not os.path.exists(path):
-        raise TinfitError(f"{path}: no such file")
+        raise TinfitFileError(f"{path}: no such file", path)
     if not os.path.isfile(path):  # a FIFO would block the parsers forever: refused before opening
         kind = "a directory" if os.path.isdir(path) else "a FIFO" if stat.S_ISFIFO(os.stat(path).st_mode) else "not a file"
-        raise TinfitError(f"{path}: is {kind}, not a regular file: meshes are read from files")
+        raise TinfitFileError(f"{path}: is {kind}, not a regular file: meshes are read from files", path)
     suffix = os.path.splitext(path)[1].lower()
     readers = {".obj": _read_obj, ".ply": _read_ply, ".stl": _read_stl, ".glb": _read_glb}
     if suffix not in readers:
@@ -111,7 +111,7 @@ def _read_stl(path: str) -> Mesh:
 def _read_glb(path: str) -> Mesh:
     import trimesh
 
-    from tinfit.exchange.glb import Z_UP_TO_Y_UP
+    from tinfit.io.mesh.glb import Z_UP_TO_Y_UP
 
     scene = trimesh.load(path, process=False, force="scene")
     m = scene.to_geometry()

@@ -4,7 +4,7 @@ put it). Each facet's normal is the unit normal of its stored corners (zero for 
 
 import numpy as np
 
-from tinfit.exchange.origin import origin_text, relative
+from tinfit.io.mesh.origin import origin_text, relative
 
 FACET = np.dtype([("normal", "<f4", (3,)), ("corners", "<f4", (3, 3)), ("attributes", "<u2")])
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tinfit import geodesy
+from tinfit.cesium import geodesy
 from tinfit.errors import TinfitError
 
 MAX_ZOOM = 22  # 180/2^22/217 degrees ≈ 2 cm; keeps the global sample keys within 63 bits
@@ -72,8 +72,8 @@ class Source:
 def open_source(path, *, channel=None, nodata=None) -> Source:
     """The raster's header, if it is in longitude and latitude degrees; otherwise a one-line
     TinfitError saying why not."""
-    from tinfit.raster import read
-    from tinfit.raster import coordinate_system
+    from tinfit.io.raster import read
+    from tinfit.io.raster import coordinate_system
 
     path = os.fspath(path)
     head = read(path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
@@ -241,8 +241,8 @@ def _axis(pos: np.ndarray, count: int):
 def _read_samples(src: Source, rows: np.ndarray, cols: np.ndarray):
     """Heights and validity of the raster at rows × cols (sorted unique indices), reading one
     window when it is small, else the needed rows in runs (coarse zooms of big rasters)."""
-    from tinfit.raster import read
-    from tinfit.raster import valid_mask
+    from tinfit.io.raster import read
+    from tinfit.io.nodata import valid_mask
 
     c0, c1 = int(cols[0]), int(cols[-1]) + 1
 
@@ -447,8 +447,8 @@ def seamless_normals(task: dict, mesh: TileMesh, lon, lat, points, keys) -> np.n
 def write_tile(task: dict) -> dict:
     """Fits one tile, encodes it, writes ``OUTDIR/z/x/y.terrain`` atomically and returns its
     manifest entry (runs in a worker; a user error comes back as a failed entry)."""
-    from tinfit.atomic import atomic_write
-    from tinfit.exchange.quantized_mesh import MAX, encode_tile
+    from tinfit.io.atomic import atomic_write
+    from tinfit.cesium.quantized_mesh import MAX, encode_tile
     from tinfit.tiling import sha256
 
     entry = {k: task[k] for k in ("file", "zoom", "x", "y")}
@@ -590,7 +590,7 @@ def run_pyramid(
 
     ``make_executor()`` gives a fresh executor per phase (a Dask client closes after its map).
     """
-    from tinfit.atomic import atomic_write
+    from tinfit.io.atomic import atomic_write
     from tinfit.tiling import completed, run_tasks
 
     tasks, options = pyramid_tasks(src, zooms, outdir, normals=normals, z_scale=z_scale, optimize=optimize)

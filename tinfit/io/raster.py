@@ -28,166 +28,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from tinfit.errors import TinfitError
-
-
-@dataclass(frozen=True)
-class Transform:
-    """Where samples lie in the world: (x0, y0) is the centre of the top-left sample of the whole
-    raster, dx and dy the (positive) sample spacing, and (row0, col0) the position of a window in
-    that raster (0, 0 for the whole). Sample (r, c) of the window lies at
-
-        X = x0 + (col0 + c)·dx,   Y = y0 − (row0 + r)·dy,
-
-    computed from the *global* sample index in this one order of float64 operations (``x``,
-    ``y``), so a sample has bit-identical coordinates in every window that holds it: the seams
-    of neighbouring tiles match exactly."""
-
-    x0: float
-    y0: float
-    dx: float
-    dy: float
-    row0: int = 0
-    col0: int = 0
-
-    def __post_init__(self):
-        for name in ("row0", "col0"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not float(v).is_integer():
-                raise TinfitError(f"transform: {name} is a whole number of samples, got {v!r}")
-            object.__setattr__(self, name, int(v))
-
-    @staticmethod
-    def default(height: int, dx: float = 1.0, dy: float = 1.0) -> "Transform":
-        """No georeference (DESIGN §2): the bottom-left sample at the world origin, Y northwards;
-        with unit spacing y0 = H − 1, with a pixel size y0 = (H − 1)·dy."""
-        return Transform(0.0, (height - 1) * float(dy), float(dx), float(dy))
-
-    @staticmethod
-    def parse(value) -> "Transform":
-        """A Transform, a 4-tuple (x0, y0, dx, dy), or a GDAL geotransform (6 numbers, no rotation,
-        GDAL's origin being the top-left *corner*)."""
-        if isinstance(value, Transform):
-            return value
-        try:
-            v = [float(x) for x in value]
-        except (TypeError, ValueError):
-            raise TinfitError(f"transform: expected (x0, y0, dx, dy) or a GDAL 6-tuple, got {value!r}") from None
-        if len(v) == 6:
-            if v[2] != 0 or v[4] != 0:
-                raise TinfitError("transform: rotated geotransforms are not supported")
-            v = [v[0] + v[1] / 2, v[3] + v[5] / 2, v[1], -v[5]]
-        if len(v) != 4 or not all(math.isfinite(x) for x in v) or v[2] <= 0 or v[3] <= 0:
-            raise TinfitError(f"transform: expected finite (x0, y0, dx, dy) with dx, dy > 0, got {value!r}")
-        return Transform(*v)
-
-    def to_world(self, col, row) -> tuple[np.ndarray, np.ndarray]:
-        """World (X, Y) of the window's grid points (column, row), as float64; for whole samples
-        the same bits as ``x`` and ``y``."""
-        c = np.asarray(col, dtype=np.float64)
-        r = np.asarray(row, dtype=np.float64)
-        return self.x0 + (self.col0 + c) * self.dx, self.y0 - (self.row0 + r) * self.dy
-
-    def window(self, row0: int, col0: int) -> "Transform":
-        """The transform of a window starting at (row0, col0) of this one's samples."""
-        return replace(self, row0=self.row0 + int(row0), col0=self.col0 + int(col0))
-
-    def x(self, col):
-        """World X of the window's column(s) ``col`` (integers)."""
-        return self.x0 + (self.col0 + np.asarray(col, dtype=np.int64)).astype(np.float64) * self.dx
-
-    def y(self, row):
-        """World Y of the window's row(s) ``row`` (integers)."""
-        return self.y0 - (self.row0 + np.asarray(row, dtype=np.int64)).astype(np.float64) * self.dy
-
-    def column(self, x):
-        """The window column (a float) at world X: the inverse of ``x``."""
-        return (np.asarray(x, dtype=np.float64) - self.x0) / self.dx - self.col0
-
-    def row(self, y):
-        """The window row (a float) at world Y: the inverse of ``y``."""
-        return (self.y0 - np.asarray(y, dtype=np.float64)) / self.dy - self.row0
-
-    def with_pixel_size(self, dx: float, dy: float) -> "Transform":
-        return replace(self, dx=float(dx), dy=float(dy))
-
-    def with_origin(self, x0: float, y0: float) -> "Transform":
-        return replace(self, x0=float(x0), y0=float(y0))
-
-
-def world_transform(georeference, full_height: int, *, offset=(0, 0), pixel_size=None, origin=None, names=("pixel_size", "origin")) -> Transform:
-    """The transform a fit uses: the file's georeference (already placed at its window), or the
-    default of DESIGN §2 for the whole raster shifted to the window at ``offset`` (row0, col0);
-    then ``pixel_size`` (DX or (DX, DY)) and ``origin`` ((X, Y) of the whole raster's top-left
-    sample) replace what they name. Without a georeference the pixel size scales the default,
-    so the raster still sits on the origin with Y northwards: y0 = (H − 1)·DY. ``names``: how
-    error messages call the two options (keywords, or the CLI's flags)."""
-    ps_name, origin_name = names
-    dx = dy = None
-    if pixel_size is not None:
-        ps = [pixel_size] if isinstance(pixel_size, (int, float)) else list(pixel_size)
-        if len(ps) not in (1, 2):
-            raise TinfitError(f"{ps_name}: expected DX or DX DY, got {pixel_size!r}")
-        try:
-            dx, dy = float(ps[0]), float(ps[-1])
-        except (TypeError, ValueError):
-            raise TinfitError(f"{ps_name}: expected numbers, got {pixel_size!r}") from None
-        if not (math.isfinite(dx) and math.isfinite(dy) and dx > 0 and dy > 0):
-            raise TinfitError(f"{ps_name}: expected positive sizes, got {pixel_size!r}")
-    if georeference is not None:
-        tf = Transform.parse(georeference)
-        if dx is not None:
-            tf = tf.with_pixel_size(dx, dy)
-    else:
-        tf = Transform.default(full_height, *((dx, dy) if dx is not None else ())).window(*offset)
-    if origin is not None:
-        try:
-            ox, oy = (float(v) for v in origin)
-        except (TypeError, ValueError):
-            raise TinfitError(f"{origin_name}: expected X Y, got {origin!r}") from None
-        if not (math.isfinite(ox) and math.isfinite(oy)):
-            raise TinfitError(f"{origin_name}: expected finite X Y, got {origin!r}")
-        tf = tf.with_origin(ox, oy)
-    return tf
-
-
-GRID_SLACK = 1e-6  # samples: origins this close to a whole number of samples apart are one grid
-
-
-def common_grid(transforms: list) -> list:
-    """The transforms of separate rasters (``None`` for one without a georeference), those that
-    lie on one sample grid re-expressed on it: the same (x0, y0) for all (the westernmost and
-    northernmost origins among them) and each raster's integer offset (row0, col0) in that grid.
-    Rasters share a grid when their pixel sizes are equal and their top-left samples lie a whole
-    number of samples apart (to ``GRID_SLACK`` of a sample, which absorbs the rounding of
-    georeferences computed separately). A sample then has the same world coordinates in every
-    raster that holds it, bit for bit, whatever the rounding of each file's own origin."""
-    clusters: list[list[int]] = []
-    present = [i for i, t in enumerate(transforms) if t is not None]
-    for i in sorted(present, key=lambda i: (float(transforms[i].x(0)), -float(transforms[i].y(0)), i)):
-        t = transforms[i]
-        for members in clusters:
-            ref = transforms[members[0]]
-            if (t.dx, t.dy) == (ref.dx, ref.dy) and _whole((t.x(0) - ref.x(0)) / t.dx) and _whole((ref.y(0) - t.y(0)) / t.dy):
-                members.append(i)
-                break
-        else:
-            clusters.append([i])
-    out = list(transforms)
-    for members in clusters:
-        if len(members) < 2:
-            continue
-        x0 = min(float(transforms[i].x(0)) for i in members)
-        y0 = max(float(transforms[i].y(0)) for i in members)
-        for i in members:
-            t = transforms[i]
-            col0, row0 = round((float(t.x(0)) - x0) / t.dx), round((y0 - float(t.y(0))) / t.dy)
-            out[i] = Transform(x0, y0, t.dx, t.dy, row0, col0)
-    return out
-
-
-def _whole(samples) -> bool:
-    return abs(float(samples) - round(float(samples))) <= GRID_SLACK
+from tinfit.errors import TinfitError, TinfitFileError
+from tinfit.io.nodata import valid_mask
+from tinfit.io.transform import Transform
 
 
 @dataclass(frozen=True)
@@ -207,17 +50,6 @@ class Raster:
     def valid(self) -> np.ndarray:
         """The mask of valid samples: finite and not the nodata sentinel."""
         return valid_mask(self.z, self.nodata)
-
-
-def valid_mask(z: np.ndarray, nodata=None) -> np.ndarray:
-    """Valid samples: finite, and not equal to the nodata sentinel (NaN sentinels mean NaN)."""
-    valid = np.isfinite(z)
-    if nodata is not None and not (isinstance(nodata, float) and math.isnan(nodata)):
-        # Floats: the sentinel as the file's type stores it (beyond its range: infinity, which no
-        # valid sample equals); integers: compare exactly.
-        with np.errstate(over="ignore"):
-            valid &= z != (z.dtype.type(nodata) if z.dtype.kind == "f" else nodata)
-    return valid
 
 
 # --- what a file may claim ----------------------------------------------------------------------
@@ -247,15 +79,15 @@ def _regular_file_size(path: str) -> int:
     try:
         st = os.stat(path)
     except FileNotFoundError:
-        raise TinfitError(f"{path}: no such file") from None
+        raise TinfitFileError(f"{path}: no such file", path) from None
     except OSError as exc:
-        raise TinfitError(f"{path}: cannot read ({exc.strerror or exc})") from None
+        raise TinfitFileError(f"{path}: cannot read ({exc.strerror or exc})", path) from None
     mode = st.st_mode
     if stat.S_ISDIR(mode):
-        raise TinfitError(f"{path}: is a directory, not a heightfield")
+        raise TinfitFileError(f"{path}: is a directory, not a heightfield", path)
     if not stat.S_ISREG(mode):
         kind = "a FIFO" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode) else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a file"
-        raise TinfitError(f"{path}: is {kind}, not a regular file: heightfields are read from files")
+        raise TinfitFileError(f"{path}: is {kind}, not a regular file: heightfields are read from files", path)
     return st.st_size
 
 
@@ -307,7 +139,9 @@ def read(path, *, window=None, channel: str | None = None, nodata=None) -> Raste
         raise
     except MemoryError:
         raise TinfitError(f"{path}: not enough memory to read it") from None
-    except (OSError, ValueError, EOFError, IndexError, KeyError, RuntimeError) as exc:
+    except OSError as exc:  # the system refused (permissions, an I/O error): also an OSError
+        raise TinfitFileError(f"{path}: cannot read ({_one_line(exc)})", path) from None
+    except (ValueError, EOFError, IndexError, KeyError, RuntimeError) as exc:
         raise TinfitError(f"{path}: cannot read ({_one_line(exc)})") from None
     if nodata is not None:
         r = replace(r, nodata=nodata)
@@ -1111,7 +945,9 @@ def coordinate_system(path) -> CoordinateSystem:
             _, _, keys = _geotiff(path, _tiff_layout(path))
     except TinfitError:
         raise
-    except (OSError, ValueError, EOFError, IndexError, KeyError, RuntimeError) as exc:
+    except OSError as exc:
+        raise TinfitFileError(f"{path}: cannot read ({_one_line(exc)})", path) from None
+    except (ValueError, EOFError, IndexError, KeyError, RuntimeError) as exc:
         raise TinfitError(f"{path}: cannot read ({_one_line(exc)})") from None
     model = _MODEL_TYPES.get(_geokey_code(path, keys, "GTModelTypeGeoKey"))
     if model == "geographic":

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tinfit import geodesy
+from tinfit.cesium import geodesy
 from tinfit.errors import TinfitError
 
 MAX = 32767  # the largest quantised coordinate

@@ -10,7 +10,7 @@ glTF-Validator finds no error, warning or hint in the result (``tests/test_clien
 
 import numpy as np
 
-from tinfit.exchange.origin import relative
+from tinfit.io.mesh.origin import relative
 
 # Columns of a Z-up point in Y-up glTF axes: (x, y, z) -> (x, z, -y).
 Z_UP_TO_Y_UP = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=np.float64)

@@ -1,7 +1,7 @@
 """Mesh writers, one module per format, merged into one registry keyed by file suffix.
 
 Every writer takes a ``Tin`` and a binary file object; the float32 ones (PLY, STL, GLB) also
-a ``local_origin`` to store the positions relative to (``tinfit.exchange.origin``). ``export``
+a ``local_origin`` to store the positions relative to (``tinfit.io.mesh.origin``). ``export``
 picks the writer by suffix and writes atomically (temporary file, then rename), so a failed run
 leaves nothing behind. A textured OBJ is a set — STEM.obj, STEM.mtl, STEM.png — written and renamed together.
 """
@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import os
 
-from tinfit.atomic import atomic_write, atomic_write_all
+from tinfit.io.atomic import atomic_write, atomic_write_all
 from tinfit.errors import TinfitError
-from tinfit.exchange import glb, obj, ply, stl
+from tinfit.io.mesh import glb, obj, ply, stl
 
 WRITERS = {**obj.WRITERS, **ply.WRITERS, **stl.WRITERS, **glb.WRITERS}
 
@@ -34,7 +34,7 @@ def export(tin, path, *, texture=None, local_origin=None) -> list[str]:
     mesh's own centre. OBJ stores exact coordinates and needs none.
     Returns the paths written, the mesh first."""
     from tinfit.display import Display
-    from tinfit.exchange.origin import FLOAT32_SUFFIXES, checked_origin
+    from tinfit.io.mesh.origin import FLOAT32_SUFFIXES, checked_origin
 
     path = os.fspath(path)
     write = writer_for(path)

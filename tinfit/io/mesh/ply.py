@@ -5,7 +5,7 @@ bottom row, as in OBJ). Faces are ``list uchar int vertex_indices``, as most rea
 
 import numpy as np
 
-from tinfit.exchange.origin import origin_text, relative
+from tinfit.io.mesh.origin import origin_text, relative
 
 FACE = np.dtype([("count", "u1"), ("corners", "<i4", (3,))])
 
