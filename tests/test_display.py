@@ -612,7 +612,7 @@ def test_display_errors_are_one_line_and_leave_nothing(dem65, tmp_path):
     cfg = tmp_path / "bad.toml"
     cfg.write_text('normals = "yes"\n')
     cases = [
-        ([dem65, "--tol", 3, "-o", tmp_path / "m.stl", "--normals"], "STL stores neither vertex normals"),
+        ([dem65, "--tol", 3, "-o", tmp_path / "m.stl", "--normals"], "STL stores positions and triangles only (--normals needs"),
         ([dem65, "--tol", 3, "-o", tmp_path / "m.stl", "--uv"], "--uv needs .obj, .ply or .glb"),
         ([dem65, "--tol", 3, "-o", tmp_path / "m.ply", "--texture", "hillshade"], "--texture needs .obj or .glb"),
         ([dem65, "--tol", 3, "-o", tmp_path / "m.obj", "--texture", tmp_path / "none.png"], "none.png: no such file"),

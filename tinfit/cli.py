@@ -89,7 +89,10 @@ def _cmd_delaunay(args) -> int:
 
 FIT_KEYS = ("tol", "max_vertices", "max_triangles", "nodata", "channel", "z_scale", "pixel_size", "origin", "strict", "features", "optimize")
 # Display outputs (normals, UVs, a texture) and the output format a preset asks for.
-DISPLAY_KEYS = ("normals", "uv", "texture", "format")
+DISPLAY_OPTIONS = ("normals", "uv", "texture")
+DISPLAY_KEYS = (*DISPLAY_OPTIONS, "format")
+# The options of tile and batch tasks that the library names by keyword.
+TASK_OPTIONS = ("tile_size", "format", "features", "optimize", *DISPLAY_OPTIONS)
 # What a preset may set for tinfit tiles / batch.
 TILE_KEYS = ("tol", "nodata", "channel", "z_scale", "tile_size", "features", "optimize", *DISPLAY_KEYS)
 
@@ -326,8 +329,9 @@ def _cmd_fit(args) -> int:
     suffix = os.path.splitext(args.output)[1].lower()
     if "format" in opts and "." + str(opts["format"]).lower() != suffix:
         raise TinfitError(f"{args.output}: the preset writes .{opts['format']}; name the output accordingly")
-    display = Display.parse(normals=opts.get("normals", False), uv=opts.get("uv", False), texture=opts.get("texture"))
-    display.check_output(suffix, args.output)
+    with _as_flags(*DISPLAY_OPTIONS, paths=[args.output]):
+        display = Display.parse(normals=opts.get("normals", False), uv=opts.get("uv", False), texture=opts.get("texture"))
+        display.check_output(suffix, args.output)
     outputs = [("-o", args.output), *(("sidecar", p) for p in sidecar_paths(args.output, display)), *([("--report", args.report)] if args.report else [])]
     _distinct(outputs, [("input", args.input), ("config file", args.config), ("texture", display.texture_file)])
     _output_folders_exist(p for _, p in outputs)
@@ -692,7 +696,8 @@ def _cmd_tiles(args) -> int:
         raise TinfitError("--tile-size: samples per tile side are required (e.g. --tile-size 1024), except with --format terrain")
     tol = _check_tol(opts.get("tol"))
     check_outdir(args.output)
-    tasks, options = tile_tasks(args.input, args.output, tol, opts["tile_size"], opts["format"], **_display_kw(opts))
+    with _as_flags(*TASK_OPTIONS, paths=[args.input, args.output]):
+        tasks, options = tile_tasks(args.input, args.output, tol, opts["tile_size"], opts["format"], **_display_kw(opts))
     return _run_batch(args, tasks, options, _executor(args))
 
 
@@ -768,7 +773,8 @@ def _cmd_batch(args) -> int:
             opts["optimize"] = job["optimize"]
     tol = _check_tol(tol)
     check_outdir(args.output)
-    tasks, options = batch_tasks(inputs, args.output, tol, opts["format"], **_display_kw(opts))
+    with _as_flags(*TASK_OPTIONS, paths=[*inputs, args.output]):
+        tasks, options = batch_tasks(inputs, args.output, tol, opts["format"], **_display_kw(opts))
     return _run_batch(args, tasks, options, _executor(args))
 
 

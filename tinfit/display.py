@@ -23,7 +23,6 @@ from tinfit.errors import TinfitError
 from tinfit.io.nodata import filled
 
 KINDS = ("hillshade", "elevation")
-CARRIES = {".obj": ("normals", "uv", "texture"), ".glb": ("normals", "uv", "texture"), ".ply": ("normals", "uv"), ".stl": ()}
 
 
 @dataclass(frozen=True)
@@ -40,7 +39,7 @@ class Display:
                 raise TinfitError(f"{name}: expected true or false, got {v!r}")
         if texture is not None:
             if not isinstance(texture, str) or not texture:
-                raise TinfitError(f"--texture: expected hillshade, elevation or a .png file, got {texture!r}")
+                raise TinfitError(f"texture: expected hillshade, elevation or a .png file, got {texture!r}")
             if texture not in KINDS:
                 from tinfit.texture import load_png
 
@@ -57,15 +56,11 @@ class Display:
         return self.texture if self.texture is not None and self.texture not in KINDS else None
 
     def check_output(self, suffix: str, what: str) -> None:
-        """Refuses a format that cannot carry what was asked for (``what`` names the file or flag)."""
-        carries = CARRIES.get(suffix.lower(), ("normals", "uv", "texture"))
-        missing = [k for k in self.wanted if k not in carries]
-        if not missing:
-            return
-        fmt = suffix.lstrip(".").upper()
-        if "texture" not in missing:  # (a texture implies UVs: name what was asked for)
-            raise TinfitError(f"{what}: {fmt} stores neither vertex normals nor texture coordinates (--{missing[0]} needs .obj, .ply or .glb)")
-        raise TinfitError(f"{what}: --texture needs .obj or .glb ({fmt} has no material to hold an image)")
+        """Refuses a format that cannot carry what was asked for (``what`` names the file or
+        the format option): ``tinfit.io.mesh.check_carries``."""
+        from tinfit.io.mesh import check_carries
+
+        check_carries(suffix, self.wanted, what)
 
     def record(self) -> dict:
         """The options as a manifest or report records them (a PNG by path and content)."""

@@ -374,7 +374,7 @@ def _common_options(fmt: str, opts: dict) -> dict:
     if level != UNOPTIMIZED:
         opts["optimize"] = level
     display = Display.parse(normals=opts.pop("normals", False), uv=opts.pop("uv", False), texture=opts.pop("texture", None))
-    display.check_output("." + fmt, f"--format {fmt}")
+    display.check_output("." + fmt, f"format {fmt}")
     return {**{k: v for k, v in opts.items() if v is not None}, **display.record()}
 
 

@@ -15,6 +15,22 @@ from tinfit.errors import TinfitError
 from tinfit.io.mesh import glb, obj, ply, stl
 
 WRITERS = {**obj.WRITERS, **ply.WRITERS, **stl.WRITERS, **glb.WRITERS}
+CARRIES = {**obj.CARRIES, **ply.CARRIES, **stl.CARRIES, **glb.CARRIES}
+ATTRIBUTES = ("normals", "uv", "texture")
+
+
+def check_carries(suffix: str, wanted, what: str) -> None:
+    """Refuses a format that cannot store what is asked for (``wanted``: some of ``normals``,
+    ``uv``, ``texture``), in one line naming ``what`` (the file, or the format option) —
+    refused, not dropped."""
+    carries = CARRIES.get(suffix.lower(), ATTRIBUTES)
+    missing = [k for k in wanted if k not in carries]
+    if not missing:
+        return
+    fmt = suffix.lstrip(".").upper()
+    if "texture" not in missing:  # (a texture implies UVs: name what was asked for)
+        raise TinfitError(f"{what}: {fmt} stores positions and triangles only ({missing[0]} needs .obj, .ply or .glb)")
+    raise TinfitError(f"{what}: texture needs .obj or .glb ({fmt} has no material to hold an image)")
 
 
 def writer_for(path) -> callable:
@@ -33,14 +49,13 @@ def export(tin, path, *, texture=None, local_origin=None) -> list[str]:
     one for all the tiles of a run, so that their seams decode identically; by default the
     mesh's own centre. OBJ stores exact coordinates and needs none.
     Returns the paths written, the mesh first."""
-    from tinfit.display import Display
     from tinfit.io.mesh.origin import FLOAT32_SUFFIXES, checked_origin
 
     path = os.fspath(path)
     write = writer_for(path)
     suffix = os.path.splitext(path)[1].lower()
-    asked = Display(getattr(tin, "normals", None) is not None, getattr(tin, "uv", None) is not None, "image" if texture else None)
-    asked.check_output(suffix, path)
+    carried = {"normals": getattr(tin, "normals", None) is not None, "uv": getattr(tin, "uv", None) is not None, "texture": texture is not None}
+    check_carries(suffix, [k for k in ATTRIBUTES if carried[k]], path)
     if texture is not None and getattr(tin, "uv", None) is None:
         raise TinfitError(f"{path}: a texture needs UVs (Tin.with_uv)")
     local_origin = checked_origin(local_origin)

@@ -85,3 +85,5 @@ def write_glb(tin, f, texture=None, local_origin=None) -> None:
 
 
 WRITERS = {".glb": write_glb}
+# What the format stores beside positions and triangles (vertex normals, UVs, a texture image).
+CARRIES = {".glb": ("normals", "uv", "texture")}

@@ -69,3 +69,5 @@ def write_mtl(f, image: str) -> None:
 
 
 WRITERS = {".obj": write_obj}
+# What the format stores beside positions and triangles (vertex normals, UVs, a texture image).
+CARRIES = {".obj": ("normals", "uv", "texture")}

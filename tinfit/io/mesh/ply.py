@@ -42,3 +42,5 @@ def write_ply(tin, f, local_origin=None) -> None:
 
 
 WRITERS = {".ply": write_ply}
+# What the format stores beside positions and triangles (vertex normals, UVs, a texture image).
+CARRIES = {".ply": ("normals", "uv")}

@@ -25,3 +25,5 @@ def write_stl(tin, f, local_origin=None) -> None:
 
 
 WRITERS = {".stl": write_stl}
+# What the format stores beside positions and triangles (vertex normals, UVs, a texture image).
+CARRIES = {".stl": ()}
