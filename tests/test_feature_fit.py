@@ -13,7 +13,8 @@ import tinfit
 from data_synth import heightfields as hf
 from error_oracle import grid_coords, max_error
 from tinfit.errors import TinfitError
-from tinfit.features import extract, section44
+from tinfit.landforms.extract import extract
+from tinfit.landforms.seeds import section44
 
 
 def edge_set(tin) -> set:

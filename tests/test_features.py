@@ -15,7 +15,7 @@ from scipy import ndimage
 
 import tinfit
 from data_synth import heightfields as hf
-from tinfit.features import flow, lines, skeleton
+from tinfit.landforms import flow, lines, skeleton
 
 
 def sample_dem(name):

@@ -302,7 +302,8 @@ def test_fixed_border_vertices_never_move(name):
 
 @pytest.mark.parametrize("name,size,tol", [("pyramid", 129, 1.0), ("ridged", 161, 8.0), ("nan_holes", 129, 5.0)])
 def test_features_stay_chains_of_edges_on_every_level(name, size, tol):
-    from tinfit.features import extract, section44
+    from tinfit.landforms.extract import extract
+    from tinfit.landforms.seeds import section44
 
     z = getattr(hf, name)(size)
     valid = np.isfinite(z)

@@ -1,10 +1,11 @@
 """tinfit: terrain TINs with a guaranteed vertical error, on an exact Delaunay core."""
 
 from tinfit._core import __version__, build_profile
-from tinfit.delaunay import Triangulation, Voronoi, delaunay, voronoi
+from tinfit.triangulation import Triangulation, Voronoi, delaunay, voronoi
 from tinfit.errors import InternalError, TinfitError
-from tinfit.features import Features, section44
-from tinfit.features import extract as features
+from tinfit.landforms.extract import Features
+from tinfit.landforms.seeds import section44
+from tinfit.landforms.extract import extract as features
 from tinfit.fit import Report, Tin, fit
 from tinfit.io.raster import Raster, read
 from tinfit.io.transform import Transform

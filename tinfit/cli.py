@@ -49,7 +49,7 @@ def _version() -> str:
 def _cmd_delaunay(args) -> int:
     import numpy as np
 
-    from tinfit.delaunay import delaunay
+    from tinfit.triangulation import delaunay
     from tinfit.errors import TinfitError
 
     if args.output:
@@ -425,7 +425,7 @@ def build_fit_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_features(args) -> int:
-    from tinfit.features import extract as extract_features
+    from tinfit.landforms.extract import extract as extract_features
     from tinfit.io.raster import read
     from tinfit.errors import TinfitError
     from tinfit.io.transform import check_world_range

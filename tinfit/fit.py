@@ -299,7 +299,8 @@ def _feature_seeding(z, nodata, mode, options, fixed_border):
     choice("features", mode, FEATURE_MODES)
     if mode == "none":
         return none, none
-    from tinfit.features import extract, section44
+    from tinfit.landforms.extract import extract
+    from tinfit.landforms.seeds import section44
 
     found = extract(z, nodata=nodata, lines=mode == "ridges", **(options or {}))
     if mode == "extrema":

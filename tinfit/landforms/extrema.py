@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tinfit.features import flow
+from tinfit.landforms import flow
 
 
 def interior(valid: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from tinfit.features import skeleton
+from tinfit.landforms import skeleton
 
 
 def network(parent, eligible, ridge, acc, *, threshold: float, min_accumulation: float):

@@ -1,7 +1,8 @@
 """Terrain features for Section 4.4: peaks, pits, ridge and valley lines of a heightfield.
 
 ``extract(heights, ...)`` (also ``tinfit.features``) returns a ``Features``; ``section44(features)``
-turns them into the seeds and segments of a feature-fitted TIN; ``write_geojson`` saves them.
+(``tinfit.landforms.seeds``) turns them into the seeds and segments of a feature-fitted TIN;
+``write_geojson`` (``tinfit.landforms.geojson``) saves them.
 
 The method, step by step (modules in brackets):
 
@@ -55,18 +56,17 @@ import numpy as np
 
 from tinfit.errors import TinfitError
 from tinfit.validate import choice, nonnegative, positive
-from tinfit.features import extrema as _extrema
-from tinfit.features import flow as _flow
-from tinfit.features import lines as _lines
-from tinfit.features import surface as _surface
-from tinfit.features.geojson import dumps as _dumps
-from tinfit.features.geojson import to_geojson as _to_geojson
-from tinfit.features.geojson import write_geojson
-from tinfit.features.section44 import Seeding, section44
+from tinfit.landforms import extrema as _extrema
+from tinfit.landforms import flow as _flow
+from tinfit.landforms import lines as _lines
+from tinfit.landforms import surface as _surface
+from tinfit.landforms.geojson import dumps as _dumps
+from tinfit.landforms.geojson import to_geojson as _to_geojson
+from tinfit.landforms.geojson import write_geojson
 from tinfit.io.transform import Transform, world_transform
 from tinfit.io.nodata import valid_mask
 
-__all__ = ["Features", "Seeding", "extract", "section44", "write_geojson"]
+__all__ = ["Features", "extract"]
 
 SIGMA = 1.5  # samples
 SEPARATION = 5.0  # samples
@@ -107,7 +107,7 @@ class Features:
     options: dict = field(default_factory=dict)
 
     def to_geojson(self, *, z_scale: float = 1.0) -> dict:
-        """A GeoJSON FeatureCollection in world coordinates (see ``tinfit.features.geojson``)."""
+        """A GeoJSON FeatureCollection in world coordinates (see ``tinfit.landforms.geojson``)."""
         return _to_geojson(self, z_scale=z_scale)
 
     def geojson_bytes(self, *, z_scale: float = 1.0) -> bytes:
