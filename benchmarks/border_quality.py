@@ -11,15 +11,15 @@ check the seams).
 """
 
 import argparse
-import importlib
 import os
 
 import numpy as np
 
 import tinfit
+from tinfit.fitting.border import BORDER_BAND
 from data_synth import heightfields as hf
 
-BAND = importlib.import_module("tinfit.fit").BORDER_BAND
+BAND = BORDER_BAND
 
 
 def jacksboro():

@@ -1,16 +1,16 @@
 """The border rule with a halo: seams identical between neighbours, the guarantee kept, and the
 triangles along tile borders nearly as well shaped as inside."""
 
-import importlib
 
 import numpy as np
 import pytest
 
 import tinfit
+from tinfit.fitting.border import BORDER_BAND
 from data_synth import heightfields as hf
 from error_oracle import grid_coords, max_error
 
-BAND = importlib.import_module("tinfit.fit").BORDER_BAND
+BAND = BORDER_BAND
 
 
 def tile_fit(z, window, tol, **kw):

@@ -1,12 +1,12 @@
 """Terrain fitting: the error guarantee by the independent oracle, on synthetic and real DEMs."""
 
-import importlib
 import os
 
 import numpy as np
 import pytest
 
 import tinfit
+import tinfit.fitting.fit as fit_module
 from data_synth import heightfields as hf
 from error_oracle import errors, max_error, triangles_are_ccw
 
@@ -126,7 +126,7 @@ def test_outputs_built_in_blocks_match_one_block(monkeypatch):
     z = hf.fbm(65, seed=9)
     kw = dict(tol=2.0, transform=(500.0, 900.0, 10.0, 5.0), z_scale=3.0)
     whole = tinfit.fit(z, **kw)
-    monkeypatch.setattr(importlib.import_module("tinfit.fit"), "BLOCK_ROWS", 7)  # (tinfit.fit is the function)
+    monkeypatch.setattr(fit_module, "BLOCK_ROWS", 7)
     blocks = tinfit.fit(z, **kw)
     assert len(blocks.vertices) > 7 * 3
     np.testing.assert_array_equal(blocks.vertices, whole.vertices)
@@ -214,7 +214,7 @@ def test_progress_bar_draws_and_clears():
     import io
     import threading
 
-    from tinfit.fit import _progress_bar
+    from tinfit.fitting.progress import progress_bar
 
     class Fake:
         def __init__(self):
@@ -225,7 +225,7 @@ def test_progress_bar_draws_and_clears():
             return 100 * self.calls, 100.0 / self.calls
 
     out, done = io.StringIO(), threading.Event()
-    t = threading.Thread(target=_progress_bar, args=(Fake(), 1.0, done, out))
+    t = threading.Thread(target=progress_bar, args=(Fake(), 1.0, done, out))
     t.start()
     threading.Event().wait(1.6)
     done.set()

@@ -25,7 +25,7 @@ from exact_oracle import check_delaunay, incircle
 from mesh_merge import merge_exact
 from test_feature_fit import chain_breaks, vertex_set
 from test_tiles import _geotiff, check_watertight, cli, load_obj
-from tinfit.fit import DEFAULT_OPTIMIZE, OPTIMIZE_LEVELS
+from tinfit.fitting.fit import DEFAULT_OPTIMIZE, OPTIMIZE_LEVELS
 from tinfit.tiling import plan
 
 OPTIMIZED = ("remove", "relocate")

@@ -485,6 +485,6 @@ def test_optimized_pyramid_keeps_its_seams_and_tolerance(pyramid, tmp_path):
     assert r.returncode == 0, r.stderr
     again = {e["file"]: (out / e["file"]).read_bytes() for e in json.loads((out / "manifest.json").read_text())["tiles"]}
     assert again == {f: (pyramid.out / f).read_bytes() for f in again}, "a tile of the other level was kept"
-    from tinfit.fit import DEFAULT_OPTIMIZE
+    from tinfit.fitting.fit import DEFAULT_OPTIMIZE
 
     assert DEFAULT_OPTIMIZE == "relocate" or any(again[f] != optimized[f] for f in again)

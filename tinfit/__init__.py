@@ -6,7 +6,8 @@ from tinfit.errors import InternalError, TinfitError
 from tinfit.landforms.extract import Features
 from tinfit.landforms.seeds import section44
 from tinfit.landforms.extract import extract as features
-from tinfit.fit import Report, Tin, fit
+from tinfit.fitting.tin import Report, Tin
+from tinfit.fitting.fit import fit
 from tinfit.io.raster import Raster, read
 from tinfit.io.transform import Transform
 

@@ -174,7 +174,8 @@ def _nodata(v) -> float:
 
 
 def _option_kinds() -> dict:
-    from tinfit.fit import FEATURE_MODES, OPTIMIZE_LEVELS
+    from tinfit.fitting.seeding import FEATURE_MODES
+    from tinfit.fitting.fit import OPTIMIZE_LEVELS
 
     return {
         "tol": _positive, "tol_factor": _positive, "max_vertices": _integer(4), "max_triangles": _integer(2),
@@ -308,7 +309,7 @@ def _transform(raster, opts: dict):
 def _cmd_fit(args) -> int:
     import json
 
-    from tinfit.fit import fit
+    from tinfit.fitting.fit import fit
     from tinfit.io.raster import read
     from tinfit.io.atomic import atomic_write, sweep, together
     from tinfit.display import Display, dress, make_texture, sidecar_paths
@@ -825,7 +826,7 @@ def _add_batch_options(p) -> None:
 
 
 def _add_optimize_option(p) -> None:
-    from tinfit.fit import DEFAULT_OPTIMIZE, OPTIMIZE_LEVELS
+    from tinfit.fitting.fit import DEFAULT_OPTIMIZE, OPTIMIZE_LEVELS
 
     p.add_argument(
         "--optimize",

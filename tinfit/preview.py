@@ -59,7 +59,7 @@ def error_map(vertices, triangles, z, valid, transform, z_scale: float) -> np.nd
     The TIN is evaluated in sample coordinates (vertices within 1e-6 of a sample snapped to
     it, which undoes a float32 file's rounding of x and y), so the only rounding left is that
     of the float64 interpolation itself (``EVAL_ROUNDING``) and of the stored heights."""
-    from tinfit.fit import Tin
+    from tinfit.fitting.tin import Tin
 
     h, w = z.shape
     v = np.asarray(vertices, dtype=np.float64)

@@ -119,7 +119,7 @@ def fit_to_work(task: dict) -> dict:
 
 
 def _tin(a: dict):
-    from tinfit.fit import Report, Tin
+    from tinfit.fitting.tin import Report, Tin
     from tinfit.io.transform import Transform
 
     return Tin(

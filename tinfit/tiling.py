@@ -83,7 +83,7 @@ def fit_window(task: dict):
     global sample index (``Transform``): the task's ``transform`` (a batch file placed on the
     grid it shares with the others), else the file's georeference or DESIGN §2's default for
     the whole raster, shifted to the window."""
-    from tinfit.fit import fit
+    from tinfit.fitting.fit import fit
     from tinfit.io.raster import read
     from tinfit.io.transform import Transform
 
@@ -364,7 +364,7 @@ def _common_options(fmt: str, opts: dict) -> dict:
 
     if fmt not in FORMATS:
         raise TinfitError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
-    from tinfit.fit import FEATURE_MODES
+    from tinfit.fitting.seeding import FEATURE_MODES
 
     if opts.get("features") in ("none", None):
         opts.pop("features", None)  # the default: not recorded, so earlier runs still resume
@@ -379,9 +379,9 @@ def _common_options(fmt: str, opts: dict) -> dict:
 
 
 def optimize_option(level) -> str:
-    """The optimizer level of a run: the fit's default (``tinfit.fit.DEFAULT_OPTIMIZE``) when
+    """The optimizer level of a run: the fit's default (``tinfit.fitting.fit.DEFAULT_OPTIMIZE``) when
     none is given, else the given one; anything else is a one-line error naming --optimize."""
-    from tinfit.fit import DEFAULT_OPTIMIZE, optimize_level
+    from tinfit.fitting.fit import DEFAULT_OPTIMIZE, optimize_level
 
     if level is None:
         return DEFAULT_OPTIMIZE
@@ -401,7 +401,7 @@ def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **
     head = probe(input_path, channel=opts.get("channel"), nodata=opts.get("nodata"))
     h, w = head.shape_full
     tiles = plan(h, w, size)
-    from tinfit.fit import BORDER_BAND
+    from tinfit.fitting.border import BORDER_BAND
 
     # Recorded so that a run made with the 1-D border rule (before the band) is not resumed
     # into this one: its tiles' borders would not meet these.

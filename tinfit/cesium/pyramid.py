@@ -329,7 +329,8 @@ def fit_grid(z: np.ndarray, tol: float, block: int, optimize: str | None = None,
     ``optimize``: the optimizer level of every piece (default: the fit's). ``z`` may carry
     ``margin`` more samples on each side (of the same global lattice): each piece then gets a
     halo of up to ``BORDER_BAND`` of them, so its border triangles are well shaped."""
-    from tinfit.fit import BORDER_BAND, fit
+    from tinfit.fitting.border import BORDER_BAND
+    from tinfit.fitting.fit import fit
 
     n = z.shape[0] - 1 - 2 * margin
     if block == 1:
@@ -360,7 +361,7 @@ def fit_tile(task: dict) -> TileMesh:
     """The TIN of one tile of a pyramid task (deterministic: the same task, the same mesh)."""
     from tinfit.tiling import UNOPTIMIZED
 
-    from tinfit.fit import BORDER_BAND
+    from tinfit.fitting.border import BORDER_BAND
 
     margin = BORDER_BAND if task["block"] > 1 else 0
     z = tile_heights(_source(task), task["zoom"], task["x"], task["y"], task["n"], margin)
