@@ -26,7 +26,7 @@ import numpy as np
 
 import tinfit
 from tinfit.io.mesh import export
-from tinfit.stats import mesh_stats
+from tinfit.display.stats import mesh_stats
 
 try:
     from data_synth.heightfields import fbm, write

@@ -94,7 +94,7 @@ def test_tile_seams_are_bit_identical_with_a_fractional_pixel_size(geotiff_tiles
 
 def test_preview_maps_a_georeferenced_tile_back_to_its_window(geotiff_tiles):
     pytest.importorskip("matplotlib")
-    from tinfit.preview import preview
+    from tinfit.display.preview import preview
 
     src, out, _ = geotiff_tiles
     manifest = json.loads((out / "manifest.json").read_text())

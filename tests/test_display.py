@@ -275,7 +275,7 @@ def test_glb_loads_with_its_texture_normals_and_uvs(dem65, tmp_path):
     assert uv.min() >= 0 and uv.max() <= 1
     np.testing.assert_array_equal(uv, tin.uv.astype(np.float32))  # trimesh undoes glTF's v flip
     np.testing.assert_allclose(g.vertex_normals @ Z_UP_TO_Y_UP.T, tin.normals, rtol=0, atol=1e-6)
-    from tinfit.texture import hillshade, pad_halo
+    from tinfit.display.texture import hillshade, pad_halo
 
     np.testing.assert_array_equal(np.asarray(img.convert("L")), hillshade(pad_halo(np.load(dem65)), dx=1, dy=1))
 
@@ -390,7 +390,7 @@ def test_elevation_tiles_share_one_colour_range(dem65, tmp_path):
     assert r.returncode == 0, r.stderr
     import trimesh
 
-    from tinfit.texture import elevation_colors
+    from tinfit.display.texture import elevation_colors
 
     z = np.load(dem65)
     images = {}
@@ -431,7 +431,7 @@ def test_a_users_png_is_copied_whole_and_cropped_per_tile(dem65, tmp_path):
 
 
 def test_hillshade_matches_the_sun_on_a_plane():
-    from tinfit.texture import hillshade, pad_halo
+    from tinfit.display.texture import hillshade, pad_halo
 
     # Independent formulation: 255·max(0, L·n), n the plane's unit normal, L the unit vector
     # towards a sun at azimuth 315° (clockwise from north) and altitude 45°.
@@ -449,7 +449,7 @@ def test_hillshade_matches_the_sun_on_a_plane():
 
 
 def test_a_textured_obj_is_written_as_a_set_or_not_at_all(tmp_path):
-    from tinfit.texture import Texture, encode
+    from tinfit.display.texture import Texture, encode
 
     tin = tinfit.fit(hf.fbm(17, seed=4), tol=5.0).with_uv()
     export(tin, tmp_path / "m.obj", texture=encode(np.zeros((17, 17), np.uint8)))
@@ -466,7 +466,7 @@ def test_a_textured_obj_is_written_as_a_set_or_not_at_all(tmp_path):
 
 
 def test_stats_of_a_two_triangle_square(tmp_path):
-    from tinfit.stats import mesh_stats
+    from tinfit.display.stats import mesh_stats
 
     v = np.array([[0, 0, 0], [2, 0, 1], [2, 2, 2], [0, 2, 1]], dtype=np.float64)
     t = np.array([[0, 1, 2], [0, 2, 3]])
@@ -492,7 +492,7 @@ def test_miles_density_integrates_to_one_and_describes_poisson_delaunay():
     from scipy.integrate import quad
 
     from data_synth import points
-    from tinfit.stats import mesh_stats, miles_cdf, miles_density
+    from tinfit.display.stats import mesh_stats, miles_cdf, miles_density
 
     total, _ = quad(lambda a: float(miles_density(a)), 0, math.pi)
     assert total == pytest.approx(1.0, abs=1e-12)
@@ -523,7 +523,7 @@ def test_report_carries_display_and_stats(dem65, tmp_path):
 def test_preview_draws_a_png_of_the_documented_size(tmp_path):
     from PIL import Image
 
-    from tinfit.preview import DPI, FIGSIZE, preview
+    from tinfit.display.preview import DPI, FIGSIZE, preview
 
     z = hf.fbm(97, seed=5)
     z[30:40, 50:70] = np.nan
@@ -547,7 +547,7 @@ def test_preview_draws_a_png_of_the_documented_size(tmp_path):
 def test_preview_error_map_agrees_with_the_oracle_and_finds_no_overshoot():
     from error_oracle import errors
 
-    from tinfit.preview import EVAL_ROUNDING, error_map
+    from tinfit.display.preview import EVAL_ROUNDING, error_map
 
     z = np.rint(hf.fbm(65, seed=6))  # integer heights: many samples sit exactly at tol
     tin = tinfit.fit(z, tol=4.0, transform=(100.0, 900.0, 10.0, 10.0), z_scale=0.5)

@@ -228,7 +228,7 @@ def _read_toml(path: str, what: str) -> dict:
 def _load_config(path: str, known=FIT_KEYS + DISPLAY_KEYS) -> dict:
     """A TOML preset: keys = fit() keyword arguments = CLI flags (with - or _), each checked
     against its kind. A texture file is relative to the preset's folder."""
-    from tinfit.display import KINDS
+    from tinfit.display.outputs import KINDS
     from tinfit.errors import TinfitError
 
     data = _read_toml(path, "config file")
@@ -312,14 +312,14 @@ def _cmd_fit(args) -> int:
     from tinfit.fitting.fit import fit
     from tinfit.io.raster import read
     from tinfit.io.atomic import atomic_write, sweep, together
-    from tinfit.display import Display, dress, make_texture, sidecar_paths
+    from tinfit.display.outputs import Display, dress, make_texture, sidecar_paths
     from tinfit.io.nodata import filled, valid_range
     from tinfit.errors import TinfitError
     from tinfit.io.mesh import export, writer_for
     from tinfit.io.transform import check_world_range
     from tinfit.io.nodata import valid_mask
-    from tinfit.stats import mesh_stats
-    from tinfit.texture import pad_halo
+    from tinfit.display.stats import mesh_stats
+    from tinfit.display.texture import pad_halo
     from tinfit.tiling import check_storable
 
     # Everything is checked before the input is read, and the input before anything is written.
@@ -549,7 +549,7 @@ def _cmd_stats(args) -> int:
     import json
 
     from tinfit.io.mesh.read import read_mesh
-    from tinfit.stats import format_stats, mesh_stats
+    from tinfit.display.stats import format_stats, mesh_stats
 
     mesh = read_mesh(args.mesh)
     stats = mesh_stats(mesh.vertices, mesh.triangles)
@@ -558,7 +558,7 @@ def _cmd_stats(args) -> int:
 
 
 def _cmd_preview(args) -> int:
-    from tinfit.preview import preview
+    from tinfit.display.preview import preview
 
     if args.tol is not None:
         _check_tol(args.tol)
@@ -566,16 +566,17 @@ def _cmd_preview(args) -> int:
     _output_folders_exist([args.output])
     opts = _checked(_flags(args, ("pixel_size", "origin")))
     _check_placement(opts)
-    done = preview(
-        args.mesh,
-        args.dem,
-        args.output,
-        tol=args.tol,
-        make_transform=lambda raster: _transform(raster, opts),
-        z_scale=_finite_z_scale(args.z_scale),
-        channel=args.channel,
-        nodata=args.nodata,
-    )
+    with _as_flags("tol", "pixel_size", "origin", "z_scale", paths=[args.mesh, args.dem]):
+        done = preview(
+            args.mesh,
+            args.dem,
+            args.output,
+            tol=args.tol,
+            make_transform=lambda raster: _transform(raster, opts),
+            z_scale=_finite_z_scale(args.z_scale),
+            channel=args.channel,
+            nodata=args.nodata,
+        )
     if not args.quiet:
         r0, r1, c0, c1 = done["window"]
         print(f"{args.output}: {args.mesh} over {args.dem} rows {r0}–{r1}, columns {c0}–{c1} (tol {done['tol']:g})", file=sys.stderr)

@@ -112,7 +112,7 @@ def write_display(task: dict, tin, window, full_shape, *, normals=None, elevatio
     """Gives the TIN what the task's display options ask for and writes it (with its texture
     and sidecars); returns the paths written, the mesh first, and what the manifest entry must
     note (a hillshade whose halo had to be replicated, to be redone on resume)."""
-    from tinfit.display import Display, dress, heights_with_halo, make_texture
+    from tinfit.display.outputs import Display, dress, heights_with_halo, make_texture
     from tinfit.io.mesh import export
 
     display = Display.parse(normals=task.get("normals", False), uv=task.get("uv", False), texture=task.get("texture"))
@@ -360,7 +360,7 @@ def needs_neighbours(options: dict) -> bool:
 def _common_options(fmt: str, opts: dict) -> dict:
     """Checks the format and the display options; keeps the options that are set (they go
     into every task). A texture file is recorded by absolute path and content hash."""
-    from tinfit.display import Display
+    from tinfit.display.outputs import Display
 
     if fmt not in FORMATS:
         raise TinfitError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
@@ -501,7 +501,7 @@ def _grid_origins(placed: list, shapes: list) -> list:
 
 def _spare_inputs(tasks: list[dict], inputs: list[str]) -> None:
     """No output (a mesh, or an OBJ's .mtl and .png) may land on an input file."""
-    from tinfit.display import Display, check_not_inputs, sidecar_paths
+    from tinfit.display.outputs import Display, check_not_inputs, sidecar_paths
 
     for t in tasks:
         out = os.path.join(t["outdir"], t["file"])

@@ -44,7 +44,7 @@ def writer_for(path) -> callable:
 
 def export(tin, path, *, texture=None, local_origin=None) -> list[str]:
     """Writes ``tin`` (with the normals and UVs it carries) and, if given, its ``texture``
-    (a ``tinfit.texture.Texture``): beside an OBJ as STEM.mtl + STEM.png, inside a GLB.
+    (a ``tinfit.display.texture.Texture``: PNG bytes and their size): beside an OBJ as STEM.mtl + STEM.png, inside a GLB.
     ``local_origin``: the (X, Y, Z) a PLY, STL or GLB stores positions relative to and records —
     one for all the tiles of a run, so that their seams decode identically; by default the
     mesh's own centre. OBJ stores exact coordinates and needs none.

@@ -54,7 +54,7 @@ def to_gltf_axes(v: np.ndarray) -> np.ndarray:
 
 
 def write_glb(tin, f, texture=None, local_origin=None) -> None:
-    """``texture``: a ``tinfit.texture.Texture`` to embed (needs ``tin.uv``), or None;
+    """``texture``: a ``Texture`` (``tinfit.display.texture``: PNG bytes and size) to embed (needs ``tin.uv``), or None;
     ``local_origin``: (X, Y, Z) to store the positions relative to, else the mesh's own."""
     import trimesh
 

@@ -2,7 +2,7 @@
 
 Three panels, drawn with matplotlib's Agg canvas (no pyplot, no display needed):
 
-1. the DEM's hillshade (``tinfit.texture.hillshade``) with the mesh's triangle edges over it;
+1. the DEM's hillshade (``tinfit.display.texture.hillshade``) with the mesh's triangle edges over it;
 2. the error map |z − TIN| per sample, in the heights' units, with the tolerance marked on the
    colour bar and every sample over it painted red; samples the mesh does not cover are grey;
 3. the histogram of the triangles' angles beside Miles' Poisson–Delaunay density.
@@ -45,7 +45,7 @@ def dem_window(vertices: np.ndarray, transform, full_shape, mesh_name: str, dem_
     if c[0] < -slack or r[0] < -slack or c[1] > W - 1 + slack or r[1] > H - 1 + slack:
         raise TinfitError(
             f"{mesh_name}: the mesh (x {lo[0]:.6g}..{hi[0]:.6g}, y {lo[1]:.6g}..{hi[1]:.6g}) does not lie over {dem_name}; "
-            "give the --pixel-size, --origin and --z-scale the mesh was fitted with"
+            "give the pixel_size, origin and z_scale the mesh was fitted with"
         )
     c0, c1 = max(math.floor(c[0] + slack), 0), min(math.ceil(c[1] - slack), W - 1)
     r0, r1 = max(math.floor(r[0] + slack), 0), min(math.ceil(r[1] - slack), H - 1)
@@ -85,8 +85,8 @@ def render(mesh, z, valid, transform, *, z_scale: float, tol: float, title: str)
     from matplotlib.colors import ListedColormap
 
     from tinfit.io.nodata import fill_nodata
-    from tinfit.stats import mesh_stats, miles_density
-    from tinfit.texture import hillshade, pad_halo
+    from tinfit.display.stats import mesh_stats, miles_density
+    from tinfit.display.texture import hillshade, pad_halo
 
     err = error_map(mesh.vertices, mesh.triangles, z, valid, transform, z_scale)
     covered = np.isfinite(err)
@@ -196,7 +196,7 @@ def preview(mesh_path: str, dem_path: str, out_path: str, *, tol=None, make_tran
     mesh = read_mesh(mesh_path)
     tol = tol if tol is not None else mesh.tol
     if tol is None:
-        raise TinfitError(f"{mesh_path}: the file records no tolerance; give --tol")
+        raise TinfitError(f"{mesh_path}: the file records no tolerance; give tol")
     head = read(dem_path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
     _matplotlib()
     full = head.shape_full or head.shape

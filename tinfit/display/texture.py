@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tinfit.errors import TinfitError
+from tinfit.errors import TinfitError, TinfitFileError
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -49,7 +49,7 @@ def _pillow():
     try:
         from PIL import Image
     except ImportError:
-        raise TinfitError("--texture needs Pillow: pip install pillow") from None
+        raise TinfitError("textures need Pillow: pip install pillow") from None
     return Image
 
 
@@ -106,17 +106,17 @@ def encode(pixels: np.ndarray) -> Texture:
 def load_png(path: str) -> Texture:
     """A user's PNG, checked to decode, kept as its own bytes."""
     if not os.path.isfile(path):
-        raise TinfitError(f"--texture: {path}: no such file (expected hillshade, elevation or a .png)")
+        raise TinfitFileError(f"texture: {path}: no such file (expected hillshade, elevation or a .png)", path)
     with open(path, "rb") as f:
         data = f.read()
     if not data.startswith(PNG_MAGIC):
-        raise TinfitError(f"--texture: {path}: not a PNG image")
+        raise TinfitError(f"texture: {path}: not a PNG image")
     Image = _pillow()
     try:
         img = Image.open(io.BytesIO(data))
         img.load()
     except (OSError, ValueError, SyntaxError) as exc:
-        raise TinfitError(f"--texture: {path}: cannot read PNG ({' '.join(str(exc).split())})") from None
+        raise TinfitError(f"texture: {path}: cannot read PNG ({' '.join(str(exc).split())})") from None
     return Texture(data, img.width, img.height)
 
 

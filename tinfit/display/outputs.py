@@ -41,7 +41,7 @@ class Display:
             if not isinstance(texture, str) or not texture:
                 raise TinfitError(f"texture: expected hillshade, elevation or a .png file, got {texture!r}")
             if texture not in KINDS:
-                from tinfit.texture import load_png
+                from tinfit.display.texture import load_png
 
                 load_png(texture)
                 texture = os.path.abspath(texture)
@@ -80,7 +80,7 @@ def heights_with_halo(path: str, window, full_shape, *, channel=None, nodata=Non
     be read (a corrupt block beyond the window, whose tile fails anyway) is replicated too.
     Returns (heights, whether the halo is as asked)."""
     from tinfit.io.raster import read
-    from tinfit.texture import pad_halo
+    from tinfit.display.texture import pad_halo
 
     r0, r1, c0, c1 = window
     H, W = full_shape
@@ -101,7 +101,7 @@ def make_texture(display: Display, halo: np.ndarray | None, window, full_shape, 
     """The texture of an inclusive window and the span of samples its image covers (for
     ``Tin.with_uv``). ``halo``: the window's heights with a one-sample halo (hillshade,
     elevation); ``elevation_range``: the (lo, hi) of the whole raster."""
-    from tinfit import texture as tx
+    from tinfit.display import texture as tx
 
     span = tuple(float(v) for v in window)
     if display.texture == "hillshade":
