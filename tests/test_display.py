@@ -20,7 +20,7 @@ from tinfit.io.mesh import export
 from tinfit.io.mesh.glb import Z_UP_TO_Y_UP
 from tinfit.normals import vertex_normals
 from mesh_merge import merge_exact
-from tinfit.tiling import plan
+from tinfit.tiles.plan import plan
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 

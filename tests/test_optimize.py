@@ -26,7 +26,7 @@ from mesh_merge import merge_exact
 from test_feature_fit import chain_breaks, vertex_set
 from test_tiles import _geotiff, check_watertight, cli, load_obj
 from tinfit.fitting.fit import DEFAULT_OPTIMIZE, OPTIMIZE_LEVELS
-from tinfit.tiling import plan
+from tinfit.tiles.plan import plan
 
 OPTIMIZED = ("remove", "relocate")
 
@@ -525,7 +525,7 @@ def test_unknown_levels_are_one_line_exit_2_and_write_nothing(dem, tmp_path):
 def test_library_names_the_keyword():
     with pytest.raises(tinfit.TinfitError, match=r"^optimize: expected one of none, remove, relocate, got 'best'$"):
         tinfit.fit(hf.flat(9), tol=1.0, optimize="best")
-    from tinfit.tiling import tile_tasks
+    from tinfit.tiles.tasks import tile_tasks
 
-    with pytest.raises(tinfit.TinfitError, match="--optimize: expected one of"):
+    with pytest.raises(tinfit.TinfitError, match="^optimize: expected one of"):
         tile_tasks("unused.npy", "out", 1.0, 32, "obj", optimize="best")

@@ -14,7 +14,7 @@ import tinfit
 from data_synth import heightfields as hf
 from error_oracle import max_error
 from mesh_merge import merge_exact
-from tinfit.tiling import plan
+from tinfit.tiles.plan import plan
 
 
 def cli(*args):

@@ -320,7 +320,7 @@ def _cmd_fit(args) -> int:
     from tinfit.io.nodata import valid_mask
     from tinfit.display.stats import mesh_stats
     from tinfit.display.texture import pad_halo
-    from tinfit.tiling import check_storable
+    from tinfit.io.mesh.origin import check_storable
 
     # Everything is checked before the input is read, and the input before anything is written.
     opts = _load_config(args.config) if args.config else {}
@@ -612,12 +612,13 @@ def _tile_progress(quiet: bool):
 def _run_batch(args, tasks, options, executor) -> int:
     """Runs the tasks into the output directory (created, locked and swept only now, every
     option and input having been checked) and reports how it went."""
-    from tinfit.tiling import run_folder, run_tasks
+    from tinfit.tiles.runner import run_folder
+    from tinfit.tiles.tasks import run_tiles
 
     with executor:
         with run_folder(args.output):
             try:
-                entries = run_tasks(tasks, options, args.output, executor, _tile_progress(args.quiet))
+                entries = run_tiles(tasks, options, args.output, executor, _tile_progress(args.quiet))
             except BaseException:
                 executor.close(abort=True)  # the workers stop (and clean up) before the folder is tidied
                 raise
@@ -636,7 +637,7 @@ def _run_batch(args, tasks, options, executor) -> int:
 
 def _report_failures(outdir: str, entries: list[dict], options: dict, subject: str, unit: str) -> bool:
     """One line on stderr if any task failed (the first failure, and how many); whether any did."""
-    from tinfit.tiling import MANIFEST, load_manifest
+    from tinfit.tiles.manifest import MANIFEST, load_manifest
 
     failed = [e for e in entries if e.get("status") != "ok"]
     if not failed:
@@ -668,14 +669,16 @@ def _display_kw(opts: dict) -> dict:
 def _executor(args):
     """The executor of a run, made before any output: a bad --workers or an unreachable
     --scheduler fails here."""
-    from tinfit.executors import make_executor
+    from tinfit.tiles.executors import make_executor
 
-    return make_executor(args.workers, args.scheduler)
+    with _as_flags("workers", "scheduler"):
+        return make_executor(args.workers, args.scheduler)
 
 
 def _cmd_tiles(args) -> int:
     from tinfit.errors import TinfitError
-    from tinfit.tiling import check_outdir, tile_tasks
+    from tinfit.tiles.runner import check_outdir
+    from tinfit.tiles.tasks import tile_tasks
 
     opts = _batch_opts(args, TILE_KEYS + TERRAIN_KEYS)
     if any(getattr(args, k, None) is not None for k in ("tol", "tol_factor")):
@@ -721,17 +724,21 @@ def _cmd_terrain(args) -> int:
 
     from tinfit.errors import TinfitError
     from tinfit.cesium.pyramid import open_source, plan_zooms, pyramid_tasks, run_pyramid
-    from tinfit.tiling import check_outdir, optimize_option, probe, run_folder
+    from tinfit.tiles.runner import check_outdir, run_folder
+    from tinfit.tiles.manifest import optimize_option
+    from tinfit.io.raster import probe
 
     if args.tile_size is not None:
         raise TinfitError("--tile-size: not used with --format terrain (each zoom's grid is chosen from the raster's resolution)")
-    optimize = optimize_option(args.optimize)
+    with _as_flags("optimize"):
+        optimize = optimize_option(args.optimize)
     z_scale = 1.0 if args.z_scale is None else args.z_scale
     # Everything is checked before the output directory is touched: a refused input writes nothing.
     check_outdir(args.output)
     probe(args.input, channel=args.channel, nodata=args.nodata)
     src = open_source(args.input, channel=args.channel, nodata=args.nodata)
-    zooms = plan_zooms(src, min_zoom=args.min_zoom, max_zoom=args.max_zoom, tol=args.tol, tol_factor=args.tol_factor, z_scale=z_scale)
+    with _as_flags("min_zoom", "max_zoom", "tol", "tol_factor", "z_scale"):
+        zooms = plan_zooms(src, min_zoom=args.min_zoom, max_zoom=args.max_zoom, tol=args.tol, tol_factor=args.tol_factor, z_scale=z_scale)
     _executor(args).close()  # a bad --workers or an unreachable --scheduler fails here, before any output
     for zm in zooms:
         if zm.chord_exceeds_tol:
@@ -764,7 +771,8 @@ def _cmd_terrain(args) -> int:
 
 
 def _cmd_batch(args) -> int:
-    from tinfit.tiling import batch_tasks, check_outdir
+    from tinfit.tiles.tasks import batch_tasks
+    from tinfit.tiles.runner import check_outdir
 
     opts = _batch_opts(args, tuple(k for k in TILE_KEYS if k != "tile_size"))
     inputs, tol = list(args.inputs), opts.get("tol")
@@ -863,7 +871,7 @@ def main(argv=None) -> int:
         parser.print_usage(sys.stderr)
         return USAGE_ERROR
     from tinfit.errors import InternalError, TinfitError
-    from tinfit.executors import Terminated, raise_on_termination
+    from tinfit.tiles.executors import Terminated, raise_on_termination
 
     raise_on_termination()  # SIGTERM is stopped as Ctrl-C is: temporary files removed, one line
     try:

@@ -8,7 +8,7 @@ Each tile is fitted on its own regular grid of (n+1)×(n+1) samples spanning exa
 bounds, sample (i, j) at longitude −180 + (x·n + j)·step and latitude −90 + (y·n + n − i)·step
 (step = 180/2^z/n), its height interpolated bilinearly from the raster. The height at a grid
 point depends on its longitude and latitude alone, so neighbouring tiles share their border
-samples exactly, and fitting with ``fixed_border=True`` (as ``tinfit.tiling`` does) gives both
+samples exactly, and fitting with ``fixed_border=True`` (as ``tinfit.tiles`` does) gives both
 the same border vertices: the seams are watertight. Outside the raster, and where all four
 samples around a point are nodata, the height is 0 (the ellipsoid, Cesium's terrain-less globe).
 
@@ -176,13 +176,13 @@ def plan_zooms(src: Source, *, min_zoom=None, max_zoom=None, tol=None, tol_facto
     natural = natural_max_zoom(src.resolution)
     lo = 0 if min_zoom is None else min_zoom
     hi = natural if max_zoom is None else max_zoom
-    for name, v in (("--min-zoom", lo), ("--max-zoom", hi)):
+    for name, v in (("min_zoom", lo), ("max_zoom", hi)):
         if not isinstance(v, int) or isinstance(v, bool) or not 0 <= v <= MAX_ZOOM:
             raise TinfitError(f"{name}: expected an integer from 0 to {MAX_ZOOM}, got {v!r}")
     if lo > hi:
-        raise TinfitError(f"--min-zoom: {lo} is above --max-zoom {hi}")
+        raise TinfitError(f"min_zoom: {lo} is above max_zoom {hi}")
     if tol is not None and tol_factor is not None:
-        raise TinfitError("--tol and --tol-factor: give one or the other")
+        raise TinfitError("tol and tol_factor: give one or the other")
     if tol is not None:
         tol = positive("tol", tol)
     factor = positive("tol_factor", 0.5 if tol_factor is None else tol_factor)
@@ -206,7 +206,7 @@ def plan_zooms(src: Source, *, min_zoom=None, max_zoom=None, tol=None, tol_facto
         zooms.append(Zoom(z, n, block, tol_m / z_scale, fit_m / z_scale, chord_m / z_scale, xr, yr))
     count = sum(zm.count for zm in zooms)
     if count > MAX_TILES:
-        raise TinfitError(f"--max-zoom: {hi} makes {count} tiles (more than {MAX_TILES}); choose a coarser one (the raster's own is {natural})")
+        raise TinfitError(f"max_zoom: {hi} makes {count} tiles (more than {MAX_TILES}); choose a coarser one (the raster's own is {natural})")
     return zooms
 
 
@@ -359,7 +359,7 @@ def _source(task: dict) -> Source:
 
 def fit_tile(task: dict) -> TileMesh:
     """The TIN of one tile of a pyramid task (deterministic: the same task, the same mesh)."""
-    from tinfit.tiling import UNOPTIMIZED
+    from tinfit.tiles.manifest import UNOPTIMIZED
 
     from tinfit.fitting.border import BORDER_BAND
 
@@ -450,7 +450,7 @@ def write_tile(task: dict) -> dict:
     manifest entry (runs in a worker; a user error comes back as a failed entry)."""
     from tinfit.io.atomic import atomic_write
     from tinfit.cesium.quantized_mesh import MAX, encode_tile
-    from tinfit.tiling import sha256
+    from tinfit.tiles.manifest import sha256
 
     entry = {k: task[k] for k in ("file", "zoom", "x", "y")}
     try:
@@ -546,7 +546,7 @@ def pyramid_tasks(
 ) -> tuple[list[dict], dict]:
     """One task per tile, and the run's options as the manifest records them. ``optimize``: the
     optimizer level of every fit (default: the fit's), recorded unless greedy only."""
-    from tinfit.tiling import UNOPTIMIZED, optimize_option
+    from tinfit.tiles.manifest import UNOPTIMIZED, optimize_option
 
     level = optimize_option(optimize)
     options = {
@@ -592,7 +592,8 @@ def run_pyramid(
     ``make_executor()`` gives a fresh executor per phase (a Dask client closes after its map).
     """
     from tinfit.io.atomic import atomic_write
-    from tinfit.tiling import completed, run_tasks
+    from tinfit.tiles.manifest import completed
+    from tinfit.tiles.runner import run_tasks
 
     tasks, options = pyramid_tasks(src, zooms, outdir, normals=normals, z_scale=z_scale, optimize=optimize)
     if normals:
@@ -609,7 +610,7 @@ def run_pyramid(
                 t["error"] = bad[0] if (t["zoom"], t["x"], t["y"]) in failed else f"a neighbouring tile failed: {bad[0]}"
             else:
                 t["border_keys"], t["border_totals"] = totals[(t["zoom"], t["x"], t["y"])]
-    entries = run_tasks(tasks, options, outdir, make_executor(), progress, work=write_tile)
+    entries = run_tasks(tasks, options, outdir, make_executor(), write_tile, progress)
     if all(e.get("status") == "ok" for e in entries):
         doc = layer_json(src, zooms, normals, os.path.splitext(os.path.basename(src.path))[0])
         with atomic_write(os.path.join(outdir, LAYER), "wb") as f:

@@ -2,7 +2,7 @@
 fitted window gets them.
 
 - Normals: area-weighted (``tinfit.normals``); tiles and batch files combine the faces of
-  every neighbour at a shared border vertex (``tinfit.seams``), so seams get no lighting step.
+  every neighbour at a shared border vertex (``tinfit.tiles.seams``), so seams get no lighting step.
 - UVs (``Tin.with_uv``): 0–1 across the whole raster (u = c/(W − 1), v = 1 − r/(H − 1)), so a
   tile's UVs continue its neighbour's — unless the mesh carries a texture, whose image the UVs
   then address: a generated texture (hillshade, elevation) covers exactly the fitted window,

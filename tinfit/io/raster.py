@@ -150,6 +150,24 @@ def read(path, *, window=None, channel: str | None = None, nodata=None) -> Raste
     return r
 
 
+def probe(path: str, *, channel=None, nodata=None):
+    """Checks that a raster can be read, cheaply, before a run starts: its header, and the
+    samples of its first and last corners (a truncated file usually fails on its last block).
+    Returns its top-left 2×2 window, whose ``shape_full`` is the whole raster's (H, W)."""
+    try:
+        head = read(path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
+    except TinfitError as exc:
+        if str(exc).startswith(os.fspath(path)):
+            raise
+        # A raster of fewer than two rows or columns has no 2×2 window, and it is small: read
+        # it whole for the reader's own message, which names the file and the shape.
+        read(path, channel=channel, nodata=nodata)
+        raise TinfitError(f"{path}: {exc}") from None
+    h, w = head.shape_full
+    read(path, window=(h - 2, h, w - 2, w), channel=channel, nodata=nodata)
+    return head
+
+
 def _one_line(exc) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 

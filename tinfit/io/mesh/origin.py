@@ -7,6 +7,7 @@ tiles, so with the same origin it is stored as the same float32 and decodes to t
 a per-tile origin would round it differently on each side of the seam."""
 
 import math
+import os
 
 import numpy as np
 
@@ -52,3 +53,19 @@ def relative(vertices: np.ndarray, origin=None) -> tuple[np.ndarray, np.ndarray]
 
 def origin_text(o: np.ndarray) -> str:
     return "tinfit_origin {!r} {!r} {!r}".format(*(float(v) for v in o))
+
+
+def check_storable(vertices: np.ndarray, path: str, origin=None) -> None:
+    """Refuses a float32 format (PLY, STL, GLB) for a mesh whose coordinates, relative to the
+    local origin they are stored from (``origin``, else the mesh's own), overflow float32 (OBJ
+    stores float64 text)."""
+    if os.path.splitext(path)[1].lower() not in FLOAT32_SUFFIXES or len(vertices) == 0:
+        return
+    o = local_origin(vertices) if origin is None else np.asarray(origin, dtype=np.float64)
+    with np.errstate(over="ignore", invalid="ignore"):
+        reach = float(np.max(np.abs(vertices - o)))
+    if not reach < float(np.finfo(np.float32).max):
+        raise TinfitError(
+            f"{path}: coordinates reach {reach:.3g} from their local_origin, beyond float32 (PLY, STL, GLB); "
+            "write .obj, or check pixel_size, origin and z_scale"
+        )

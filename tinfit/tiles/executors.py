@@ -22,6 +22,7 @@ import sys
 import threading
 
 from tinfit.errors import InternalError, TinfitError
+from tinfit.validate import positive_int
 
 # Seconds a stopping worker gets to clean up before it is killed.
 STOP_GRACE = 5.0
@@ -110,8 +111,8 @@ def _run_task(fn, item):
 
 class LocalExecutor:
     def __init__(self, workers: int | None = None):
-        if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool) or workers < 1):
-            raise TinfitError(f"--workers: expected a positive integer, got {workers!r}")
+        if workers is not None:
+            positive_int("workers", workers)
         self.workers = workers or os.cpu_count() or 1
         self._pool = None
 
@@ -183,11 +184,11 @@ class DaskExecutor:
         try:
             from distributed import Client
         except ImportError:
-            raise TinfitError("--scheduler needs Dask: pip install 'dask[distributed]'") from None
+            raise TinfitError("scheduler: a Dask cluster needs Dask: pip install 'dask[distributed]'") from None
         try:
             self.client = Client(address, timeout=timeout)
         except (OSError, TimeoutError, ValueError, TypeError) as exc:
-            raise TinfitError(f"--scheduler: cannot reach {address} within {timeout:g} s ({type(exc).__name__})") from None
+            raise TinfitError(f"scheduler: cannot reach {address} within {timeout:g} s ({type(exc).__name__})") from None
 
     def map_unordered(self, fn, items):
         from distributed import as_completed

@@ -30,8 +30,14 @@ import zipfile
 
 import numpy as np
 
-from tinfit.io.atomic import atomic_write
 from tinfit.errors import TinfitError
+from tinfit.fitting.tin import Report, Tin
+from tinfit.io.atomic import atomic_write
+from tinfit.io.nodata import valid_range
+from tinfit.io.transform import Transform
+from tinfit.normals import normalize, shared_sums, vertex_normal_sums
+from tinfit.tiles.manifest import ENTRY_KEYS, ManifestWriter, completed, finished_entry, load_manifest
+from tinfit.tiles.work import fit_window, write_display
 
 WORK_DIR = ".fitted"
 
@@ -79,10 +85,6 @@ def border_keys(tin, window, by_world: bool):
 
 def fit_to_work(task: dict) -> dict:
     """Phase 1: fit a tile and keep it, with its border partial sums, in the work directory."""
-    from tinfit.io.nodata import valid_range
-    from tinfit.normals import vertex_normal_sums
-    from tinfit.tiling import fit_window
-
     summary = {k: task[k] for k in ("file", "row", "col", "window") if k in task}
     try:
         raster, tin, window, full = fit_window(task)
@@ -119,8 +121,6 @@ def fit_to_work(task: dict) -> dict:
 
 
 def _tin(a: dict):
-    from tinfit.fitting.tin import Report, Tin
-    from tinfit.io.transform import Transform
 
     return Tin(
         vertices=a["vertices"],
@@ -135,9 +135,6 @@ def _tin(a: dict):
 
 def write_from_work(task: dict) -> dict:
     """Phase 2: write a fitted tile, its border normals summed over the neighbours' faces."""
-    from tinfit.normals import normalize, shared_sums, vertex_normal_sums
-    from tinfit.tiling import ENTRY_KEYS, finished_entry, write_display
-
     entry = {k: task[k] for k in ENTRY_KEYS if k in task}
     fp, outdir = task["fingerprint"], task["outdir"]
     try:
@@ -197,9 +194,12 @@ def neighbours(tasks: list[dict], info: dict, ok: set) -> dict:
     return {f: sorted(v) for f, v in out.items()}
 
 
-def run_seamed(tasks: list[dict], options: dict, outdir: str, executor, done: dict, progress=None, *, save) -> list[dict]:
-    """Fits what is missing, then writes every tile that is missing or whose context changed.
-    ``save(entries)`` keeps the manifest current (``tinfit.tiling.ManifestWriter.write``)."""
+def run_seamed(tasks: list[dict], options: dict, outdir: str, executor, progress=None) -> list[dict]:
+    """Fits what is missing, then writes every tile that is missing or whose context changed,
+    keeping the manifest current as ``tinfit.tiles.runner.run_tasks`` does."""
+    previous = load_manifest(outdir)
+    done = completed(outdir, options, tasks, previous)
+    save = ManifestWriter(outdir, options, previous).write
     fp = fingerprint(options)
     by_file = {t["file"]: t for t in tasks}
     entries = dict(done)
