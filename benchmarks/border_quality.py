@@ -16,10 +16,8 @@ import os
 import numpy as np
 
 import tinfit
-from tinfit.fitting.border import BORDER_BAND
 from data_synth import heightfields as hf
-
-BAND = BORDER_BAND
+from tinfit.fitting.border import BORDER_BAND as BAND
 
 
 def jacksboro():

@@ -1,16 +1,13 @@
 """The border rule with a halo: seams identical between neighbours, the guarantee kept, and the
 triangles along tile borders nearly as well shaped as inside."""
 
-
 import numpy as np
 import pytest
 
 import tinfit
-from tinfit.fitting.border import BORDER_BAND
 from data_synth import heightfields as hf
 from error_oracle import grid_coords, max_error
-
-BAND = BORDER_BAND
+from tinfit.fitting.border import BORDER_BAND as BAND
 
 
 def tile_fit(z, window, tol, **kw):

@@ -49,8 +49,8 @@ def _version() -> str:
 def _cmd_delaunay(args) -> int:
     import numpy as np
 
-    from tinfit.triangulation import delaunay
     from tinfit.errors import TinfitError
+    from tinfit.triangulation import delaunay
 
     if args.output:
         if os.path.splitext(args.output)[1].lower() != ".npy":
@@ -174,8 +174,8 @@ def _nodata(v) -> float:
 
 
 def _option_kinds() -> dict:
-    from tinfit.fitting.seeding import FEATURE_MODES
     from tinfit.fitting.fit import OPTIMIZE_LEVELS
+    from tinfit.fitting.seeding import FEATURE_MODES
 
     return {
         "tol": _positive, "tol_factor": _positive, "max_vertices": _integer(4), "max_triangles": _integer(2),
@@ -309,18 +309,17 @@ def _transform(raster, opts: dict):
 def _cmd_fit(args) -> int:
     import json
 
-    from tinfit.fitting.fit import fit
-    from tinfit.io.raster import read
-    from tinfit.io.atomic import atomic_write, sweep, together
     from tinfit.display.outputs import Display, dress, make_texture, sidecar_paths
-    from tinfit.io.nodata import filled, valid_range
-    from tinfit.errors import TinfitError
-    from tinfit.io.mesh import export, writer_for
-    from tinfit.io.transform import check_world_range
-    from tinfit.io.nodata import valid_mask
     from tinfit.display.stats import mesh_stats
     from tinfit.display.texture import pad_halo
+    from tinfit.errors import TinfitError
+    from tinfit.fitting.fit import fit
+    from tinfit.io.atomic import atomic_write, sweep, together
+    from tinfit.io.mesh import export, writer_for
     from tinfit.io.mesh.origin import check_storable
+    from tinfit.io.nodata import filled, valid_mask, valid_range
+    from tinfit.io.raster import read
+    from tinfit.io.transform import check_world_range
 
     # Everything is checked before the input is read, and the input before anything is written.
     opts = _load_config(args.config) if args.config else {}
@@ -426,11 +425,11 @@ def build_fit_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_features(args) -> int:
-    from tinfit.landforms.extract import extract as extract_features
-    from tinfit.io.raster import read
     from tinfit.errors import TinfitError
-    from tinfit.io.transform import check_world_range
     from tinfit.io.nodata import valid_mask
+    from tinfit.io.raster import read
+    from tinfit.io.transform import check_world_range
+    from tinfit.landforms.extract import extract as extract_features
 
     if os.path.splitext(args.output)[1].lower() not in (".geojson", ".json"):
         raise TinfitError(f"{args.output}: features are written as GeoJSON: use a .geojson (or .json) output")
@@ -548,8 +547,8 @@ SUBCOMMANDS = ("delaunay", "tiles", "batch", "stats", "preview", "features")
 def _cmd_stats(args) -> int:
     import json
 
-    from tinfit.io.mesh.read import read_mesh
     from tinfit.display.stats import format_stats, mesh_stats
+    from tinfit.io.mesh.read import read_mesh
 
     mesh = read_mesh(args.mesh)
     stats = mesh_stats(mesh.vertices, mesh.triangles)
@@ -722,11 +721,11 @@ def _add_terrain_options(p) -> None:
 def _cmd_terrain(args) -> int:
     import contextlib
 
-    from tinfit.errors import TinfitError
     from tinfit.cesium.pyramid import open_source, plan_zooms, pyramid_tasks, run_pyramid
-    from tinfit.tiles.runner import check_outdir, run_folder
-    from tinfit.tiles.manifest import optimize_option
+    from tinfit.errors import TinfitError
     from tinfit.io.raster import probe
+    from tinfit.tiles.manifest import optimize_option
+    from tinfit.tiles.runner import check_outdir, run_folder
 
     if args.tile_size is not None:
         raise TinfitError("--tile-size: not used with --format terrain (each zoom's grid is chosen from the raster's resolution)")
@@ -771,8 +770,8 @@ def _cmd_terrain(args) -> int:
 
 
 def _cmd_batch(args) -> int:
-    from tinfit.tiles.tasks import batch_tasks
     from tinfit.tiles.runner import check_outdir
+    from tinfit.tiles.tasks import batch_tasks
 
     opts = _batch_opts(args, tuple(k for k in TILE_KEYS if k != "tile_size"))
     inputs, tol = list(args.inputs), opts.get("tol")

@@ -11,9 +11,11 @@ floats), so grids, cocircular and collinear sets are handled without epsilons.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from tinfit import _core
 from tinfit.errors import TinfitError
@@ -21,7 +23,7 @@ from tinfit.errors import TinfitError
 METHODS = ("tribuild", "divide-conquer")
 
 
-def as_points(points, name: str = "points") -> np.ndarray:
+def as_points(points: ArrayLike, name: str = "points") -> np.ndarray:
     """The one numpy contract of the core: a C-contiguous (N, 2) float64 array of finite values."""
     try:
         a = np.asarray(points)
@@ -40,7 +42,7 @@ def as_points(points, name: str = "points") -> np.ndarray:
     return a
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False, repr=False)
 class Triangulation:
     """A Delaunay triangulation.
 
@@ -61,6 +63,9 @@ class Triangulation:
     star_triangles: np.ndarray
     on_hull: np.ndarray
 
+    def __repr__(self) -> str:
+        return f"<Triangulation {len(self.points)} points, {len(self.triangles)} triangles by {self.method}>"
+
     @property
     def n_duplicates(self) -> int:
         return int(self.duplicates.size)
@@ -70,7 +75,7 @@ class Triangulation:
         return self.star_triangles[self.star_offsets[v] : self.star_offsets[v + 1]]
 
 
-def delaunay(points, *, method: str = "tribuild", rectangle=None, strict: bool = False) -> Triangulation:
+def delaunay(points: ArrayLike, *, method: str = "tribuild", rectangle: Sequence[float] | None = None, strict: bool = False) -> Triangulation:
     """Exact Delaunay triangulation of an (N, 2) array of points.
 
     Without ``rectangle`` the triangulation covers the points' convex hull. With
@@ -109,7 +114,7 @@ def circumcentres(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return a + np.column_stack([ux, uy])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False, repr=False)
 class Voronoi:
     """The Voronoi diagram, dual of the Delaunay triangulation (Section 2).
 
@@ -128,11 +133,14 @@ class Voronoi:
     rays: np.ndarray
     delaunay: Triangulation
 
+    def __repr__(self) -> str:
+        return f"<Voronoi {len(self.points)} cells, {len(self.vertices)} vertices, {int(self.unbounded.sum())} unbounded>"
+
     def region(self, i: int) -> np.ndarray:
         return self.region_vertices[self.region_offsets[i] : self.region_offsets[i + 1]]
 
 
-def voronoi(points, *, method: str = "tribuild") -> Voronoi:
+def voronoi(points: ArrayLike, *, method: str = "tribuild") -> Voronoi:
     """Voronoi diagram of an (N, 2) array of points: one cell per input point."""
     tri = delaunay(points, method=method)
     pts, t = tri.points, tri.triangles

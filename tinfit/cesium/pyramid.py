@@ -72,8 +72,7 @@ class Source:
 def open_source(path, *, channel=None, nodata=None) -> Source:
     """The raster's header, if it is in longitude and latitude degrees; otherwise a one-line
     TinfitError saying why not."""
-    from tinfit.io.raster import read
-    from tinfit.io.raster import coordinate_system
+    from tinfit.io.raster import coordinate_system, read
 
     path = os.fspath(path)
     head = read(path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
@@ -241,8 +240,8 @@ def _axis(pos: np.ndarray, count: int):
 def _read_samples(src: Source, rows: np.ndarray, cols: np.ndarray):
     """Heights and validity of the raster at rows × cols (sorted unique indices), reading one
     window when it is small, else the needed rows in runs (coarse zooms of big rasters)."""
-    from tinfit.io.raster import read
     from tinfit.io.nodata import valid_mask
+    from tinfit.io.raster import read
 
     c0, c1 = int(cols[0]), int(cols[-1]) + 1
 
@@ -359,9 +358,8 @@ def _source(task: dict) -> Source:
 
 def fit_tile(task: dict) -> TileMesh:
     """The TIN of one tile of a pyramid task (deterministic: the same task, the same mesh)."""
-    from tinfit.tiles.manifest import UNOPTIMIZED
-
     from tinfit.fitting.border import BORDER_BAND
+    from tinfit.tiles.manifest import UNOPTIMIZED
 
     margin = BORDER_BAND if task["block"] > 1 else 0
     z = tile_heights(_source(task), task["zoom"], task["x"], task["y"], task["n"], margin)
@@ -448,8 +446,8 @@ def seamless_normals(task: dict, mesh: TileMesh, lon, lat, points, keys) -> np.n
 def write_tile(task: dict) -> dict:
     """Fits one tile, encodes it, writes ``OUTDIR/z/x/y.terrain`` atomically and returns its
     manifest entry (runs in a worker; a user error comes back as a failed entry)."""
-    from tinfit.io.atomic import atomic_write
     from tinfit.cesium.quantized_mesh import MAX, encode_tile
+    from tinfit.io.atomic import atomic_write
     from tinfit.tiles.manifest import sha256
 
     entry = {k: task[k] for k in ("file", "zoom", "x", "y")}

@@ -79,8 +79,8 @@ def heights_with_halo(path: str, window, full_shape, *, channel=None, nodata=Non
     does not; nodata filled from the nearest valid sample (as the fit does). A halo that cannot
     be read (a corrupt block beyond the window, whose tile fails anyway) is replicated too.
     Returns (heights, whether the halo is as asked)."""
-    from tinfit.io.raster import read
     from tinfit.display.texture import pad_halo
+    from tinfit.io.raster import read
 
     r0, r1, c0, c1 = window
     H, W = full_shape

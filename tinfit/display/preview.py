@@ -84,9 +84,9 @@ def render(mesh, z, valid, transform, *, z_scale: float, tol: float, title: str)
     Figure, FigureCanvas = _matplotlib()
     from matplotlib.colors import ListedColormap
 
-    from tinfit.io.nodata import fill_nodata
     from tinfit.display.stats import mesh_stats, miles_density
     from tinfit.display.texture import hillshade, pad_halo
+    from tinfit.io.nodata import fill_nodata
 
     err = error_map(mesh.vertices, mesh.triangles, z, valid, transform, z_scale)
     covered = np.isfinite(err)
@@ -185,11 +185,11 @@ def preview(mesh_path: str, dem_path: str, out_path: str, *, tol=None, make_tran
     ``tol``: default, the tolerance the mesh file records. ``make_transform(raster)``: the
     world transform of the whole DEM as the fit used it (default: the file's georeference, or
     DESIGN §2's default). Returns the tolerance used and the DEM window shown."""
-    from tinfit.io.raster import read
     from tinfit.io.atomic import atomic_write
     from tinfit.io.mesh.read import read_mesh
-    from tinfit.io.transform import Transform
     from tinfit.io.nodata import valid_mask
+    from tinfit.io.raster import read
+    from tinfit.io.transform import Transform
 
     if os.path.splitext(out_path)[1].lower() != ".png":
         raise TinfitError(f"{out_path}: the preview is a PNG; name it .png")

@@ -12,19 +12,21 @@ with, without georeferencing, dx = dy = 1, x0 = 0, y0 = H − 1 (Y grows northwa
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from tinfit import _core
 from tinfit.errors import TinfitError
-from tinfit.validate import choice, finite, positive, positive_int
-from tinfit.io.heights import unwrap
-from tinfit.io.nodata import fill_nodata, valid_mask
-from tinfit.io.transform import check_world_range, world_transform
 from tinfit.fitting.border import border_seeds, checked_halo, fill_border_nodata
 from tinfit.fitting.progress import progress_bar
 from tinfit.fitting.seeding import feature_seeding
 from tinfit.fitting.tin import Report, Tin
+from tinfit.io.heights import HeightsLike, TransformLike, unwrap
+from tinfit.io.nodata import fill_nodata, valid_mask
+from tinfit.io.transform import check_world_range, world_transform
+from tinfit.validate import choice, finite, positive, positive_int
 
 # The optimizer's level when none is asked for (``fit(optimize=...)``, ``--optimize``): the one
 # place that says it; the CLI, TOML presets and tiles pass a level only when the user gives one.
@@ -36,23 +38,23 @@ BLOCK_ROWS = 1 << 20
 
 
 def fit(
-    heights,
+    heights: HeightsLike,
     *,
     tol: float,
     max_vertices: int | None = None,
     max_triangles: int | None = None,
-    nodata=None,
+    nodata: float | None = None,
     z_scale: float = 1.0,
-    transform=None,
-    pixel_size=None,
-    origin=None,
+    transform: TransformLike | None = None,
+    pixel_size: float | Sequence[float] | None = None,
+    origin: Sequence[float] | None = None,
     strict: bool = False,
     progress: bool = False,
     fixed_border: bool = False,
-    halo=None,
+    halo: Sequence[int] | None = None,
     threads: int | None = None,
     features: str = "none",
-    feature_options: dict | None = None,
+    feature_options: dict[str, Any] | None = None,
     optimize: str = DEFAULT_OPTIMIZE,
 ) -> Tin:
     """Fits a TIN to a heightfield so that every valid sample is within ``tol`` of it.
@@ -168,7 +170,7 @@ def fit(
 OPTIMIZE_LEVELS = ("none", "remove", "relocate")
 
 
-def optimize_level(level) -> str:
+def optimize_level(level: object) -> str:
     """An ``optimize`` level, or a one-line TinfitError naming the allowed values."""
     return choice("optimize", level, OPTIMIZE_LEVELS)
 

@@ -3,13 +3,19 @@
 
 from __future__ import annotations
 
+import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from tinfit import _core
 from tinfit.errors import TinfitError
+from tinfit.io.mesh import Image, export
 from tinfit.io.transform import Transform
+from tinfit.normals import vertex_normals
 
 
 @dataclass(frozen=True)
@@ -32,13 +38,13 @@ class Report:
     removed: int = 0
     relocated: int = 0
     optimize_rounds: int = 0
-    phase_seconds: dict = field(default_factory=dict)
+    phase_seconds: dict[str, float] = field(default_factory=dict)
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False, repr=False)
 class Tin:
     """A triangulated irregular network.
 
@@ -50,6 +56,10 @@ class Tin:
     writes them when present: ``normals`` (N, 3) unit vertex normals in world axes
     (``with_normals``), ``uv`` (N, 2) texture coordinates in [0, 1], u eastwards and v
     northwards — the OBJ/PLY convention, v = 0 on the image's bottom row (``with_uv``).
+
+    ``write(path)`` writes it (the format from the suffix). Two TINs are equal only if they are
+    the same object (compare ``vertices`` and ``triangles`` for equal meshes); the repr shows
+    counts, not arrays.
     """
 
     vertices: np.ndarray
@@ -58,21 +68,33 @@ class Tin:
     grid: np.ndarray
     transform: Transform
     z_scale: float = 1.0
-    extras: dict = field(default_factory=dict)
+    extras: dict[str, Any] = field(default_factory=dict)
     shape: tuple[int, int] | None = None
     normals: np.ndarray | None = None
     uv: np.ndarray | None = None
 
-    def with_normals(self, normals=None) -> "Tin":
-        """This TIN with vertex normals: area-weighted (``tinfit.normals``) unless given."""
-        from tinfit.normals import vertex_normals
+    def __repr__(self) -> str:
+        parts = [f"{len(self.vertices)} vertices", f"{len(self.triangles)} triangles"]
+        if self.report is not None:
+            parts.append(f"max_error {self.report.max_error:.4g}")
+        carried = [k for k in ("normals", "uv") if getattr(self, k) is not None]
+        return f"<Tin {', '.join(parts)}{'; with ' + ' and '.join(carried) if carried else ''}>"
 
+    def write(self, path: str | os.PathLike[str], *, texture: Image | None = None, local_origin: Sequence[float] | None = None) -> list[str]:
+        """Writes this TIN to ``path`` in the format of its suffix (.obj, .ply, .stl, .glb),
+        atomically, with the normals and UVs it carries; ``texture`` (an OBJ's or GLB's image)
+        and ``local_origin`` (float32 formats) as ``tinfit.write`` takes them. Returns the paths
+        written, the mesh first."""
+        return export(self, path, texture=texture, local_origin=local_origin)
+
+    def with_normals(self, normals: ArrayLike | None = None) -> Tin:
+        """This TIN with vertex normals: area-weighted (``tinfit.normals``) unless given."""
         n = vertex_normals(self.vertices, self.triangles) if normals is None else np.asarray(normals, dtype=np.float64)
         if n.shape != (len(self.vertices), 3):
             raise TinfitError(f"normals: expected shape ({len(self.vertices)}, 3), got {n.shape}")
         return replace(self, normals=n)
 
-    def with_uv(self, span=None, *, offset=(0, 0)) -> "Tin":
+    def with_uv(self, span: Sequence[float] | None = None, *, offset: tuple[int, int] = (0, 0)) -> Tin:
         """This TIN with texture coordinates from its vertices' samples.
 
         A vertex at sample (r, c) of the full raster — its ``grid`` plus ``offset`` (row0, col0),
@@ -95,7 +117,7 @@ class Tin:
         uv = np.column_stack([(col - c0) / (c1 - c0), (r1 - row) / (r1 - r0)])
         return replace(self, uv=uv)
 
-    def sample(self, x, y) -> np.ndarray:
+    def sample(self, x: ArrayLike, y: ArrayLike) -> np.ndarray:
         """Heights of the TIN at world coordinates (x, y) by linear interpolation inside the
         triangle that contains each point (Section 4.2); NaN outside the TIN."""
         x = np.asarray(x, dtype=np.float64)

@@ -3,13 +3,21 @@ normalised before anything uses it (dtype, contiguity, shape)."""
 
 from __future__ import annotations
 
+from typing import TypeAlias
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from tinfit.errors import TinfitError
 from tinfit.io.raster import Raster
+from tinfit.io.transform import Transform
+
+# What ``fit`` and ``features`` take as heights, and as a georeference.
+HeightsLike: TypeAlias = "ArrayLike | Raster"
+TransformLike: TypeAlias = "Transform | tuple[float, ...] | list[float]"
 
 
-def unwrap(heights, nodata):
+def unwrap(heights: HeightsLike, nodata: float | None) -> tuple[np.ndarray, float | None, Transform | None, tuple[int, int], int | None]:
     """The input of ``fit`` (and of ``tinfit.features``) taken apart: (heights array, nodata,
     the raster's georeference or None, its window offset (row0, col0), the whole raster's
     height or None). A ``Raster`` gives its own nodata unless one is passed."""
@@ -19,7 +27,7 @@ def unwrap(heights, nodata):
     return as_heights(heights), nodata, None, (0, 0), None
 
 
-def as_heights(heights) -> np.ndarray:
+def as_heights(heights: ArrayLike) -> np.ndarray:
     try:
         z = np.asarray(heights)
     except Exception as exc:

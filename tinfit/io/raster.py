@@ -24,6 +24,7 @@ import struct
 import sys
 import tempfile
 import threading
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -33,8 +34,12 @@ from tinfit.io.nodata import valid_mask
 from tinfit.io.transform import Transform
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False, repr=False)
 class Raster:
+    """Heights read from a file (or a window of it): ``z`` (H, W), row 0 at the top; its
+    georeference (``transform``, None without one), nodata sentinel and path; the whole file's
+    (H, W) and the window's (row0, col0) in it. Equal only to itself; the repr shows the shape."""
+
     z: np.ndarray
     transform: Transform | None = None
     nodata: float | None = None
@@ -42,9 +47,21 @@ class Raster:
     shape_full: tuple[int, int] | None = None  # the whole file's (H, W) when z is a window
     offset: tuple[int, int] = (0, 0)  # (row0, col0) of the window in the whole file
 
+    def __repr__(self) -> str:
+        h, w = self.shape
+        parts = [f"{h}×{w} {self.z.dtype}"]
+        if self.shape_full is not None and tuple(self.shape_full) != (h, w):
+            parts.append(f"window at {tuple(self.offset)} of {self.shape_full[0]}×{self.shape_full[1]}")
+        if self.nodata is not None:
+            parts.append(f"nodata {self.nodata:g}")
+        parts.append("georeferenced" if self.transform is not None else "no georeference")
+        where = f" from {os.path.basename(self.path)}" if self.path else ""
+        return f"<Raster {', '.join(parts)}{where}>"
+
     @property
     def shape(self) -> tuple[int, int]:
-        return self.z.shape
+        h, w = self.z.shape
+        return (h, w)
 
     @property
     def valid(self) -> np.ndarray:
@@ -120,7 +137,9 @@ def detect_format(path: str) -> str:
     return kind
 
 
-def read(path, *, window=None, channel: str | None = None, nodata=None) -> Raster:
+def read(
+    path: str | os.PathLike[str], *, window: Sequence[int] | None = None, channel: str | None = None, nodata: float | None = None
+) -> Raster:
     """Reads a heightfield (or a window of it) with its georeference and nodata value. Whatever
     is wrong with the file is a one-line ``TinfitError`` naming it; the libraries underneath
     print nothing (their messages, if any, end up in that one line)."""
@@ -150,7 +169,7 @@ def read(path, *, window=None, channel: str | None = None, nodata=None) -> Raste
     return r
 
 
-def probe(path: str, *, channel=None, nodata=None):
+def probe(path: str | os.PathLike[str], *, channel: str | None = None, nodata: float | None = None) -> Raster:
     """Checks that a raster can be read, cheaply, before a run starts: its header, and the
     samples of its first and last corners (a truncated file usually fails on its last block).
     Returns its top-left 2×2 window, whose ``shape_full`` is the whole raster's (H, W)."""
@@ -948,7 +967,7 @@ class CoordinateSystem:
 _MODEL_TYPES = {1: "projected", 2: "geographic", 3: "geocentric"}
 
 
-def coordinate_system(path) -> CoordinateSystem:
+def coordinate_system(path: str | os.PathLike[str]) -> CoordinateSystem:
     """The coordinate system of a heightfield file: GeoTIFF GeoKeys (GTModelTypeGeoKey,
     GeographicTypeGeoKey, ProjectedCSTypeGeoKey, GeogAngularUnitsGeoKey), or WGS84 longitude and
     latitude for an SRTM ``.hgt`` file named after its corner (N37W122.hgt)."""

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from tinfit.errors import TinfitError
 
@@ -33,7 +34,7 @@ class Transform:
     row0: int = 0
     col0: int = 0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("row0", "col0"):
             v = getattr(self, name)
             if isinstance(v, bool) or not float(v).is_integer():
@@ -41,13 +42,13 @@ class Transform:
             object.__setattr__(self, name, int(v))
 
     @staticmethod
-    def default(height: int, dx: float = 1.0, dy: float = 1.0) -> "Transform":
+    def default(height: int, dx: float = 1.0, dy: float = 1.0) -> Transform:
         """No georeference (DESIGN §2): the bottom-left sample at the world origin, Y northwards;
         with unit spacing y0 = H − 1, with a pixel size y0 = (H − 1)·dy."""
         return Transform(0.0, (height - 1) * float(dy), float(dx), float(dy))
 
     @staticmethod
-    def parse(value) -> "Transform":
+    def parse(value: object) -> Transform:
         """A Transform, a 4-tuple (x0, y0, dx, dy), or a GDAL geotransform (6 numbers, no rotation,
         GDAL's origin being the top-left *corner*)."""
         if isinstance(value, Transform):
@@ -64,41 +65,43 @@ class Transform:
             raise TinfitError(f"transform: expected finite (x0, y0, dx, dy) with dx, dy > 0, got {value!r}")
         return Transform(*v)
 
-    def to_world(self, col, row) -> tuple[np.ndarray, np.ndarray]:
+    def to_world(self, col: ArrayLike, row: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """World (X, Y) of the window's grid points (column, row), as float64; for whole samples
         the same bits as ``x`` and ``y``."""
         c = np.asarray(col, dtype=np.float64)
         r = np.asarray(row, dtype=np.float64)
         return self.x0 + (self.col0 + c) * self.dx, self.y0 - (self.row0 + r) * self.dy
 
-    def window(self, row0: int, col0: int) -> "Transform":
+    def window(self, row0: int, col0: int) -> Transform:
         """The transform of a window starting at (row0, col0) of this one's samples."""
         return replace(self, row0=self.row0 + int(row0), col0=self.col0 + int(col0))
 
-    def x(self, col):
+    def x(self, col: ArrayLike) -> np.ndarray:
         """World X of the window's column(s) ``col`` (integers)."""
         return self.x0 + (self.col0 + np.asarray(col, dtype=np.int64)).astype(np.float64) * self.dx
 
-    def y(self, row):
+    def y(self, row: ArrayLike) -> np.ndarray:
         """World Y of the window's row(s) ``row`` (integers)."""
         return self.y0 - (self.row0 + np.asarray(row, dtype=np.int64)).astype(np.float64) * self.dy
 
-    def column(self, x):
+    def column(self, x: ArrayLike) -> np.ndarray:
         """The window column (a float) at world X: the inverse of ``x``."""
         return (np.asarray(x, dtype=np.float64) - self.x0) / self.dx - self.col0
 
-    def row(self, y):
+    def row(self, y: ArrayLike) -> np.ndarray:
         """The window row (a float) at world Y: the inverse of ``y``."""
         return (self.y0 - np.asarray(y, dtype=np.float64)) / self.dy - self.row0
 
-    def with_pixel_size(self, dx: float, dy: float) -> "Transform":
+    def with_pixel_size(self, dx: float, dy: float) -> Transform:
         return replace(self, dx=float(dx), dy=float(dy))
 
-    def with_origin(self, x0: float, y0: float) -> "Transform":
+    def with_origin(self, x0: float, y0: float) -> Transform:
         return replace(self, x0=float(x0), y0=float(y0))
 
 
-def world_transform(georeference, full_height: int, *, offset=(0, 0), pixel_size=None, origin=None) -> Transform:
+def world_transform(
+    georeference: object, full_height: int, *, offset: tuple[int, int] = (0, 0), pixel_size: object = None, origin: object = None
+) -> Transform:
     """The transform a fit uses: the file's georeference (already placed at its window), or the
     default of DESIGN §2 for the whole raster shifted to the window at ``offset`` (row0, col0);
     then ``pixel_size`` (DX or (DX, DY)) and ``origin`` ((X, Y) of the whole raster's top-left
@@ -136,7 +139,7 @@ def world_transform(georeference, full_height: int, *, offset=(0, 0), pixel_size
 GRID_SLACK = 1e-6  # samples: origins this close to a whole number of samples apart are one grid
 
 
-def common_grid(transforms: list) -> list:
+def common_grid(transforms: list[Transform | None]) -> list[Transform | None]:
     """The transforms of separate rasters (``None`` for one without a georeference), those that
     lie on one sample grid re-expressed on it: the same (x0, y0) for all (the westernmost and
     northernmost origins among them) and each raster's integer offset (row0, col0) in that grid.

@@ -50,12 +50,16 @@ scale-free, so a pyramid has its crests at any size. White noise gives no featur
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from tinfit.errors import TinfitError
-from tinfit.validate import choice, nonnegative, positive
+from tinfit.io.heights import HeightsLike, TransformLike
+from tinfit.io.nodata import valid_mask
+from tinfit.io.transform import Transform, world_transform
 from tinfit.landforms import extrema as _extrema
 from tinfit.landforms import flow as _flow
 from tinfit.landforms import lines as _lines
@@ -63,8 +67,7 @@ from tinfit.landforms import surface as _surface
 from tinfit.landforms.geojson import dumps as _dumps
 from tinfit.landforms.geojson import to_geojson as _to_geojson
 from tinfit.landforms.geojson import write_geojson
-from tinfit.io.transform import Transform, world_transform
-from tinfit.io.nodata import valid_mask
+from tinfit.validate import choice, nonnegative, positive
 
 __all__ = ["Features", "extract"]
 
@@ -79,7 +82,7 @@ RIDGE_SLOPE = 0.25  # of the ridge-ness of a V crest between two mean slopes
 MIN_ACCUMULATION = 2.0  # × min_length
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class Features:
     """Peaks, pits, ridges and valleys of a raster, in grid samples (column, row).
 
@@ -106,7 +109,11 @@ class Features:
     pit_prominence: np.ndarray | None = None
     options: dict = field(default_factory=dict)
 
-    def to_geojson(self, *, z_scale: float = 1.0) -> dict:
+    def __repr__(self) -> str:
+        c = self.counts()
+        return f"<Features {c['peaks']} peaks, {c['pits']} pits, {c['ridges']} ridges, {c['valleys']} valleys of a {self.shape[0]}×{self.shape[1]} raster>"
+
+    def to_geojson(self, *, z_scale: float = 1.0) -> dict[str, Any]:
         """A GeoJSON FeatureCollection in world coordinates (see ``tinfit.landforms.geojson``)."""
         return _to_geojson(self, z_scale=z_scale)
 
@@ -114,19 +121,19 @@ class Features:
         """The GeoJSON text, compact and byte-for-byte deterministic."""
         return _dumps(self, z_scale=z_scale)
 
-    def write_geojson(self, path, *, z_scale: float = 1.0) -> None:
+    def write_geojson(self, path: str | os.PathLike[str], *, z_scale: float = 1.0) -> None:
         """Writes the GeoJSON to ``path`` atomically (no partial file, a good one never replaced)."""
         write_geojson(self, path, z_scale=z_scale)
 
-    def counts(self) -> dict:
+    def counts(self) -> dict[str, int]:
         return {"peaks": len(self.peaks), "pits": len(self.pits), "ridges": len(self.ridges), "valleys": len(self.valleys)}
 
 
 def extract(
-    heights,
+    heights: HeightsLike,
     *,
-    nodata=None,
-    transform=None,
+    nodata: float | None = None,
+    transform: TransformLike | None = None,
     filter: str = "gaussian",
     sigma: float = SIGMA,
     prominence: float | None = None,

@@ -24,9 +24,14 @@ points P are not projected again.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from tinfit.errors import TinfitError
+
+if TYPE_CHECKING:
+    from tinfit.landforms.extract import Features
 
 RIDGE, VALLEY = 0, 1
 
@@ -143,7 +148,7 @@ def _resolve(s: np.ndarray, kinds: np.ndarray) -> np.ndarray:
     return keep
 
 
-def section44(features) -> Seeding:
+def section44(features: Features) -> Seeding:
     """Seeds L ∪ E ∪ P and the segments between them (see the module docstring)."""
     from math import gcd
 

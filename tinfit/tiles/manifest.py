@@ -11,7 +11,6 @@ import os
 
 from tinfit.io.atomic import atomic_write
 
-
 MANIFEST = "manifest.json"
 
 ENTRY_KEYS = ("file", "row", "col", "window", "local_origin")  # what a manifest entry copies from its task

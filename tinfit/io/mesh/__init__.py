@@ -9,17 +9,40 @@ leaves nothing behind. A textured OBJ is a set — STEM.obj, STEM.mtl, STEM.png 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, Protocol
 
-from tinfit.io.atomic import atomic_write, atomic_write_all
+import numpy as np
+
 from tinfit.errors import TinfitError
+from tinfit.io.atomic import atomic_write, atomic_write_all
 from tinfit.io.mesh import glb, obj, ply, stl
+
+
+class MeshLike(Protocol):
+    """What a writer needs of a mesh (a ``tinfit.Tin``): (N, 3) vertices and (M, 3) triangles;
+    ``normals``, ``uv`` and ``report`` are written when the mesh has them."""
+
+    @property
+    def vertices(self) -> np.ndarray: ...
+    @property
+    def triangles(self) -> np.ndarray: ...
+
+
+class Image(Protocol):
+    """What a writer needs of a texture (a ``tinfit.display.texture.Texture``): PNG bytes."""
+
+    @property
+    def png(self) -> bytes: ...
+    def image(self) -> Any: ...
+
 
 WRITERS = {**obj.WRITERS, **ply.WRITERS, **stl.WRITERS, **glb.WRITERS}
 CARRIES = {**obj.CARRIES, **ply.CARRIES, **stl.CARRIES, **glb.CARRIES}
 ATTRIBUTES = ("normals", "uv", "texture")
 
 
-def check_carries(suffix: str, wanted, what: str) -> None:
+def check_carries(suffix: str, wanted: Iterable[str], what: str) -> None:
     """Refuses a format that cannot store what is asked for (``wanted``: some of ``normals``,
     ``uv``, ``texture``), in one line naming ``what`` (the file, or the format option) —
     refused, not dropped."""
@@ -33,7 +56,7 @@ def check_carries(suffix: str, wanted, what: str) -> None:
     raise TinfitError(f"{what}: texture needs .obj or .glb ({fmt} has no material to hold an image)")
 
 
-def writer_for(path) -> callable:
+def writer_for(path: str | os.PathLike[str]) -> Callable[..., None]:
     suffix = os.path.splitext(os.fspath(path))[1].lower()
     try:
         return WRITERS[suffix]
@@ -42,7 +65,7 @@ def writer_for(path) -> callable:
         raise TinfitError(f"{path}: unknown output format {suffix or '(no suffix)'!r}; expected one of {known}") from None
 
 
-def export(tin, path, *, texture=None, local_origin=None) -> list[str]:
+def export(tin: MeshLike, path: str | os.PathLike[str], *, texture: Image | None = None, local_origin: Sequence[float] | None = None) -> list[str]:
     """Writes ``tin`` (with the normals and UVs it carries) and, if given, its ``texture``
     (a ``tinfit.display.texture.Texture``: PNG bytes and their size): beside an OBJ as STEM.mtl + STEM.png, inside a GLB.
     ``local_origin``: the (X, Y, Z) a PLY, STL or GLB stores positions relative to and records —
