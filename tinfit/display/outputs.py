@@ -132,7 +132,7 @@ def sidecar_paths(path: str, display: Display) -> list[str]:
 
 
 def check_not_inputs(outputs, inputs) -> None:
-    """Refuses to write a sidecar over an input (``-o dem.obj --texture ...`` next to dem.png)."""
+    """Refuses to write a sidecar over an input (an OBJ's texture dem.png beside dem.obj, when dem.png is the input)."""
     for out in outputs:
         for inp in inputs:
             if inp and os.path.exists(out) and os.path.exists(inp) and os.path.samefile(out, inp):
