@@ -1,13 +1,15 @@
 """The public API is typed: ``mypy --strict`` passes on a typed example script that uses it
 (``tests/typed_example.py``, which also runs), every public signature is annotated, the
-extension's stubs (``tinfit/_core.pyi``) name what the extension has, and the type information
-ships in the wheel (``py.typed`` and the stubs are package files git does not ignore)."""
+extension's stubs (``tinfit/_core.pyi``) name what the bindings bind, with the parameters the
+built extension has, and the type information ships in the wheel (``py.typed`` and the stubs
+are package files git does not ignore)."""
 
 from __future__ import annotations
 
 import ast
 import inspect
 import os
+import re
 import subprocess
 import sys
 import tomllib
@@ -93,11 +95,22 @@ def _stub():
     return names, params
 
 
+def _bindings() -> set[str]:
+    """The names the extension's module function adds (``crates/tinfit-py/src/lib.rs``): the
+    source the extension is built from, so a stale build does not hide a new binding."""
+    src = (REPO / "crates" / "tinfit-py" / "src" / "lib.rs").read_text()
+    body = src[src.index("#[pymodule]") :]
+    return set(re.findall(r"wrap_pyfunction!\((\w+)", body)) | set(re.findall(r"add_class::<(\w+)>", body)) | set(re.findall(r'\.add\("(\w+)"', body))
+
+
 def test_the_stubs_name_what_the_extension_has():
     names, params = _stub()
-    actual = {n for n in dir(_core) if not n.startswith("__") or n == "__version__"}
-    assert names == actual, f"in the extension, not the stubs: {sorted(actual - names)}; in the stubs only: {sorted(names - actual)}"
+    bound = _bindings()
+    assert names == bound, f"bound in lib.rs, not in tinfit/_core.pyi: {sorted(bound - names)}; in the stubs only: {sorted(names - bound)}"
+    built = {n for n in dir(_core) if not n.startswith("__") or n == "__version__"}
     for name, stub_params in params.items():
+        if name not in built:  # (an extension built before this binding: nothing to compare)
+            continue
         try:
             real = list(inspect.signature(getattr(_core, name)).parameters)
         except (TypeError, ValueError):  # no text signature exposed: nothing to compare
