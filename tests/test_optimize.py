@@ -20,6 +20,7 @@ from hypothesis.extra.numpy import arrays
 
 import tinfit
 from data_synth import heightfields as hf
+from tinfit import _core
 from error_oracle import errors, grid_coords, max_error, triangles_are_ccw
 from exact_oracle import check_delaunay, incircle
 from mesh_merge import merge_exact
@@ -111,6 +112,19 @@ def exact_worst(tin, z, valid, floor: float) -> Fraction:
     return best
 
 
+def assert_greedy_count(report, greedy, shape, nodata=False) -> None:
+    """The report's greedy vertex count against the greedy TIN's (``optimize="none"``). One
+    refinement loop: equal. By blocks (a raster big enough for two), the count is the blocks'
+    greedy fits before their optimizers, seam vertices included, which the greedy TIN's seam
+    clean-up partly removes: within 1 % of it; and removed = greedy − kept all the same."""
+    if _core.fit_blocks(*shape) == 1:
+        assert report.greedy_vertices == len(greedy.vertices), (report.optimize, report.greedy_vertices)
+        return
+    assert abs(report.greedy_vertices - len(greedy.vertices)) <= 0.01 * len(greedy.vertices) + 8, report
+    if not nodata and report.optimize != "none":
+        assert report.removed == report.greedy_vertices - report.vertices, report
+
+
 def assert_within_tol(tin, z, valid, tol) -> float:
     """Every valid sample covered and within ``tol`` (the oracle's worst error is returned).
     Where the float64 oracle reads a sample above tol, the exact error decides: a sample
@@ -156,8 +170,8 @@ def test_every_level_is_within_tol_and_delaunay_on_the_fixtures(name, frac):
             greedy = tin
             assert r.greedy_vertices == r.vertices and r.removed == 0 and r.relocated == 0
         assert r.optimize == level and r.stop_reason == "tolerance"
-        assert r.greedy_vertices == len(greedy.vertices), (name, level)
-        assert len(tin.vertices) == r.vertices <= len(greedy.vertices), (name, level)
+        assert_greedy_count(r, greedy, z.shape, nodata=nodata is not None)
+        assert len(tin.vertices) == r.vertices <= len(greedy.vertices) * (1 if _core.fit_blocks(*z.shape) == 1 else 1.01), (name, level)
         assert r.removed == len(greedy.vertices) - len(tin.vertices), (name, level)
         assert set(r.phase_seconds) == {"greedy", "optimize", "measure"}
         worst = assert_within_tol(tin, z, valid, tol)  # also: every valid sample covered
@@ -194,7 +208,7 @@ def test_real_dems_on_every_level(name, tols):
         for level in OPTIMIZE_LEVELS:
             tin = greedy if level == "none" else tinfit.fit(z, tol=tol, optimize=level)
             assert_within_tol(tin, z, np.ones(z.shape, bool), tol)
-            assert tin.report.greedy_vertices == len(greedy.vertices)
+            assert_greedy_count(tin.report, greedy, z.shape)
             assert len(tin.vertices) <= len(greedy.vertices)
             assert non_delaunay_edges(tin) == [], (name, tol, level)
 
@@ -245,7 +259,7 @@ def test_random_rasters_every_level_within_tol_and_no_more_vertices(case):
     for level in OPTIMIZE_LEVELS:
         tin = greedy if level == "none" else tinfit.fit(z, tol=tol, optimize=level, strict=True)
         assert_within_tol(tin, z, valid, tol)
-        assert tin.report.greedy_vertices == len(greedy.vertices)
+        assert_greedy_count(tin.report, greedy, z.shape)
         assert len(tin.vertices) <= len(greedy.vertices), level
         assert non_delaunay_edges(tin) == [], level
 
@@ -474,7 +488,8 @@ def test_cli_optimize_and_its_report(dem, tmp_path):
     assert report["optimize"] == "remove" and report["options"]["optimize"] == "remove"
     assert set(report["phase_seconds"]) == {"greedy", "optimize", "measure"}
     greedy = tinfit.fit(z, tol=20.0, optimize="none")
-    assert report["greedy_vertices"] == len(greedy.vertices) > report["vertices"]
+    assert report["greedy_vertices"] > report["vertices"]
+    assert_greedy_count(tinfit.fit(z, tol=20.0, optimize="remove").report, greedy, z.shape)
     assert report["removed"] == report["greedy_vertices"] - report["vertices"]
     v, f = load_obj(out)
     assert len(v) == report["vertices"]

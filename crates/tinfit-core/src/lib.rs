@@ -7,11 +7,13 @@
 //!                  ↘ check (invariants)        ↘ constrain (segments kept as edges)
 //! raster (heightfield, triangle scan) → queue → refine (greedy insertion on `insert`)
 //!                  insert → remove (vertex removal, Delaunay refill) → optimize (after refine)
+//! refine, border → blocks (one raster on all cores: blocks fitted apart, stitched)
 //! ```
 //!
 //! No pyo3 here: the crate builds and tests without Python (`cargo test -p tinfit-core`).
 
 pub mod api;
+pub mod blocks;
 pub mod border;
 pub mod check;
 pub mod constrain;

@@ -105,9 +105,11 @@ struct Optimizer<'a, 'r, Z: Height> {
 
 /// Optimizes the triangulation `ins` of `raster` in place: every move keeps every valid sample
 /// within `test.tol`. `keep[v]`: vertex v never moves (vertices beyond `keep` may).
+/// `candidates[v]`: the vertices tried first (all when `None`; the moves then spread from them).
 /// `cancel`: set by another thread to stop (checked once per vertex tried; [`Error::Cancelled`]).
 pub fn optimize<Z: Height>(
-    raster: &Raster<Z>, ins: &mut Inserter<IntKernel>, keep: Vec<bool>, test: Test, level: Optimize, cancel: Option<&std::sync::atomic::AtomicBool>,
+    raster: &Raster<Z>, ins: &mut Inserter<IntKernel>, keep: Vec<bool>, test: Test, level: Optimize, candidates: Option<&[bool]>,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Moves> {
     if level == Optimize::None {
         return Ok(Moves::default());
@@ -125,14 +127,14 @@ pub fn optimize<Z: Height>(
         hole: Hole::default(),
         worst: Vec::new(),
         passed: Vec::new(),
-        dirty: vec![true; n],
+        dirty: (0..n).map(|v| candidates.is_none_or(|c| c.get(v).copied().unwrap_or(true))).collect(),
         queue: VecDeque::new(),
         queued: vec![false; n],
         moves: Moves::default(),
         cancel,
     };
     o.keep.resize(n, false);
-    for v in o.in_raster_order(|_, _| true) {
+    for v in o.in_raster_order(|o, v| o.dirty[v as usize]) {
         o.enqueue(v);
     }
     o.drain()?;

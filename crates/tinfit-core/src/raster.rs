@@ -327,22 +327,52 @@ fn div_ceil(n: i64, d: i64) -> i64 {
 pub struct Test {
     pub tol: f64,
     pub zmax: f64,
-    /// Never pick a sample of the raster's outer rows and columns (fixed tile borders).
-    pub skip_border: bool,
+    /// Never pick a sample of these outer rows and columns (fixed tile borders, a block's seams).
+    pub locked: Sides,
     /// Never pick this sample (`usize::MAX`: none): the optimizer's relocation looks for the
     /// worst sample other than the removed vertex's own.
     pub exclude: usize,
 }
 
 impl Test {
+    /// A test with all four sides locked, or none.
     pub fn new(tol: f64, zmax: f64, skip_border: bool) -> Self {
-        Test { tol, zmax, skip_border, exclude: usize::MAX }
+        Test { tol, zmax, locked: Sides::all(skip_border), exclude: usize::MAX }
+    }
+}
+
+/// Which outer sides of a raster are locked: left (x = 0), right (x = w − 1), top (y = 0) and
+/// bottom (y = h − 1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Sides {
+    pub left: bool,
+    pub right: bool,
+    pub top: bool,
+    pub bottom: bool,
+}
+
+impl Sides {
+    pub const NONE: Sides = Sides { left: false, right: false, top: false, bottom: false };
+
+    pub fn all(on: bool) -> Self {
+        Sides { left: on, right: on, top: on, bottom: on }
+    }
+
+    pub fn any(self) -> bool {
+        self.left | self.right | self.top | self.bottom
+    }
+
+    /// Whether grid point (x, y) of a raster with last column `w1` and last row `h1` lies on a
+    /// locked side.
+    #[inline(always)]
+    pub fn holds(self, x: i64, y: i64, w1: i64, h1: i64) -> bool {
+        (self.left & (x == 0)) | (self.right & (x == w1)) | (self.top & (y == 0)) | (self.bottom & (y == h1))
     }
 }
 
 /// The worst sample of triangle `p` that fails the tolerance: its computed float64 error
 /// exceeds `tol`, or (within the rounding margin below `tol`) its exact error does. Corners,
-/// nodata and (with `skip_border`) border samples are never candidates. `Worst::NONE` when
+/// nodata and samples of locked sides are never candidates. `Worst::NONE` when
 /// every sample passes.
 pub fn scan<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test) -> Worst {
     scan_rows(r, p, test, (i64::MIN, i64::MAX))
@@ -383,7 +413,7 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
     let margin = rounding_margin(zc, test.zmax);
     let (threshold, certain) = (test.tol - margin, test.tol + margin);
     let fails = |i: usize, x: i64, y: i64, e: f64| {
-        if test.skip_border && (x == 0 || y == 0 || x == w1 || y == h1) {
+        if test.locked.holds(x, y, w1, h1) {
             return false;
         }
         if e > certain {
@@ -400,7 +430,7 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
     // `certain` fails outright (the common case, decided inline).
     let mut worst = Worst::NONE;
     let mut bar = threshold;
-    let fails_outright = if test.skip_border { f64::INFINITY } else { certain };
+    let fails_outright = if test.locked.any() { f64::INFINITY } else { certain };
     if let Some((k, [x, y])) = lone_midpoint(p) {
         if y < rows.0 || y > rows.1 {
             return Worst::NONE;
@@ -482,7 +512,7 @@ pub fn sample_fails<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], x: i64, y: i64, 
         return false;
     }
     let (w1, h1) = (r.width as i64 - 1, r.height as i64 - 1);
-    if test.skip_border && (x == 0 || y == 0 || x == w1 || y == h1) {
+    if test.locked.holds(x, y, w1, h1) {
         return false;
     }
     let zc = corner_heights(r, p);

@@ -18,7 +18,7 @@ use crate::mesh::{next, triangle, Mesh, GHOST};
 use crate::optimize::{compact, optimize, Moves, Optimize};
 use crate::predicates::{IntKernel, Kernel};
 use crate::queue::Queue;
-use crate::raster::{doubled_area, extent, for_each_sample, lone_midpoint, scan, scan_rows, Height, Raster, Test, Worst};
+use crate::raster::{doubled_area, extent, for_each_sample, lone_midpoint, scan, scan_rows, Height, Raster, Sides, Test, Worst};
 
 /// Stop rules and options, one struct (keys = the Python keywords = the CLI flags).
 #[derive(Clone, Debug)]
@@ -136,14 +136,15 @@ pub struct Fit {
     pub report: Report,
 }
 
-struct Refiner<'r, Z: Height> {
+pub(crate) struct Refiner<'r, Z: Height> {
     raster: &'r Raster<'r, Z>,
-    ins: Inserter<IntKernel>,
+    pub(crate) ins: Inserter<IntKernel>,
     queue: Queue,
     zmax: f64,
     /// Keys at or below the tolerance never leave the queue's floor.
     tol: f64,
-    lock_border: bool,
+    /// Sides whose samples are never inserted (tile borders, a block's seams).
+    locked: Sides,
     /// Scan big triangles on several threads.
     parallel: bool,
     /// Scratch list of the triangles to rescan.
@@ -172,7 +173,7 @@ impl<'r, Z: Height> Refiner<'r, Z> {
 
     /// The per-sample test of every triangle.
     fn test(&self) -> Test {
-        Test::new(self.tol, self.zmax, self.lock_border)
+        Test { locked: self.locked, ..Test::new(self.tol, self.zmax, false) }
     }
 
     /// Stores triangle `t`'s worst failing sample and its queue key (just above `tol` for a
@@ -329,7 +330,6 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
     if params.max_triangles.is_some_and(|t| t < 2) {
         return Err(Error::Parameter("max_triangles: expected at least 2".into()));
     }
-    let (w, h) = (raster.width as i64, raster.height as i64);
     if raster.z.len() > u32::MAX as usize {
         return Err(Error::Raster(format!(
             "{}×{} samples is more than one fit takes (2^32): cut it into tiles (tinfit tiles)",
@@ -340,131 +340,183 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
     if valid_samples == 0 {
         return Err(Error::Raster("every sample is nodata".into()));
     }
+    let zmax = height_bound(raster);
+    if let Some(plan) = crate::blocks::plan(raster, params) {
+        return crate::blocks::refine_blocks(raster, params, zmax, valid_samples, &plan, started);
+    }
+
+    let mut r = Refiner::new(raster, zmax, params.tol, Sides::all(params.lock_border), params.threads != Some(1));
+    let seed_vertex = r.seed(&params.seeds, &params.segments)?;
+    // The first scan covers the whole raster: in bands, on all threads (same result).
+    r.rescan_all();
+    let (stop, achieved) = r.greedy(params)?;
+
+    let greedy_vertices = if params.optimize == Optimize::None { 0 } else { output_vertices(raster, &r.ins) };
+    let greedy_seconds = started.elapsed().as_secs_f64();
+    let moves = r.optimize(params, achieved, &seed_vertex, None)?;
+    let optimize_seconds = started.elapsed().as_secs_f64() - greedy_seconds;
+    r.conclude(params, stop, valid_samples, greedy_vertices, moves, started, greedy_seconds, optimize_seconds)
+}
+
+/// The largest height magnitude of the raster (it bounds every computed error's rounding).
+pub(crate) fn height_bound<Z: Height>(raster: &Raster<Z>) -> f64 {
     // (Heights are finite: Raster::new checked. A plain compare, unlike f64::max, vectorises.)
-    let zmax = raster.z.iter().fold(0.0f64, |m, v| {
+    raster.z.iter().fold(0.0f64, |m, v| {
         let a = v.to_f64().abs();
         if a > m {
             a
         } else {
             m
         }
-    });
+    })
+}
 
-    let mut kernel = IntKernel::with_capacity(1024);
-    for [x, y] in [[0, 0], [w - 1, 0], [w - 1, h - 1], [0, h - 1]] {
-        kernel.push(x, y);
-    }
-    let mut r = Refiner {
-        raster,
-        ins: Inserter::new(kernel, Mesh::from_quad(0, 1, 2, 3)),
-        queue: Queue::default(),
-        zmax,
-        tol: params.tol,
-        lock_border: params.lock_border,
-        parallel: params.threads != Some(1),
-        batch: Vec::new(),
-        hull: 4,
-    };
-    let mut seed_vertex = Vec::with_capacity(params.seeds.len());
-    for &[x, y] in &params.seeds {
-        if x as i64 >= w || y as i64 >= h {
-            return Err(Error::Parameter(format!("seed vertex ({x}, {y}) lies outside the {h}×{w} raster")));
+impl<'r, Z: Height> Refiner<'r, Z> {
+    /// A refiner of `raster` on the triangulation of its rectangle's four corners.
+    pub(crate) fn new(raster: &'r Raster<'r, Z>, zmax: f64, tol: f64, locked: Sides, parallel: bool) -> Self {
+        let (w, h) = (raster.width as i64, raster.height as i64);
+        let mut kernel = IntKernel::with_capacity(1024);
+        for [x, y] in [[0, 0], [w - 1, 0], [w - 1, h - 1], [0, h - 1]] {
+            kernel.push(x, y);
         }
-        let near = r.ins.last;
-        seed_vertex.push(r.insert_vertex(x as i64, y as i64, near)?);
-    }
-    // Segments go in after every seed (see `constrain`: TRIFIND wants a Delaunay mesh).
-    for &[i, j] in &params.segments {
-        let (Some(&a), Some(&b)) = (seed_vertex.get(i as usize), seed_vertex.get(j as usize)) else {
-            return Err(Error::Parameter(format!("segment ({i}, {j}): expected indices below {} (the seeds)", seed_vertex.len())));
-        };
-        r.ins.insert_segment(a, b)?;
-    }
-    // The first scan covers the whole raster: in bands, on all threads (same result).
-    let all: Vec<u32> = (0..r.ins.mesh.len() as u32).collect();
-    if r.parallel {
-        r.rescan_parallel(&all);
-    } else {
-        for &t in &all {
-            r.rescan(t);
-        }
+        Refiner::from_mesh(raster, Inserter::new(kernel, Mesh::from_quad(0, 1, 2, 3)), zmax, tol, locked, parallel, 4)
     }
 
-    let mut round = 0u32;
-    // Why the loop stopped, and the worst error it left (the key on top of the queue).
-    let cancelled = || params.progress.as_deref().is_some_and(Progress::cancelled);
-    let (stop, achieved) = loop {
-        if cancelled() {
-            return Err(Error::Cancelled);
-        }
-        let Some((t, key, sample)) = r.queue.peek() else { break (Stop::Tolerance, params.tol) };
-        if key <= params.tol {
-            break (Stop::Tolerance, params.tol);
-        }
-        let vertices = r.ins.kernel.len();
-        if params.max_vertices.is_some_and(|m| vertices >= m) {
-            break (Stop::MaxVertices, key);
-        }
-        let triangles = 2 * vertices - 2 - r.hull;
-        if params.max_triangles.is_some_and(|m| triangles + 2 > m) {
-            break (Stop::MaxTriangles, key);
-        }
-        let s = sample as usize;
-        let (x, y) = ((s % raster.width) as i64, (s / raster.width) as i64);
-        let area = if r.parallel { extent(r.corners(t)).2 } else { 0 };
-        if !r.insert(x, y, t)? {
-            return Err(Error::Internal { function: "refine", detail: format!("sample ({x}, {y}) is already a vertex") });
-        }
-        round = round.wrapping_add(1);
-        r.rescan_touched(area);
-        if let Some(p) = params.progress.as_deref().filter(|_| round.is_multiple_of(1024)) {
-            use std::sync::atomic::Ordering::Relaxed;
-            p.vertices.store(r.ins.kernel.len() as u64, Relaxed);
-            p.worst_error_bits.store(key.to_bits(), Relaxed);
-        }
-    };
+    /// A refiner of `raster` on a given triangulation of its rectangle (`hull`: its vertices on
+    /// the rectangle's boundary).
+    pub(crate) fn from_mesh(raster: &'r Raster<'r, Z>, ins: Inserter<IntKernel>, zmax: f64, tol: f64, locked: Sides, parallel: bool, hull: usize) -> Self {
+        Refiner { raster, ins, queue: Queue::default(), zmax, tol, locked, parallel, batch: Vec::new(), hull }
+    }
 
-    let greedy_vertices = if params.optimize == Optimize::None { 0 } else { output_vertices(raster, &r.ins) };
-    let greedy_seconds = started.elapsed().as_secs_f64();
-    let mut moves = Moves::default();
-    if params.optimize != Optimize::None {
+    /// Inserts the seed vertices, then the segments between them as constrained edges; returns
+    /// the seeds' vertices.
+    pub(crate) fn seed(&mut self, seeds: &[[u32; 2]], segments: &[[u32; 2]]) -> Result<Vec<u32>> {
+        let (w, h) = (self.raster.width as i64, self.raster.height as i64);
+        let mut seed_vertex = Vec::with_capacity(seeds.len());
+        for &[x, y] in seeds {
+            if x as i64 >= w || y as i64 >= h {
+                return Err(Error::Parameter(format!("seed vertex ({x}, {y}) lies outside the {h}×{w} raster")));
+            }
+            let near = self.ins.last;
+            seed_vertex.push(self.insert_vertex(x as i64, y as i64, near)?);
+        }
+        // Segments go in after every seed (see `constrain`: TRIFIND wants a Delaunay mesh).
+        for &[i, j] in segments {
+            let (Some(&a), Some(&b)) = (seed_vertex.get(i as usize), seed_vertex.get(j as usize)) else {
+                return Err(Error::Parameter(format!("segment ({i}, {j}): expected indices below {} (the seeds)", seed_vertex.len())));
+            };
+            self.ins.insert_segment(a, b)?;
+        }
+        Ok(seed_vertex)
+    }
+
+    /// Scans every triangle (on all threads when parallel: the same result).
+    pub(crate) fn rescan_all(&mut self) {
+        let all: Vec<u32> = (0..self.ins.mesh.len() as u32).collect();
+        if self.parallel {
+            self.rescan_parallel(&all);
+        } else {
+            for &t in &all {
+                self.rescan(t);
+            }
+        }
+    }
+
+    /// The greedy loop: inserts the worst sample until the tolerance or a budget stops it;
+    /// returns why it stopped and the worst error it left (the key on top of the queue).
+    pub(crate) fn greedy(&mut self, params: &Params) -> Result<(Stop, f64)> {
+        let width = self.raster.width;
+        let mut round = 0u32;
+        let cancelled = || params.progress.as_deref().is_some_and(Progress::cancelled);
+        loop {
+            if cancelled() {
+                return Err(Error::Cancelled);
+            }
+            let Some((t, key, sample)) = self.queue.peek() else { return Ok((Stop::Tolerance, params.tol)) };
+            if key <= params.tol {
+                return Ok((Stop::Tolerance, params.tol));
+            }
+            let vertices = self.ins.kernel.len();
+            if params.max_vertices.is_some_and(|m| vertices >= m) {
+                return Ok((Stop::MaxVertices, key));
+            }
+            let triangles = 2 * vertices - 2 - self.hull;
+            if params.max_triangles.is_some_and(|m| triangles + 2 > m) {
+                return Ok((Stop::MaxTriangles, key));
+            }
+            let s = sample as usize;
+            let (x, y) = ((s % width) as i64, (s / width) as i64);
+            let area = if self.parallel { extent(self.corners(t)).2 } else { 0 };
+            if !self.insert(x, y, t)? {
+                return Err(Error::Internal { function: "refine", detail: format!("sample ({x}, {y}) is already a vertex") });
+            }
+            round = round.wrapping_add(1);
+            self.rescan_touched(area);
+            if let Some(p) = params.progress.as_deref().filter(|_| round.is_multiple_of(1024)) {
+                use std::sync::atomic::Ordering::Relaxed;
+                p.vertices.store(self.ins.kernel.len() as u64, Relaxed);
+                p.worst_error_bits.store(key.to_bits(), Relaxed);
+            }
+        }
+    }
+
+    /// The optimizer after the greedy loop at `params.optimize` (nothing for `Optimize::None`).
+    /// Never moved: the rectangle's corners, `fixed` (the seeds), and the vertices of the
+    /// locked sides. `candidates`: the vertices to try (all when `None`).
+    pub(crate) fn optimize(&mut self, params: &Params, achieved: f64, fixed: &[u32], candidates: Option<&[bool]>) -> Result<Moves> {
+        self.optimize_at(params.optimize, params, achieved, fixed, candidates)
+    }
+
+    /// [`Self::optimize`] at `level`.
+    pub(crate) fn optimize_at(&mut self, level: Optimize, params: &Params, achieved: f64, fixed: &[u32], candidates: Option<&[bool]>) -> Result<Moves> {
+        if level == Optimize::None {
+            return Ok(Moves::default());
+        }
+        let (w1, h1) = (self.raster.width as i64 - 1, self.raster.height as i64 - 1);
         // The queue is the greedy loop's: free it before the optimizer's own state grows.
-        r.queue = Queue::default();
-        // Never moved: the rectangle's corners, the seeds, and with a locked border its vertices.
-        let mut keep = vec![false; r.ins.kernel.len()];
+        self.queue = Queue::default();
+        let mut keep = vec![false; self.ins.kernel.len()];
         keep[..4].fill(true);
-        for &v in &seed_vertex {
+        for &v in fixed {
             keep[v as usize] = true;
         }
-        if r.lock_border {
+        if self.locked.any() {
             for (v, kept) in keep.iter_mut().enumerate() {
-                let [x, y] = r.ins.kernel.get(v as u32);
-                *kept |= x == 0 || y == 0 || x == w - 1 || y == h - 1;
+                let [x, y] = self.ins.kernel.get(v as u32);
+                *kept |= self.locked.holds(x, y, w1, h1);
             }
         }
         // A budget stop keeps the error it achieved: the optimizer works to that, not to tol.
-        let test = Test { tol: achieved.max(params.tol), ..r.test() };
-        moves = optimize(raster, &mut r.ins, keep, test, params.optimize, params.progress.as_deref().map(|p| &p.cancel))?;
-        compact(&mut r.ins);
+        let test = Test { tol: achieved.max(params.tol), ..self.test() };
+        let moves = optimize(self.raster, &mut self.ins, keep, test, level, candidates, params.progress.as_deref().map(|p| &p.cancel))?;
+        compact(&mut self.ins);
+        Ok(moves)
     }
-    let optimize_seconds = started.elapsed().as_secs_f64() - greedy_seconds;
 
-    if cancelled() {
-        return Err(Error::Cancelled);
+    /// The checks and the final measurement, and the report with its phases.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn conclude(
+        self, params: &Params, stop: Stop, valid_samples: usize, greedy_vertices: usize, moves: Moves, started: std::time::Instant, greedy_seconds: f64,
+        optimize_seconds: f64,
+    ) -> Result<Fit> {
+        if params.progress.as_deref().is_some_and(Progress::cancelled) {
+            return Err(Error::Cancelled);
+        }
+        if params.strict {
+            check::check_constrained(&self.ins.mesh, &self.ins.kernel, &self.ins.fixed)?;
+        }
+        let mut fit = finish(self, stop, valid_samples);
+        fit.report.greedy_vertices = if params.optimize == Optimize::None { fit.report.vertices } else { greedy_vertices };
+        fit.report.moves = moves;
+        let measure = started.elapsed().as_secs_f64() - greedy_seconds - optimize_seconds;
+        fit.report.seconds = Phases { greedy: greedy_seconds, optimize: optimize_seconds, measure };
+        Ok(fit)
     }
-    if params.strict {
-        check::check_constrained(&r.ins.mesh, &r.ins.kernel, &r.ins.fixed)?;
-    }
-    let mut fit = finish(r, stop, valid_samples);
-    fit.report.greedy_vertices = if params.optimize == Optimize::None { fit.report.vertices } else { greedy_vertices };
-    fit.report.moves = moves;
-    fit.report.seconds = Phases { greedy: greedy_seconds, optimize: optimize_seconds, measure: started.elapsed().as_secs_f64() - greedy_seconds - optimize_seconds };
-    Ok(fit)
 }
 
 /// The vertices the output of the mesh as it stands would have: [`finish`] drops the triangles
 /// that cover no valid sample, and with them the vertices no other triangle uses.
-fn output_vertices<Z: Height>(raster: &Raster<Z>, ins: &Inserter<IntKernel>) -> usize {
+pub(crate) fn output_vertices<Z: Height>(raster: &Raster<Z>, ins: &Inserter<IntKernel>) -> usize {
     if raster.valid.is_none() {
         return ins.kernel.len();
     }
@@ -491,7 +543,7 @@ fn output_vertices<Z: Height>(raster: &Raster<Z>, ins: &Inserter<IntKernel>) -> 
 /// cover no valid sample (wholly over nodata), and renumbers the vertices that remain (in order
 /// of first use). Consumes the refiner, so its queue is freed before the output is built.
 fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
-    let Refiner { raster, ins, parallel, tol, lock_border, queue, batch, .. } = r;
+    let Refiner { raster, ins, parallel, tol, locked, queue, batch, .. } = r;
     // (Fields left in a partly moved struct live to the end of the function: free them now.)
     drop((queue, batch));
     let (swaps, kernel) = (ins.swaps, ins.kernel);
@@ -557,7 +609,7 @@ fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
         keep.chunks_mut(FINISH_CHUNK).enumerate().map(measure).collect()
     };
     let mut max_error = parts.iter().fold(0.0f64, |m, p| m.max(p.0));
-    if stop == Stop::Tolerance && !lock_border {
+    if stop == Stop::Tolerance && !locked.any() {
         // Every sample's *exact* error was decided within tol; its float64 measurement may round
         // an ulp or so above (a tie at tol): report what is known, not the rounding.
         max_error = max_error.min(tol);

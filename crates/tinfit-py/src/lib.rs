@@ -316,6 +316,16 @@ fn band_border<'py>(
     Ok(keep.into_iter().map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py))
 }
 
+/// How many blocks a fit of a `height × width` raster cuts it into (1: one refinement loop;
+/// a fit with seeds, segments, a locked border or a budget always uses one).
+#[pyfunction]
+fn fit_blocks(height: usize, width: usize) -> PyResult<usize> {
+    if height < 2 || width < 2 {
+        return Err(TinfitError::new_err(format!("expected a raster of at least 2×2 samples, got {height}×{width}")));
+    }
+    Ok(tinfit_core::blocks::Plan::for_size(width, height).blocks())
+}
+
 /// "release" or "debug": a debug extension is many times slower.
 #[pyfunction]
 fn build_profile() -> &'static str {
@@ -336,6 +346,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sample_tin, m)?)?;
     m.add_function(wrap_pyfunction!(simplify_profile, m)?)?;
     m.add_function(wrap_pyfunction!(band_border, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_blocks, m)?)?;
     m.add_class::<FitProgress>()?;
     m.add("BORDER_BAND", tinfit_core::border::BAND)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -1,0 +1,416 @@
+//! Block-parallel refinement of one raster: the same guarantee on all cores, and a TIN that
+//! depends on the raster and the options alone, never on the thread count.
+//!
+//! The raster is cut into a fixed grid of blocks of about [`BLOCK`] samples a side (a function
+//! of its size only). Neighbouring blocks share a seam (a row or column of samples), and each
+//! seam's vertices are decided first from the samples around it alone, by the tile borders'
+//! band rule ([`crate::border::band_vertices`]): every seam sample is then within tol of the
+//! polyline through them, and both neighbours see the same polyline. The blocks are then fitted
+//! independently, on all threads — greedy refinement with their seams locked, then the
+//! optimizer — and stitched into one triangulation of the whole rectangle along their seams.
+//! Lawson's swaps make the stitched mesh Delaunay again (a seam edge need not be locally
+//! Delaunay), every triangle is rescanned, and the greedy loop inserts whatever the swaps left
+//! above tol (a handful of samples). Last, the optimizer revisits the vertices near the seams:
+//! a seam vertex that the stitched mesh no longer needs goes.
+//!
+//! What it costs: the seam vertices (the band rule keeps a few more than the greedy fit would),
+//! most of which the optimizer takes out again. Rasters with seeds, segments, locked borders or
+//! a vertex or triangle budget (which is global by nature) are refined by one loop, as are
+//! rasters too small for two blocks.
+
+use std::collections::HashMap;
+
+use crate::border::{band_vertices, BAND};
+use crate::error::{Error, Result};
+use crate::insert::Inserter;
+use crate::mesh::{next, triangle, Mesh, GHOST};
+use crate::optimize::{Moves, Optimize};
+use crate::predicates::{IntKernel, Kernel};
+use crate::raster::{Height, Raster, Sides};
+use crate::refine::{output_vertices, Fit, Params, Refiner};
+
+/// The side of a block, in samples (blocks are as near this as the raster's size allows).
+/// Measured (benchmarks/fit.py, fBm 1025² and jacksboro): see the README.
+pub const BLOCK: usize = 256;
+
+/// The block grid: the first and last column of each block column (`xs[i] ..= xs[i + 1]`,
+/// neighbours share their seam column), and likewise the rows.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Plan {
+    pub xs: Vec<usize>,
+    pub ys: Vec<usize>,
+}
+
+impl Plan {
+    /// The block grid of a `width × height` raster (one block when it is too small for two).
+    pub fn for_size(width: usize, height: usize) -> Plan {
+        let cuts = |n: usize| -> Vec<usize> {
+            let k = (((n - 1) as f64 / BLOCK as f64).round() as usize).max(1);
+            (0..=k).map(|i| i * (n - 1) / k).collect()
+        };
+        Plan { xs: cuts(width), ys: cuts(height) }
+    }
+
+    pub fn blocks(&self) -> usize {
+        (self.xs.len() - 1) * (self.ys.len() - 1)
+    }
+}
+
+/// The block plan for a fit, or `None` when one loop refines the raster.
+pub fn plan<Z: Height>(raster: &Raster<Z>, params: &Params) -> Option<Plan> {
+    let global = !params.seeds.is_empty() || !params.segments.is_empty() || params.lock_border;
+    if global || params.max_vertices.is_some() || params.max_triangles.is_some() {
+        return None;
+    }
+    let plan = Plan::for_size(raster.width, raster.height);
+    (plan.blocks() > 1).then_some(plan)
+}
+
+/// One fitted block: its vertices (raster coordinates) and its triangles, ghosts included, as
+/// half-edge arrays over those vertices.
+struct Block {
+    points: Vec<[i64; 2]>,
+    verts: Vec<u32>,
+    twins: Vec<u32>,
+    moves: Moves,
+    greedy_vertices: usize,
+    greedy_seconds: f64,
+    optimize_seconds: f64,
+}
+
+/// A seam segment: a run of samples along a row or a column between two block corners.
+#[derive(Clone, Copy, Debug)]
+struct Seam {
+    vertical: bool,
+    /// The column (vertical) or row (horizontal) of the seam.
+    at: usize,
+    /// The first and last sample along it.
+    from: usize,
+    to: usize,
+}
+
+/// Refines `raster` by blocks (see the module's comment).
+pub fn refine_blocks<Z: Height>(
+    raster: &Raster<Z>, params: &Params, zmax: f64, valid_samples: usize, plan: &Plan, started: std::time::Instant,
+) -> Result<Fit> {
+    let parallel = params.threads != Some(1);
+    let (nx, ny) = (plan.xs.len() - 1, plan.ys.len() - 1);
+    let mut seams = Vec::new();
+    for i in 1..nx {
+        for j in 0..ny {
+            seams.push(Seam { vertical: true, at: plan.xs[i], from: plan.ys[j], to: plan.ys[j + 1] });
+        }
+    }
+    for j in 1..ny {
+        for i in 0..nx {
+            seams.push(Seam { vertical: false, at: plan.ys[j], from: plan.xs[i], to: plan.xs[i + 1] });
+        }
+    }
+    let seam_points: Vec<Vec<[i64; 2]>> = map(parallel, &seams, |s| seam_vertices(raster, *s, params.tol))?;
+    let seam_points: Vec<[i64; 2]> = seam_points.into_iter().flatten().collect();
+
+    if let Some(p) = params.progress.as_deref() {
+        p.vertices.store(seam_points.len() as u64, std::sync::atomic::Ordering::Relaxed);
+    }
+    let cells: Vec<(usize, usize)> = (0..ny).flat_map(|j| (0..nx).map(move |i| (i, j))).collect();
+    let blocks_started = std::time::Instant::now();
+    let blocks = map(parallel, &cells, |&(i, j)| fit_block(raster, plan, i, j, &seam_points, params, zmax))?;
+    let blocks_seconds = blocks_started.elapsed().as_secs_f64();
+
+    let (ins, hull, seam_edges, duplicates) = stitch(raster, &blocks)?;
+    let mut r = Refiner::from_mesh(raster, ins, zmax, params.tol, Sides::NONE, parallel, hull);
+    lawson(&mut r.ins, seam_edges)?;
+    r.rescan_all();
+    let before_fixup = r.ins.kernel.len();
+    let (stop, achieved) = r.greedy(params)?;
+    let fixup = r.ins.kernel.len() - before_fixup;
+
+    // The blocks' wall time, shared between the phases as their summed times are.
+    let (g, o) = blocks.iter().fold((0.0, 0.0), |(g, o), b| (g + b.greedy_seconds, o + b.optimize_seconds));
+    let greedy_share = if g + o > 0.0 { g / (g + o) } else { 1.0 };
+    let greedy_seconds = started.elapsed().as_secs_f64() - blocks_seconds * (1.0 - greedy_share);
+    let mut moves = blocks.iter().fold(Moves::default(), |m, b| Moves {
+        removed: m.removed + b.moves.removed,
+        relocated: m.relocated + b.moves.relocated,
+        rounds: m.rounds.max(b.moves.rounds),
+    });
+    let greedy_vertices = blocks.iter().map(|b| b.greedy_vertices).sum::<usize>() - duplicates + fixup;
+    drop(blocks);
+    let greedy_vertices = if params.optimize == Optimize::None {
+        0
+    } else {
+        // (The blocks' counts include vertices that only nodata triangles use: as the one-loop
+        // fit counts, they are left out.)
+        greedy_vertices.min(output_vertices(raster, &r.ins) + moves.removed)
+    };
+    let seam_started = std::time::Instant::now();
+    let seam_moves = if params.optimize == Optimize::None {
+        // The greedy TIN's only extra vertices are the seams': those it no longer needs go
+        // (removals of seam vertices alone; every other vertex stays).
+        let on_seam = on_seams(&r.ins, plan);
+        let others: Vec<u32> = (0..on_seam.len() as u32).filter(|&v| !on_seam[v as usize]).collect();
+        r.optimize_at(Optimize::Remove, params, achieved, &others, Some(&on_seam))?
+    } else {
+        let near = near_seams(&r.ins, plan);
+        r.optimize(params, achieved, &[], Some(&near))?
+    };
+    if params.optimize != Optimize::None {
+        // (The greedy TIN's seam clean-up is part of the greedy fit: `none` reports no moves.)
+        moves.removed += seam_moves.removed;
+        moves.relocated += seam_moves.relocated;
+    }
+    let optimize_seconds = blocks_seconds * (1.0 - greedy_share) + seam_started.elapsed().as_secs_f64();
+    r.conclude(params, stop, valid_samples, greedy_vertices, moves, started, greedy_seconds, optimize_seconds)
+}
+
+/// `f` over `items`, on rayon's threads when `parallel` (results in order either way); the
+/// first error in order wins.
+fn map<T: Sync, U: Send>(parallel: bool, items: &[T], f: impl Fn(&T) -> Result<U> + Sync) -> Result<Vec<U>> {
+    let out: Vec<Result<U>> = if parallel {
+        use rayon::prelude::*;
+        items.par_iter().map(&f).collect()
+    } else {
+        items.iter().map(&f).collect()
+    };
+    out.into_iter().collect()
+}
+
+/// The vertices of a seam (raster coordinates, both ends included), by the band rule on the
+/// samples within [`BAND`] of it, read along the seam north→south or west→east.
+fn seam_vertices<Z: Height>(raster: &Raster<Z>, s: Seam, tol: f64) -> Result<Vec<[i64; 2]>> {
+    let across = if s.vertical { raster.width } else { raster.height };
+    let (lo, hi) = (s.at.saturating_sub(BAND), (s.at + BAND).min(across - 1));
+    let (rows, cols) = (hi - lo + 1, s.to - s.from + 1);
+    let mut z = Vec::with_capacity(rows * cols);
+    let mut valid = raster.valid.map(|_| Vec::with_capacity(rows * cols));
+    for a in lo..=hi {
+        for b in s.from..=s.to {
+            let i = if s.vertical { b * raster.width + a } else { a * raster.width + b };
+            z.push(raster.z[i]);
+            if let (Some(v), Some(mask)) = (valid.as_mut(), raster.valid) {
+                v.push(mask[i]);
+            }
+        }
+    }
+    let band = Raster::new(&z, valid.as_deref(), cols, rows)?;
+    let keep = band_vertices(&band, s.at - lo, tol);
+    Ok(keep
+        .into_iter()
+        .map(|k| {
+            let b = (s.from + k) as i64;
+            if s.vertical {
+                [s.at as i64, b]
+            } else {
+                [b, s.at as i64]
+            }
+        })
+        .collect())
+}
+
+/// Fits block (i, j): greedy refinement with its seams locked and their vertices seeded, then
+/// the optimizer (seam vertices kept).
+fn fit_block<Z: Height>(raster: &Raster<Z>, plan: &Plan, i: usize, j: usize, seam_points: &[[i64; 2]], params: &Params, zmax: f64) -> Result<Block> {
+    let started = std::time::Instant::now();
+    let (x0, x1, y0, y1) = (plan.xs[i], plan.xs[i + 1], plan.ys[j], plan.ys[j + 1]);
+    let (w, h) = (x1 - x0 + 1, y1 - y0 + 1);
+    let mut z = Vec::with_capacity(w * h);
+    let mut valid = raster.valid.map(|_| Vec::with_capacity(w * h));
+    for y in y0..=y1 {
+        let row = y * raster.width;
+        z.extend_from_slice(&raster.z[row + x0..=row + x1]);
+        if let (Some(v), Some(mask)) = (valid.as_mut(), raster.valid) {
+            v.extend_from_slice(&mask[row + x0..=row + x1]);
+        }
+    }
+    let block = Raster::new(&z, valid.as_deref(), w, h)?;
+    let locked = Sides { left: i > 0, right: i + 1 < plan.xs.len() - 1, top: j > 0, bottom: j + 1 < plan.ys.len() - 1 };
+    let (xr, yr) = (x0 as i64..=x1 as i64, y0 as i64..=y1 as i64);
+    let seeds: Vec<[u32; 2]> =
+        seam_points.iter().filter(|p| xr.contains(&p[0]) && yr.contains(&p[1])).map(|p| [(p[0] - x0 as i64) as u32, (p[1] - y0 as i64) as u32]).collect();
+    let mut r = Refiner::new(&block, zmax, params.tol, locked, params.threads != Some(1));
+    let fixed = r.seed(&seeds, &[])?;
+    r.rescan_all();
+    let (_, achieved) = r.greedy(params)?;
+    let greedy_vertices = r.ins.kernel.len();
+    let greedy_seconds = started.elapsed().as_secs_f64();
+    let moves = r.optimize(params, achieved, &fixed, None)?;
+    let optimize_seconds = started.elapsed().as_secs_f64() - greedy_seconds;
+    let ins = r.ins;
+    // Only the vertices still in the mesh (removals leave their points in the kernel), the
+    // block's corners first, in order.
+    let mut index = vec![u32::MAX; ins.kernel.len()];
+    let mut points = Vec::with_capacity(ins.kernel.len());
+    for v in (0..4).chain(ins.mesh.verts.iter().copied()) {
+        if v != GHOST && index[v as usize] == u32::MAX {
+            index[v as usize] = points.len() as u32;
+            let [x, y] = ins.kernel.get(v);
+            points.push([x + x0 as i64, y + y0 as i64]);
+        }
+    }
+    let Mesh { mut verts, twins, .. } = ins.mesh;
+    verts.iter_mut().filter(|v| **v != GHOST).for_each(|v| *v = index[*v as usize]);
+    Ok(Block { points, verts, twins, moves, greedy_vertices, greedy_seconds, optimize_seconds })
+}
+
+/// Stitches the blocks' triangulations into one of the whole rectangle: the vertices on block
+/// boundaries are merged, each seam edge's two halves linked, and the rectangle's boundary
+/// closed by ghost triangles. Returns the inserter, the hull's vertex count, one half-edge of
+/// each seam edge, and how many block vertices were merged into another.
+fn stitch<Z: Height>(raster: &Raster<Z>, blocks: &[Block]) -> Result<(Inserter<IntKernel>, usize, Vec<u32>, usize)> {
+    let (w1, h1) = (raster.width as i64 - 1, raster.height as i64 - 1);
+    let real: usize = blocks.iter().map(|b| (0..b.verts.len() / 3).filter(|&t| !b.verts[3 * t..3 * t + 3].contains(&GHOST)).count()).sum();
+    let points: usize = blocks.iter().map(|b| b.points.len()).sum();
+    let mut kernel = IntKernel::with_capacity(points);
+    // Vertices on a block's boundary may be another block's too: found by position. The
+    // rectangle's corners come first (the optimizer keeps vertices 0..4).
+    let mut shared: HashMap<[i64; 2], u32> = HashMap::new();
+    for p in [[0, 0], [w1, 0], [w1, h1], [0, h1]] {
+        shared.insert(p, kernel.push(p[0], p[1]));
+    }
+    let mut duplicates = 0usize;
+    let mut verts: Vec<u32> = Vec::with_capacity(3 * real + 64);
+    let mut twins: Vec<u32> = Vec::with_capacity(3 * real + 64);
+    // Half-edges on block boundaries, by (from, to), waiting for their other half.
+    let mut open: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut seam_edges = Vec::new();
+    for b in blocks {
+        let (bx0, by0) = (b.points[0][0], b.points[0][1]);
+        let (bx1, by1) = (b.points[2][0], b.points[2][1]);
+        let vertex: Vec<u32> = b
+            .points
+            .iter()
+            .map(|&p| {
+                if p[0] == bx0 || p[0] == bx1 || p[1] == by0 || p[1] == by1 {
+                    match shared.entry(p) {
+                        std::collections::hash_map::Entry::Occupied(e) => {
+                            duplicates += 1;
+                            *e.get()
+                        }
+                        std::collections::hash_map::Entry::Vacant(e) => *e.insert(kernel.push(p[0], p[1])),
+                    }
+                } else {
+                    kernel.push(p[0], p[1])
+                }
+            })
+            .collect();
+        // The block's real triangles, renumbered in order.
+        let mut index = vec![u32::MAX; b.verts.len() / 3];
+        let base = verts.len() as u32 / 3;
+        let mut k = base;
+        for (t, slot) in index.iter_mut().enumerate() {
+            if !b.verts[3 * t..3 * t + 3].contains(&GHOST) {
+                *slot = k;
+                k += 1;
+            }
+        }
+        for (t, &g) in index.iter().enumerate() {
+            if g == u32::MAX {
+                continue;
+            }
+            for c in 0..3 {
+                let e = 3 * t + c;
+                verts.push(vertex[b.verts[e] as usize]);
+                let twin = b.twins[e];
+                let tt = index[triangle(twin) as usize];
+                twins.push(if tt == u32::MAX { u32::MAX } else { 3 * tt + twin % 3 });
+            }
+        }
+        for &g in &index {
+            if g == u32::MAX {
+                continue;
+            }
+            for c in 0..3 {
+                let e = 3 * g + c;
+                if twins[e as usize] != u32::MAX {
+                    continue;
+                }
+                let (a, bb) = (verts[e as usize], verts[next(e) as usize]);
+                if let Some(o) = open.remove(&(bb, a)) {
+                    twins[e as usize] = o;
+                    twins[o as usize] = e;
+                    seam_edges.push(e);
+                } else {
+                    open.insert((a, bb), e);
+                }
+            }
+        }
+    }
+    // What stays open is the rectangle's boundary: close it with ghosts (b, a, GHOST).
+    let mut hull: Vec<u32> = open.into_values().collect();
+    hull.sort_unstable();
+    let mut ghost_from: HashMap<u32, u32> = HashMap::with_capacity(hull.len());
+    let mut mesh = Mesh::from_arrays(verts, twins);
+    let mut ghosts = Vec::with_capacity(hull.len());
+    for &e in &hull {
+        let (a, b) = (mesh.vert(e), mesh.vert(next(e)));
+        let g = mesh.add_triangle(b, a, GHOST);
+        mesh.link(e, g);
+        ghost_from.insert(b, g);
+        ghosts.push((g, a));
+    }
+    for &(g, a) in &ghosts {
+        // Ghost (b, a, G)'s edge a→G meets the edge G→a of the ghost that starts at a.
+        let Some(&h) = ghost_from.get(&a) else {
+            return Err(Error::Internal { function: "stitch", detail: format!("the hull does not close at vertex {a}") });
+        };
+        mesh.link(g + 1, h + 2);
+    }
+    if mesh.twins.contains(&u32::MAX) {
+        return Err(Error::Internal { function: "stitch", detail: "a half-edge has no twin".into() });
+    }
+    // (Each of the rectangle's corners, registered first, was met once in its block.)
+    Ok((Inserter::new(kernel, mesh), hull.len(), seam_edges, duplicates - 4))
+}
+
+/// Lawson's swaps from the seam edges until every edge is locally Delaunay (exact in-circle
+/// tests; of cocircular points nothing swaps, as in insertion).
+fn lawson(ins: &mut Inserter<IntKernel>, mut stack: Vec<u32>) -> Result<()> {
+    let bound = 3 * ins.mesh.len() + 64;
+    let mut swaps = 0usize;
+    while let Some(a) = stack.pop() {
+        if ins.mesh.is_ghost(triangle(a)) || ins.mesh.is_ghost(triangle(ins.mesh.twin(a))) || !ins.must_swap(a) {
+            continue;
+        }
+        swaps += 1;
+        if swaps > bound {
+            return Err(Error::Internal { function: "stitch", detail: format!("more than {bound} swaps") });
+        }
+        let b = ins.mesh.twin(a);
+        ins.flip(a);
+        ins.swaps += 1;
+        stack.extend_from_slice(&[a, next(a), b, next(b)]);
+    }
+    ins.touched.clear();
+    Ok(())
+}
+
+/// Per vertex: whether it lies on a seam line.
+fn on_seams(ins: &Inserter<IntKernel>, plan: &Plan) -> Vec<bool> {
+    let (xs, ys) = (&plan.xs[1..plan.xs.len() - 1], &plan.ys[1..plan.ys.len() - 1]);
+    (0..ins.kernel.len() as u32)
+        .map(|v| {
+            let [x, y] = ins.kernel.get(v);
+            xs.contains(&(x as usize)) || ys.contains(&(y as usize))
+        })
+        .collect()
+}
+
+/// Per vertex: whether it is a corner of a triangle that touches or crosses a seam line.
+fn near_seams(ins: &Inserter<IntKernel>, plan: &Plan) -> Vec<bool> {
+    let (xs, ys) = (&plan.xs[1..plan.xs.len() - 1], &plan.ys[1..plan.ys.len() - 1]);
+    let mut near = vec![false; ins.kernel.len()];
+    for t in 0..ins.mesh.len() as u32 {
+        let c = ins.mesh.corners(t);
+        if c.contains(&GHOST) {
+            continue;
+        }
+        let p = c.map(|v| ins.kernel.get(v));
+        let (x0, x1) = (p[0][0].min(p[1][0]).min(p[2][0]), p[0][0].max(p[1][0]).max(p[2][0]));
+        let (y0, y1) = (p[0][1].min(p[1][1]).min(p[2][1]), p[0][1].max(p[1][1]).max(p[2][1]));
+        let touches = xs.iter().any(|&x| (x0..=x1).contains(&(x as i64))) || ys.iter().any(|&y| (y0..=y1).contains(&(y as i64)));
+        if touches {
+            c.iter().for_each(|&v| near[v as usize] = true);
+        }
+    }
+    near
+}
