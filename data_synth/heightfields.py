@@ -1,29 +1,52 @@
 """Seeded synthetic heightfields, the degenerate beside the pretty, and a writer for them.
 
 Every generator returns an (H, W) float32 array, row 0 at the top, deterministic for its
-arguments. ``python -m data_synth NAME SIZE -o dem.exr`` writes one as .exr/.tif/.png/.npy.
+arguments. ``python -m data_synth NAME SIZE -o dem.tif`` writes one as .tif (a GeoTIFF when the
+field has a pixel size: ``terrain``, or ``--pixel-size``), .exr, .png or .npy.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 
-def fbm(size: int, seed: int = 0, beta: float = 3.0, relief: float = 1000.0, width: int | None = None) -> np.ndarray:
-    """Fractional Brownian surface by spectral synthesis: power ∝ f^−beta, heights 0…relief."""
-    h, w = size, width or size
+def _spectral(h: int, w: int, seed: int, amplitude) -> np.ndarray:
+    """An (h, w) float64 random field by spectral synthesis, scaled to 0…1: each Fourier coefficient
+    is a Gaussian times ``amplitude(f)`` (f the radial frequency in cycles per sample) with a
+    uniform random phase; the mean is dropped."""
     rng = np.random.default_rng(seed)
     fy = np.fft.fftfreq(h)[:, None]
     fx = np.fft.rfftfreq(w)[None, :]
     f = np.hypot(fx, fy)
     f[0, 0] = 1.0
-    amp = f ** (-beta / 2.0)
+    amp = amplitude(f)
     amp[0, 0] = 0.0
     phase = rng.uniform(0, 2 * np.pi, amp.shape)
     spectrum = amp * (rng.standard_normal(amp.shape) + 0j) * np.exp(1j * phase)
     z = np.fft.irfft2(spectrum, s=(h, w))
-    z = (z - z.min()) / (np.ptp(z) or 1.0) * relief
-    return z.astype(np.float32)
+    return (z - z.min()) / (np.ptp(z) or 1.0)
+
+
+def fbm(size: int, seed: int = 0, beta: float = 3.0, relief: float = 1000.0, width: int | None = None) -> np.ndarray:
+    """Fractional Brownian surface by spectral synthesis: power ∝ f^−beta, heights 0…relief."""
+    z = _spectral(size, width or size, seed, lambda f: f ** (-beta / 2.0))
+    return (z * relief).astype(np.float32)
+
+
+def terrain(size: int, seed: int = 0, beta: float = 4.0, relief: float = 250.0, rolloff: float | None = None, width: int | None = None) -> np.ndarray:
+    """Hill country, the quick start's field: fBm with power ∝ f^−beta — smoother at short range
+    than Brownian ``fbm`` (beta 3), as real DEMs are — times 1/(1 + (f·rolloff)²) when ``rolloff``
+    is given (a further f^−2 at wavelengths under ``rolloff`` samples), heights 0…relief.
+    Meant to be read at ``PIXEL_SIZE["terrain"]`` (10 m): 1025² samples are then 10 km of
+    rolling hills, relief 250 m, slopes of 4–6° on average and at most 15–22° (seeds 0–7)."""
+
+    def amplitude(f):
+        a = f ** (-beta / 2.0)
+        return a if rolloff is None else a / np.sqrt(1.0 + (f * rolloff) ** 2)
+
+    return (_spectral(size, width or size, seed, amplitude) * relief).astype(np.float32)
 
 
 def ridged(size: int, seed: int = 0, relief: float = 1000.0) -> np.ndarray:
@@ -101,6 +124,7 @@ def cone(size: int, seed: int = 0, height: float = 300.0) -> np.ndarray:
 
 HEIGHTFIELDS = {
     "fbm": fbm,
+    "terrain": terrain,
     "ridged": ridged,
     "plane": plane,
     "flat": flat,
@@ -116,14 +140,53 @@ HEIGHTFIELDS = {
 }
 
 
-def write(z: np.ndarray, path: str, *, tile: int | None = None) -> None:
-    """Writes heights as .npy, .exr (float, channel Z; tiled with ``tile``), .tif (float32) or
-    .png (16-bit: heights must be integers in 0…65535)."""
+# The sample spacing (metres) a field is meant to be read at; ``python -m data_synth`` writes it
+# as the GeoTIFF georeference. Fields not listed have none unless ``--pixel-size`` gives one.
+PIXEL_SIZE = {"terrain": 10.0}
+
+
+@dataclass(frozen=True)
+class Georeference:
+    """Where the samples lie, in tinfit's convention (``tinfit.Transform``): (x0, y0) is the centre
+    of the top-left sample, dx and dy the spacing (metres, positive, Y northwards), in the
+    projected CRS ``epsg`` (default UTM zone 10N on WGS 84)."""
+
+    x0: float = 500000.0
+    y0: float = 4200000.0
+    dx: float = 10.0
+    dy: float = 10.0
+    epsg: int = 32610
+
+    def geotiff_tags(self) -> list:
+        """tifffile ``extratags``: ModelPixelScale, one ModelTiepoint (the top-left sample's
+        corner, the raster being PixelIsArea) and the GeoKeys of a projected CRS in metres."""
+        keys = (1, 1, 0, 4,  # GeoKeyDirectory version 1.1.0, 4 keys: (key, location 0 = inline, count, value)
+                1024, 0, 1, 1,  # GTModelTypeGeoKey: projected
+                1025, 0, 1, 1,  # GTRasterTypeGeoKey: PixelIsArea
+                3072, 0, 1, self.epsg,  # ProjectedCSTypeGeoKey
+                3076, 0, 1, 9001)  # ProjLinearUnitsGeoKey: metre
+        corner = (self.x0 - self.dx / 2, self.y0 + self.dy / 2)
+        return [(33550, "d", 3, (self.dx, self.dy, 0.0)),
+                (33922, "d", 6, (0.0, 0.0, 0.0, corner[0], corner[1], 0.0)),
+                (34735, "H", len(keys), keys)]
+
+
+def write(z: np.ndarray, path: str, *, tile: int | None = None, georeference: Georeference | None = None) -> None:
+    """Writes heights as .npy, .exr (float, channel Z; tiled with ``tile``), .tif (float32, tiled
+    with ``tile``; a GeoTIFF with ``georeference``) or .png (16-bit: heights must be integers in
+    0…65535). Only .tif records the georeference."""
     import os
 
     suffix = os.path.splitext(path)[1].lower()
     if suffix == ".npy":
         np.save(path, z)
+        return
+    if suffix in (".tif", ".tiff"):
+        import tifffile
+
+        tags = georeference.geotiff_tags() if georeference else []
+        tifffile.imwrite(path, z.astype(np.float32), photometric="minisblack", metadata=None,
+                         tile=(tile, tile) if tile else None, extratags=tags)
         return
     import OpenImageIO as oiio
 
@@ -131,7 +194,7 @@ def write(z: np.ndarray, path: str, *, tile: int | None = None) -> None:
         if np.isnan(z).any() or z.min() < 0 or z.max() > 65535 or (np.round(z) != z).any():
             raise ValueError("16-bit PNG holds integers 0…65535: round or rescale the heights first")
         data, fmt = z.astype(np.uint16), "uint16"
-    elif suffix in (".exr", ".tif", ".tiff"):
+    elif suffix == ".exr":
         data, fmt = z.astype(np.float32), "float"
     else:
         raise ValueError(f"{path}: write .npy, .exr, .tif or .png")
@@ -181,7 +244,7 @@ def value_fbm_window(r0: int, r1: int, c0: int, c1: int, seed: int = 0, base: in
     return z * np.float32(relief / total)
 
 
-def write_tiled_exr(path: str, size: int, *, tile: int = 256, seed: int = 0) -> None:
+def write_tiled_exr(path: str, size: int, *, tile: int = 256, seed: int = 0, relief: float = 1000.0) -> None:
     """Writes a size×size float32 EXR of ``value_fbm_window`` tile by tile (memory: one row of tiles)."""
     import OpenImageIO as oiio
 
@@ -194,7 +257,7 @@ def write_tiled_exr(path: str, size: int, *, tile: int = 256, seed: int = 0) -> 
         raise OSError(f"{path}: {oiio.geterror()}")
     for y in range(0, size, tile):
         y1 = min(y + tile, size)
-        band = value_fbm_window(y, y1, 0, size, seed=seed)
+        band = value_fbm_window(y, y1, 0, size, seed=seed, relief=relief)
         for x in range(0, size, tile):
             x1 = min(x + tile, size)
             block = np.zeros((tile, tile, 1), dtype=np.float32)
@@ -205,4 +268,4 @@ def write_tiled_exr(path: str, size: int, *, tile: int = 256, seed: int = 0) -> 
         raise OSError(f"{path}: {oiio.geterror()}")
 
 
-HEIGHTFIELDS["value-fbm"] = lambda size, seed=0: value_fbm_window(0, size, 0, size, seed=seed)
+HEIGHTFIELDS["value-fbm"] = lambda size, seed=0, relief=1000.0: value_fbm_window(0, size, 0, size, seed=seed, relief=relief)
