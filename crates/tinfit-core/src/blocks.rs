@@ -120,7 +120,12 @@ pub fn refine_blocks<Z: Height>(
     let (ins, hull, seam_edges, duplicates) = stitch(raster, &blocks)?;
     let mut r = Refiner::from_mesh(raster, ins, zmax, params.tol, Sides::NONE, parallel, hull);
     lawson(&mut r.ins, seam_edges)?;
-    r.rescan_all();
+    // Every triangle the swaps left alone lies in one block and passed its test there (the
+    // same test: the raster's own height bound), except on the seams, whose samples the
+    // blocks skipped: rescan the triangles with a corner on a seam, and those swapped.
+    let rescan = seam_triangles(&r.ins, plan);
+    r.ins.touched.clear();
+    r.rescan_some(&rescan);
     let before_fixup = r.ins.kernel.len();
     let (stop, achieved) = r.greedy(params)?;
     let fixup = r.ins.kernel.len() - before_fixup;
@@ -380,8 +385,25 @@ fn lawson(ins: &mut Inserter<IntKernel>, mut stack: Vec<u32>) -> Result<()> {
         ins.swaps += 1;
         stack.extend_from_slice(&[a, next(a), b, next(b)]);
     }
-    ins.touched.clear();
+    ins.touched.sort_unstable();
+    ins.touched.dedup();
     Ok(())
+}
+
+/// The real triangles with a corner on a seam line, and those the swaps touched (once each,
+/// in order; the swaps' list is left empty).
+fn seam_triangles(ins: &Inserter<IntKernel>, plan: &Plan) -> Vec<u32> {
+    let on = on_seams(ins, plan);
+    let mut ts: Vec<u32> = (0..ins.mesh.len() as u32)
+        .filter(|&t| {
+            let c = ins.mesh.corners(t);
+            !c.contains(&GHOST) && c.iter().any(|&v| on[v as usize])
+        })
+        .chain(ins.touched.iter().copied())
+        .collect();
+    ts.sort_unstable();
+    ts.dedup();
+    ts
 }
 
 /// Per vertex: whether it lies on a seam line.

@@ -117,7 +117,10 @@ pub fn optimize<Z: Height>(
     // Out-edges (a half-edge leaving each vertex) are kept current by the constraint
     // machinery: switch it on (no edge is flagged by this alone).
     ins.enable_constraints();
-    sort_triangles(ins, raster.height);
+    if candidates.is_none() {
+        // (For a few candidates the walk is short: sorting the whole mesh would cost more.)
+        sort_triangles(ins, raster.height);
+    }
     let n = ins.kernel.len();
     let mut o = Optimizer {
         raster,

@@ -413,10 +413,15 @@ impl<'r, Z: Height> Refiner<'r, Z> {
     /// Scans every triangle (on all threads when parallel: the same result).
     pub(crate) fn rescan_all(&mut self) {
         let all: Vec<u32> = (0..self.ins.mesh.len() as u32).collect();
+        self.rescan_some(&all);
+    }
+
+    /// Scans the triangles `ts` (each once).
+    pub(crate) fn rescan_some(&mut self, ts: &[u32]) {
         if self.parallel {
-            self.rescan_parallel(&all);
+            self.rescan_parallel(ts);
         } else {
-            for &t in &all {
+            for &t in ts {
                 self.rescan(t);
             }
         }
@@ -489,20 +494,25 @@ impl<'r, Z: Height> Refiner<'r, Z> {
         // A budget stop keeps the error it achieved: the optimizer works to that, not to tol.
         let test = Test { tol: achieved.max(params.tol), ..self.test() };
         let moves = optimize(self.raster, &mut self.ins, keep, test, level, candidates, params.progress.as_deref().map(|p| &p.cancel))?;
-        compact(&mut self.ins);
+        if candidates.is_none() {
+            // (A few moves leave a few dead slots, which the final measurement skips.)
+            compact(&mut self.ins);
+        }
         Ok(moves)
     }
 
     /// The checks and the final measurement, and the report with its phases.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn conclude(
-        self, params: &Params, stop: Stop, valid_samples: usize, greedy_vertices: usize, moves: Moves, started: std::time::Instant, greedy_seconds: f64,
+        mut self, params: &Params, stop: Stop, valid_samples: usize, greedy_vertices: usize, moves: Moves, started: std::time::Instant, greedy_seconds: f64,
         optimize_seconds: f64,
     ) -> Result<Fit> {
         if params.progress.as_deref().is_some_and(Progress::cancelled) {
             return Err(Error::Cancelled);
         }
         if params.strict {
+            // (The checker wants no dead slots: a pass over a few candidates leaves some.)
+            compact(&mut self.ins);
             check::check_constrained(&self.ins.mesh, &self.ins.kernel, &self.ins.fixed)?;
         }
         let mut fit = finish(self, stop, valid_samples);
