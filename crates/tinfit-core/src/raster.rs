@@ -94,7 +94,7 @@ pub fn for_each_sample<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], visit: impl F
     if is_tall(p) {
         for_each_sample_in_columns::<Z, false>(r, p, corner_heights(r, p), (i64::MIN, i64::MAX), visit)
     } else {
-        for_each_sample_in_rows::<Z, false>(r, p, corner_heights(r, p), (i64::MIN, i64::MAX), visit)
+        for_each_sample_in_rows(r, p, corner_heights(r, p), (i64::MIN, i64::MAX), visit)
     }
 }
 
@@ -128,14 +128,14 @@ fn edge_functions(p: [[i64; 2]; 3]) -> ([i64; 3], [i64; 3], [i64; 3], i64) {
     (a, b, c, a[0] * p[0][0] + b[0] * p[0][1] + c[0])
 }
 
-/// [`for_each_sample`] restricted to the rows `rows.0 ..= rows.1` (a band of a big triangle),
-/// with the corner heights `zc` already read. With `STEPPED`, the heights along a wide row are
-/// v₀ + k·Δv (two operations a sample instead of five); their rounding stays within a few ulps
-/// of Σ|z_i| (k·Δv = Σ (w_i(x) − w_i(x₀))·z_i/d, each |w_i(x) − w_i(x₀)| ≤ d), well inside
-/// [`rounding_margin`], so the scan's decisions stay exact; the final figures use the
-/// unstepped form, which is exact on integer heights more often.
+/// [`for_each_sample`] restricted to the rows `rows.0 ..= rows.1`, with the corner heights `zc`
+/// already read: the measuring walk, with exact weights and unstepped heights (exact on integer
+/// heights more often). The scan walks rows with [`candidates_in_rows`] instead, whose heights
+/// along a row are stepped as v₀ + k·Δv (two operations a sample instead of five): their
+/// rounding stays within a few ulps of Σ|z_i| (k·Δv = Σ (w_i(x) − w_i(x₀))·z_i/d, each
+/// |w_i(x) − w_i(x₀)| ≤ d), well inside [`rounding_margin`], so the scan's decisions stay exact.
 #[inline(always)]
-fn for_each_sample_in_rows<Z: Height, const STEPPED: bool>(
+fn for_each_sample_in_rows<Z: Height>(
     r: &Raster<Z>,
     p: [[i64; 2]; 3],
     zc: [f64; 3],
@@ -167,19 +167,6 @@ fn for_each_sample_in_rows<Z: Height, const STEPPED: bool>(
             ];
             // One bounds check per row: the heights come from the row's slice.
             let heights = &r.z[row + xmin as usize..=row + xmax as usize];
-            if STEPPED {
-                // The scan: no branch on coverage (it flips twice a row, unpredictably); a
-                // sample outside gets a NaN height, whose error fails every compare.
-                for (x, z) in (xmin..xmax + 1).zip(heights) {
-                    let inside = (w[0] >= 0.0) & (w[1] >= 0.0) & (w[2] >= 0.0);
-                    let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
-                    visit(row + x as usize, x, y, if inside { v } else { f64::NAN }, z.to_f64(), w);
-                    w[0] += step[0];
-                    w[1] += step[1];
-                    w[2] += step[2];
-                }
-                continue;
-            }
             for (x, z) in (xmin..xmax + 1).zip(heights) {
                 if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
                     let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
@@ -192,36 +179,13 @@ fn for_each_sample_in_rows<Z: Height, const STEPPED: bool>(
             continue;
         }
         // A wide one: on this row each w_i(x) = a_i·x + k_i ≥ 0 is an exact interval of x.
-        let (mut lo, mut hi) = (xmin, xmax);
-        for i in 0..3 {
-            let k = b[i] * y + c[i];
-            match a[i].signum() {
-                1 => lo = lo.max(div_ceil(-k, a[i])),
-                -1 => hi = hi.min(div_floor(k, -a[i])),
-                _ => {
-                    if k < 0 {
-                        hi = lo - 1;
-                    }
-                }
-            }
-        }
-        if lo > hi {
-            continue;
-        }
+        let Some((lo, hi)) = row_span(a, b, c, xmin, xmax, y) else { continue };
         let mut w = [
             (a[0] * lo + b[0] * y + c[0]) as f64,
             (a[1] * lo + b[1] * y + c[1]) as f64,
             (a[2] * lo + b[2] * y + c[2]) as f64,
         ];
         let heights = &r.z[row + lo as usize..=row + hi as usize];
-        if STEPPED {
-            let v0 = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
-            let dv = (step[0] * zc[0] + step[1] * zc[1] + step[2] * zc[2]) * inv_d;
-            for (k, (x, z)) in (lo..hi + 1).zip(heights).enumerate() {
-                visit(row + x as usize, x, y, v0 + k as f64 * dv, z.to_f64(), [0.0; 3]); // (weights unused by the scan)
-            }
-            continue;
-        }
         for (x, z) in (lo..hi + 1).zip(heights) {
             let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
             visit(row + x as usize, x, y, v, z.to_f64(), w);
@@ -230,6 +194,25 @@ fn for_each_sample_in_rows<Z: Height, const STEPPED: bool>(
             w[2] += step[2];
         }
     }
+}
+
+/// The exact interval of x on row y where all three edge functions are ≥ 0 (None: empty).
+#[inline(always)]
+fn row_span(a: [i64; 3], b: [i64; 3], c: [i64; 3], xmin: i64, xmax: i64, y: i64) -> Option<(i64, i64)> {
+    let (mut lo, mut hi) = (xmin, xmax);
+    for i in 0..3 {
+        let k = b[i] * y + c[i];
+        match a[i].signum() {
+            1 => lo = lo.max(div_ceil(-k, a[i])),
+            -1 => hi = hi.min(div_floor(k, -a[i])),
+            _ => {
+                if k < 0 {
+                    return None;
+                }
+            }
+        }
+    }
+    (lo <= hi).then_some((lo, hi))
 }
 
 /// The scan's walk of a tall triangle: column by column, each column's covered rows an exact
@@ -455,23 +438,122 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
         });
         return worst;
     }
-    match r.valid {
-        None => for_each_sample_in_rows::<Z, true>(r, p, zc, rows, |i, x, y, v, z, _| {
-            let e = (z - v).abs();
-            if e > bar && i != test.exclude && (e > fails_outright || fails(i, x, y, e)) {
-                worst = Worst { error: e, sample: i };
-                bar = e;
-            }
-        }),
-        Some(mask) => for_each_sample_in_rows::<Z, true>(r, p, zc, rows, |i, x, y, v, z, _| {
-            let e = (z - v).abs();
-            if e > bar && mask[i] != 0 && i != test.exclude && (e > fails_outright || fails(i, x, y, e)) {
-                worst = Worst { error: e, sample: i };
-                bar = e;
-            }
-        }),
-    }
+    let mask = r.valid;
+    candidates_in_rows(r, p, zc, rows, &mut bar, |i, x, y, e| {
+        let ok = mask.is_none_or(|m| m[i] != 0) && i != test.exclude && (e > fails_outright || fails(i, x, y, e));
+        if ok {
+            worst = Worst { error: e, sample: i };
+        }
+        ok
+    });
     worst
+}
+
+/// Lanes of the scan's first look: a chunk of this many samples whose errors are all at or
+/// below the bar is passed over in one compare (vectorised; measured against 2 and 8).
+const LANES: usize = 4;
+
+#[inline(always)]
+fn any_above(e: &[f64; LANES], bar: f64) -> bool {
+    let mut any = false;
+    for &v in e {
+        any |= v > bar;
+    }
+    any
+}
+
+/// The scan's walk of a triangle by rows, in row-major order: calls `accept(sample index, x,
+/// y, error)` for each covered sample whose error e = |z − v| exceeds `*bar`, and raises the
+/// bar to e when it accepts. Heights are stepped along a row (see [`for_each_sample_in_rows`]);
+/// samples are first compared with the bar [`LANES`] at a time, and only a chunk with an error
+/// above it is walked sample by sample, so the decisions are those of a plain sequential walk.
+#[inline(always)]
+fn candidates_in_rows<Z: Height>(
+    r: &Raster<Z>,
+    p: [[i64; 2]; 3],
+    zc: [f64; 3],
+    rows: (i64, i64),
+    bar: &mut f64,
+    mut accept: impl FnMut(usize, i64, i64, f64) -> bool,
+) {
+    let (a, b, c, d) = edge_functions(p);
+    if d <= 0 {
+        return;
+    }
+    let inv_d = 1.0 / d as f64;
+    let (xmin, xmax) = (p[0][0].min(p[1][0]).min(p[2][0]), p[0][0].max(p[1][0]).max(p[2][0]));
+    let (ymin, ymax) = (p[0][1].min(p[1][1]).min(p[2][1]), p[0][1].max(p[1][1]).max(p[2][1]));
+    let (y0, y1) = (ymin.max(rows.0), ymax.min(rows.1));
+    if y0 > y1 {
+        return;
+    }
+    let step = [a[0] as f64, a[1] as f64, a[2] as f64];
+    let narrow = xmax - xmin < NARROW;
+    for y in y0..y1 + 1 {
+        let row = y as usize * r.width;
+        if narrow {
+            // A small triangle: every sample of the bounding-box row, a sample outside with a
+            // NaN height (its error fails every compare), no branch on coverage.
+            let mut w = [
+                (a[0] * xmin + b[0] * y + c[0]) as f64,
+                (a[1] * xmin + b[1] * y + c[1]) as f64,
+                (a[2] * xmin + b[2] * y + c[2]) as f64,
+            ];
+            let heights = &r.z[row + xmin as usize..=row + xmax as usize];
+            for (k, chunk) in heights.chunks(LANES).enumerate() {
+                let mut e = [f64::NAN; LANES];
+                for (lane, z) in chunk.iter().enumerate() {
+                    let inside = (w[0] >= 0.0) & (w[1] >= 0.0) & (w[2] >= 0.0);
+                    let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
+                    e[lane] = (z.to_f64() - if inside { v } else { f64::NAN }).abs();
+                    w[0] += step[0];
+                    w[1] += step[1];
+                    w[2] += step[2];
+                }
+                if any_above(&e, *bar) {
+                    for (lane, &err) in e.iter().enumerate().take(chunk.len()) {
+                        let x = xmin + (k * LANES + lane) as i64;
+                        if err > *bar && accept(row + x as usize, x, y, err) {
+                            *bar = err;
+                        }
+                    }
+                }
+            }
+            continue;
+        }
+        // A wide one: on this row each w_i(x) = a_i·x + k_i ≥ 0 is an exact interval of x.
+        let Some((lo, hi)) = row_span(a, b, c, xmin, xmax, y) else { continue };
+        let w = [
+            (a[0] * lo + b[0] * y + c[0]) as f64,
+            (a[1] * lo + b[1] * y + c[1]) as f64,
+            (a[2] * lo + b[2] * y + c[2]) as f64,
+        ];
+        let heights = &r.z[row + lo as usize..=row + hi as usize];
+        let v0 = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
+        let dv = (step[0] * zc[0] + step[1] * zc[1] + step[2] * zc[2]) * inv_d;
+        let mut chunks = heights.chunks_exact(LANES);
+        let mut k0 = 0usize;
+        for chunk in &mut chunks {
+            let e: [f64; LANES] = std::array::from_fn(|lane| (chunk[lane].to_f64() - (v0 + (k0 + lane) as f64 * dv)).abs());
+            if any_above(&e, *bar) {
+                for (lane, &err) in e.iter().enumerate() {
+                    let x = lo + (k0 + lane) as i64;
+                    if err > *bar && accept(row + x as usize, x, y, err) {
+                        *bar = err;
+                    }
+                }
+            }
+            k0 += LANES;
+        }
+        for (lane, z) in chunks.remainder().iter().enumerate() {
+            let k = k0 + lane;
+            let err = (z.to_f64() - (v0 + k as f64 * dv)).abs();
+            let x = lo + k as i64;
+            if err > *bar && accept(row + x as usize, x, y, err) {
+                *bar = err;
+            }
+        }
+    }
 }
 
 /// A lattice triangle of doubled area 2 covers, besides its corners, one sample (Pick's
@@ -561,12 +643,10 @@ mod tests {
         assert_eq!(w.sample, 14);
     }
 
-    /// Tall triangles take the column walk: against a brute force over the bounding box (exact
-    /// orientation for coverage, `sample_fails` for the test), the scan finds a failing sample
-    /// iff one exists, one of the worst; and bands of rows merge to exactly the whole scan.
-    #[test]
-    fn column_walk_of_tall_triangles_agrees_with_brute_force_and_bands() {
-        let (w, h) = (9usize, 240usize);
+    /// Against a brute force over the bounding box (exact orientation for coverage,
+    /// `sample_fails` for the test), the scan finds a failing sample iff one exists, one of the
+    /// worst; and bands of rows merge to exactly the whole scan. `tall`: only tall triangles.
+    fn scan_agrees_with_brute_force_and_bands(w: usize, h: usize, tall_only: bool) {
         let mut seed = 7u64;
         let mut next = |n: u64| {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -591,7 +671,7 @@ mod tests {
             }
             let (y0, y1, _) = extent(p);
             let (x0, x1) = (p.iter().map(|q| q[0]).min().unwrap(), p.iter().map(|q| q[0]).max().unwrap());
-            if y1 - y0 <= TALL * (x1 - x0 + 1) {
+            if tall_only && y1 - y0 <= TALL * (x1 - x0 + 1) {
                 continue;
             }
             tall += 1;
@@ -637,7 +717,20 @@ mod tests {
                 assert_eq!(merged, found, "case {case}: bands of {rows} rows");
             }
         }
-        assert!(tall > 500, "only {tall} tall triangles");
+        assert!(tall > 500, "only {tall} triangles");
+    }
+
+    /// Tall triangles take the column walk.
+    #[test]
+    fn column_walk_of_tall_triangles_agrees_with_brute_force_and_bands() {
+        scan_agrees_with_brute_force_and_bands(9, 240, true);
+    }
+
+    /// Others take the row walk, whose first look compares `LANES` samples at a time with the
+    /// bar (narrow rows with NaN outside, wide rows by exact spans, chunk remainders).
+    #[test]
+    fn row_walk_agrees_with_brute_force_and_bands() {
+        scan_agrees_with_brute_force_and_bands(37, 41, false);
     }
 
     #[test]
