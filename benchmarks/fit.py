@@ -94,7 +94,7 @@ REAL_CASES = ["jacksboro", "topobathy"]
 TOL_FRACTIONS = [0.001, 0.005, 0.01, 0.02]  # of the elevation range
 QUICK_TOL_FRACTIONS = [0.01]
 ABS_TOL = 2.0  # metres
-ENGINE_KEYS = ["tinfit", "remove", "relocate", "pydelatin", "pymartini"]
+ENGINE_KEYS = ["tinfit", "tinfit-1t", "remove", "relocate", "pydelatin", "pymartini"]
 OPTIMIZE_KEYS = {"tinfit": "none", "remove": "remove", "relocate": "relocate"}  # engine → optimize level
 ORACLE_CHUNK = 1 << 20  # samples per vectorised oracle step (a few arrays of this many int64)
 PROBE_TIMEOUT = 3600  # seconds
@@ -182,9 +182,9 @@ def to_grid(col, row):
     return rounded.astype(np.int64)
 
 
-def tinfit_runner(level):
+def tinfit_runner(level, threads=None):
     def run(z, tol, ctx):
-        tin = tinfit.fit(z, tol=tol, optimize=level)
+        tin = tinfit.fit(z, tol=tol, optimize=level, threads=threads)
         return tin.vertices, tin.triangles
 
     return run
@@ -250,6 +250,7 @@ ENGINES = {
     e.key: e
     for e in [
         Engine("tinfit", "tinfit", run_tinfit, mesh_tinfit, lambda z: None),
+        Engine("tinfit-1t", "tinfit 1 thread", tinfit_runner("none", threads=1), mesh_tinfit, lambda z: None),
         Engine("remove", "remove", tinfit_runner("remove"), mesh_tinfit, lambda z: None),
         Engine("relocate", "relocate", tinfit_runner("relocate"), mesh_tinfit, lambda z: None),
         Engine("pydelatin", "pydelatin", run_pydelatin, mesh_pydelatin, lambda z: None),
@@ -746,6 +747,25 @@ def optimize_goals(rows, samples):
     return out
 
 
+def speed_goals(rows):
+    """Issue 13: twice pydelatin's speed on all cores (greedy), 1.25× on one, the default level
+    no slower than pydelatin."""
+    import inspect
+
+    default_level = inspect.signature(tinfit.fit).parameters["optimize"].default
+    out = []
+    default = {v: k for k, v in OPTIMIZE_KEYS.items()}.get(default_level)
+    for case, tol_label in [("fBm 1025²", "1%"), (f"fBm {BIG_SIZE}²", "0.1%"), (case_label("jacksboro"), f"{ABS_TOL:g} m")]:
+        row = find_row(rows, case, tol_label)
+        out.append(goal_line(f"{case} @ {tol_label}: time none / pydelatin, all cores",
+                             level_ratio(row, "tinfit", "time") if row else None, 0.5))
+        out.append(goal_line(f"{case} @ {tol_label}: time none / pydelatin, 1 thread",
+                             level_ratio(row, "tinfit-1t", "time") if row else None, 0.8))
+        out.append(goal_line(f"{case} @ {tol_label}: time {default_level} (default) / pydelatin",
+                             level_ratio(row, default, "time") if row and default else None, 1.0))
+    return out
+
+
 def goals(rows, memory, samples=None):
     """(printed line, PASS/FAIL/None) per goal of the issue."""
     out = []
@@ -765,6 +785,7 @@ def goals(rows, memory, samples=None):
     else:
         out.append((f"  {'tinfit true max error ≤ tol in every cell':<56} n/a (not measured)", None))
     out.extend(optimize_goals(rows, samples or {}))
+    out.extend(speed_goals(rows))
     return out
 
 

@@ -90,9 +90,7 @@ struct Seam {
 }
 
 /// Refines `raster` by blocks (see the module's comment).
-pub fn refine_blocks<Z: Height>(
-    raster: &Raster<Z>, params: &Params, zmax: f64, valid_samples: usize, plan: &Plan, started: std::time::Instant,
-) -> Result<Fit> {
+pub fn refine_blocks<Z: Height>(raster: &Raster<Z>, params: &Params, zmax: f64, valid_samples: usize, plan: &Plan, started: std::time::Instant) -> Result<Fit> {
     let parallel = params.threads != Some(1);
     let (nx, ny) = (plan.xs.len() - 1, plan.ys.len() - 1);
     let mut seams = Vec::new();

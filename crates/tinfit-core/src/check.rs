@@ -94,9 +94,7 @@ pub fn check_constrained<K: Kernel>(m: &Mesh, k: &K, fixed: &[bool]) -> Result<C
     }
     // The hull, walked through the ghost triangles (x, y, G): each turn x→y→z must not be
     // towards the outside (left of x→y); and the ghosts must form a single cycle.
-    let ghost_edges: Vec<u32> = (0..n_half as u32)
-        .filter(|&e| m.vert(e) != GHOST && m.vert(next(e)) != GHOST && m.vert(prev(e)) == GHOST)
-        .collect();
+    let ghost_edges: Vec<u32> = (0..n_half as u32).filter(|&e| m.vert(e) != GHOST && m.vert(next(e)) != GHOST && m.vert(prev(e)) == GHOST).collect();
     if ghost_edges.len() != hull {
         return Err(fail(format!("{} ghost triangles for {hull} hull edges", ghost_edges.len())));
     }

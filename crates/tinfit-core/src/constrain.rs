@@ -103,10 +103,9 @@ impl Inserter<IntKernel> {
                 created.push(d);
             }
         }
-        let h = self.edge_between(from, end).ok_or_else(|| Error::Internal {
-            function: "force_edge",
-            detail: format!("edge {from}–{end} missing after the swaps"),
-        })?;
+        let h = self
+            .edge_between(from, end)
+            .ok_or_else(|| Error::Internal { function: "force_edge", detail: format!("edge {from}–{end} missing after the swaps") })?;
         let twin = self.mesh.twin(h);
         self.set_fixed(h, true);
         self.set_fixed(twin, true);
@@ -187,11 +186,7 @@ impl Inserter<IntKernel> {
         let mut crossed = Vec::new();
         for _ in 0..m.verts.len() {
             if self.is_fixed(e) {
-                return Err(Error::Parameter(format!(
-                    "segments cross: vertices {from}–{b} and {}–{}",
-                    m.vert(e),
-                    m.vert(next(e))
-                )));
+                return Err(Error::Parameter(format!("segments cross: vertices {from}–{b} and {}–{}", m.vert(e), m.vert(next(e)))));
             }
             crossed.push(e);
             let f = m.twin(e);

@@ -330,8 +330,7 @@ impl<'k, K: Kernel> Builder<'k, K> {
             (Cut::Vertical, RankOrder::Ascending) => (sites, spare, n / 2, true, (order, order)),
             (Cut::Vertical, RankOrder::Descending) => (sites, spare, n - n / 2, false, (order, order)),
             _ => {
-                let sampled =
-                    if self.strategy.sampled_median { partition_at_sampled_median(sites, spare, cut) } else { None };
+                let sampled = if self.strategy.sampled_median { partition_at_sampled_median(sites, spare, cut) } else { None };
                 match sampled {
                     Some(below) => (spare, sites, below, true, (order, order.reversed())),
                     None => {
@@ -344,11 +343,8 @@ impl<'k, K: Kernel> Builder<'k, K> {
         };
         let (first, second) = data.split_at_mut(split);
         let (first_spare, second_spare) = other.split_at_mut(split);
-        let ((left, left_spare), (right, right_spare)) = if left_first {
-            ((first, first_spare), (second, second_spare))
-        } else {
-            ((second, second_spare), (first, first_spare))
-        };
+        let ((left, left_spare), (right, right_spare)) =
+            if left_first { ((first, first_spare), (second, second_spare)) } else { ((second, second_spare), (first, first_spare)) };
         let (lcut, rcut) = (self.cut_for(left, cut), self.cut_for(right, cut));
         let left_hull = self.triangulate(left, left_spare, lcut, orders.0)?;
         let right_hull = self.triangulate(right, right_spare, rcut, orders.1)?;
@@ -766,11 +762,8 @@ mod tests {
         (0..n as u32).collect()
     }
 
-    const STRATEGIES: [Strategy; 3] = [
-        Strategy::FASTEST,
-        Strategy { both_ways: true, sampled_median: false },
-        Strategy { both_ways: false, sampled_median: false },
-    ];
+    const STRATEGIES: [Strategy; 3] =
+        [Strategy::FASTEST, Strategy { both_ways: true, sampled_median: false }, Strategy { both_ways: false, sampled_median: false }];
 
     /// Runs every cut strategy through the checker; returns the triangle count.
     fn checked<K: Kernel>(k: &K) -> usize {

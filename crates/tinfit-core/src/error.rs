@@ -36,10 +36,7 @@ impl fmt::Display for Error {
                 write!(f, "all {distinct} distinct points are collinear: there is no triangle to build")
             }
             Error::NonFinite { index } => write!(f, "point {index} has a NaN or infinite coordinate"),
-            Error::BadRectangle { x0, y0, x1, y1 } => write!(
-                f,
-                "expected a rectangle (x0, y0, x1, y1) with x0 < x1 and y0 < y1, got ({x0}, {y0}, {x1}, {y1})"
-            ),
+            Error::BadRectangle { x0, y0, x1, y1 } => write!(f, "expected a rectangle (x0, y0, x1, y1) with x0 < x1 and y0 < y1, got ({x0}, {y0}, {x1}, {y1})"),
             Error::OutsideRectangle { index, x, y } => {
                 write!(f, "point {index} at ({x}, {y}) lies outside the rectangle")
             }

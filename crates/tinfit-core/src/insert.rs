@@ -198,12 +198,7 @@ impl<K: Kernel> Inserter<K> {
                     let (ei, ej) = (e0 + i, e0 + j);
                     Location::Vertex(if m.vert(next(ei)) == m.vert(ej) { ej } else { ei })
                 }
-                _ => {
-                    return Err(Error::Internal {
-                        function: "locate",
-                        detail: format!("triangle {t} is degenerate"),
-                    })
-                }
+                _ => return Err(Error::Internal { function: "locate", detail: format!("triangle {t} is degenerate") }),
             });
         }
         Err(Error::Internal { function: "locate", detail: format!("walk exceeded {bound} steps") })
@@ -217,10 +212,7 @@ impl<K: Kernel> Inserter<K> {
             Location::Face(t) | Location::Outside(t) => self.split_triangle(p, t),
             Location::Edge(e) => self.split_edge(p, e),
             Location::Vertex(e) => {
-                return Err(Error::Internal {
-                    function: "insert_at",
-                    detail: format!("point {p} coincides with vertex {}", self.mesh.vert(e)),
-                })
+                return Err(Error::Internal { function: "insert_at", detail: format!("point {p} coincides with vertex {}", self.mesh.vert(e)) })
             }
         };
         self.legalize()?;

@@ -108,7 +108,12 @@ struct Optimizer<'a, 'r, Z: Height> {
 /// `candidates[v]`: the vertices tried first (all when `None`; the moves then spread from them).
 /// `cancel`: set by another thread to stop (checked once per vertex tried; [`Error::Cancelled`]).
 pub fn optimize<Z: Height>(
-    raster: &Raster<Z>, ins: &mut Inserter<IntKernel>, keep: Vec<bool>, test: Test, level: Optimize, candidates: Option<&[bool]>,
+    raster: &Raster<Z>,
+    ins: &mut Inserter<IntKernel>,
+    keep: Vec<bool>,
+    test: Test,
+    level: Optimize,
+    candidates: Option<&[bool]>,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Moves> {
     if level == Optimize::None {
@@ -392,7 +397,9 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
             // holding it): a failing refill triangle beyond them would still fail.
             let p = self.ins.kernel.push(x, y);
             let k = &self.ins.kernel;
-            let reaches = |t: [u32; 3]| k.incircle(t[0], t[1], t[2], p) > 0 || (k.orient(t[0], t[1], p) >= 0 && k.orient(t[1], t[2], p) >= 0 && k.orient(t[2], t[0], p) >= 0);
+            let reaches = |t: [u32; 3]| {
+                k.incircle(t[0], t[1], t[2], p) > 0 || (k.orient(t[0], t[1], p) >= 0 && k.orient(t[1], t[2], p) >= 0 && k.orient(t[2], t[0], p) >= 0)
+            };
             if !failing_all.iter().all(|&j| reaches(self.hole.refill[j])) {
                 self.ins.kernel.pop();
                 continue;

@@ -170,9 +170,7 @@ impl Kernel for IntKernel {
             let alift = adx * adx + ady * ady;
             let blift = bdx * bdx + bdy * bdy;
             let clift = cdx * cdx + cdy * cdy;
-            return sign_i64(
-                alift * (bdx * cdy - cdx * bdy) + blift * (cdx * ady - adx * cdy) + clift * (adx * bdy - bdx * ady),
-            );
+            return sign_i64(alift * (bdx * cdy - cdx * bdy) + blift * (cdx * ady - adx * cdy) + clift * (adx * bdy - bdx * ady));
         }
         let alift = (adx * adx + ady * ady) as i128;
         let blift = (bdx * bdx + bdy * bdy) as i128;

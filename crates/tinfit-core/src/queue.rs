@@ -232,11 +232,15 @@ mod tests {
             q.set(t as u32, k, 0.0, t as u32);
             keys[t] = if k > 0.0 { k } else { f64::NEG_INFINITY };
             let best = (0..200).filter(|&i| keys[i] > 0.0).map(|i| keys[i]).max_by(f64::total_cmp);
-            assert_eq!(q.peek().map(|(t, k, p)| {
-                assert_eq!(p, t);
-                assert_eq!(k, keys[t as usize]);
-                k
-            }), best, "step {step}");
+            assert_eq!(
+                q.peek().map(|(t, k, p)| {
+                    assert_eq!(p, t);
+                    assert_eq!(k, keys[t as usize]);
+                    k
+                }),
+                best,
+                "step {step}"
+            );
         }
     }
 }

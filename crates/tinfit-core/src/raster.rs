@@ -160,11 +160,7 @@ fn for_each_sample_in_rows<Z: Height>(
         let row = y as usize * r.width;
         if narrow {
             // A small triangle: test each sample of the bounding-box row (no divisions).
-            let mut w = [
-                (a[0] * xmin + b[0] * y + c[0]) as f64,
-                (a[1] * xmin + b[1] * y + c[1]) as f64,
-                (a[2] * xmin + b[2] * y + c[2]) as f64,
-            ];
+            let mut w = [(a[0] * xmin + b[0] * y + c[0]) as f64, (a[1] * xmin + b[1] * y + c[1]) as f64, (a[2] * xmin + b[2] * y + c[2]) as f64];
             // One bounds check per row: the heights come from the row's slice.
             let heights = &r.z[row + xmin as usize..=row + xmax as usize];
             for (x, z) in (xmin..xmax + 1).zip(heights) {
@@ -180,11 +176,7 @@ fn for_each_sample_in_rows<Z: Height>(
         }
         // A wide one: on this row each w_i(x) = a_i·x + k_i ≥ 0 is an exact interval of x.
         let Some((lo, hi)) = row_span(a, b, c, xmin, xmax, y) else { continue };
-        let mut w = [
-            (a[0] * lo + b[0] * y + c[0]) as f64,
-            (a[1] * lo + b[1] * y + c[1]) as f64,
-            (a[2] * lo + b[2] * y + c[2]) as f64,
-        ];
+        let mut w = [(a[0] * lo + b[0] * y + c[0]) as f64, (a[1] * lo + b[1] * y + c[1]) as f64, (a[2] * lo + b[2] * y + c[2]) as f64];
         let heights = &r.z[row + lo as usize..=row + hi as usize];
         for (x, z) in (lo..hi + 1).zip(heights) {
             let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
@@ -494,11 +486,7 @@ fn candidates_in_rows<Z: Height>(
         if narrow {
             // A small triangle: every sample of the bounding-box row, a sample outside with a
             // NaN height (its error fails every compare), no branch on coverage.
-            let mut w = [
-                (a[0] * xmin + b[0] * y + c[0]) as f64,
-                (a[1] * xmin + b[1] * y + c[1]) as f64,
-                (a[2] * xmin + b[2] * y + c[2]) as f64,
-            ];
+            let mut w = [(a[0] * xmin + b[0] * y + c[0]) as f64, (a[1] * xmin + b[1] * y + c[1]) as f64, (a[2] * xmin + b[2] * y + c[2]) as f64];
             let heights = &r.z[row + xmin as usize..=row + xmax as usize];
             for (k, chunk) in heights.chunks(LANES).enumerate() {
                 let mut e = [f64::NAN; LANES];
@@ -523,11 +511,7 @@ fn candidates_in_rows<Z: Height>(
         }
         // A wide one: on this row each w_i(x) = a_i·x + k_i ≥ 0 is an exact interval of x.
         let Some((lo, hi)) = row_span(a, b, c, xmin, xmax, y) else { continue };
-        let w = [
-            (a[0] * lo + b[0] * y + c[0]) as f64,
-            (a[1] * lo + b[1] * y + c[1]) as f64,
-            (a[2] * lo + b[2] * y + c[2]) as f64,
-        ];
+        let w = [(a[0] * lo + b[0] * y + c[0]) as f64, (a[1] * lo + b[1] * y + c[1]) as f64, (a[2] * lo + b[2] * y + c[2]) as f64];
         let heights = &r.z[row + lo as usize..=row + hi as usize];
         let v0 = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
         let dv = (step[0] * zc[0] + step[1] * zc[1] + step[2] * zc[2]) * inv_d;
@@ -696,7 +680,11 @@ mod tests {
                 seen.push(i);
             });
             seen.sort_unstable();
-            let mut inside: Vec<usize> = (y0..=y1).flat_map(|y| (x0..=x1).map(move |x| (x, y))).filter(|&(x, y)| (0..3).all(|i| orient(p[i], p[(i + 1) % 3], [x, y]) >= 0)).map(|(x, y)| y as usize * w + x as usize).collect();
+            let mut inside: Vec<usize> = (y0..=y1)
+                .flat_map(|y| (x0..=x1).map(move |x| (x, y)))
+                .filter(|&(x, y)| (0..3).all(|i| orient(p[i], p[(i + 1) % 3], [x, y]) >= 0))
+                .map(|(x, y)| y as usize * w + x as usize)
+                .collect();
             inside.sort_unstable();
             assert_eq!(seen, inside, "case {case}: {p:?}");
             if failing.is_empty() {

@@ -309,10 +309,10 @@ const BAND_SAMPLES: i64 = 1 << 12;
 pub fn refine<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
     match params.threads {
         Some(n) if n > 1 => {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| Error::Internal {
-                function: "refine",
-                detail: format!("cannot start {n} threads: {e}"),
-            })?;
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| Error::Internal { function: "refine", detail: format!("cannot start {n} threads: {e}") })?;
             pool.install(|| refine_here(raster, params))
         }
         _ => refine_here(raster, params),
@@ -331,10 +331,7 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         return Err(Error::Parameter("max_triangles: expected at least 2".into()));
     }
     if raster.z.len() > u32::MAX as usize {
-        return Err(Error::Raster(format!(
-            "{}×{} samples is more than one fit takes (2^32): cut it into tiles (tinfit tiles)",
-            raster.height, raster.width
-        )));
+        return Err(Error::Raster(format!("{}×{} samples is more than one fit takes (2^32): cut it into tiles (tinfit tiles)", raster.height, raster.width)));
     }
     let valid_samples = raster.valid.map_or(raster.z.len(), |v| v.iter().filter(|&&m| m != 0).count());
     if valid_samples == 0 {
@@ -504,7 +501,14 @@ impl<'r, Z: Height> Refiner<'r, Z> {
     /// The checks and the final measurement, and the report with its phases.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn conclude(
-        mut self, params: &Params, stop: Stop, valid_samples: usize, greedy_vertices: usize, moves: Moves, started: std::time::Instant, greedy_seconds: f64,
+        mut self,
+        params: &Params,
+        stop: Stop,
+        valid_samples: usize,
+        greedy_vertices: usize,
+        moves: Moves,
+        started: std::time::Instant,
+        greedy_seconds: f64,
         optimize_seconds: f64,
     ) -> Result<Fit> {
         if params.progress.as_deref().is_some_and(Progress::cancelled) {
@@ -649,11 +653,7 @@ fn finish<Z: Height>(r: Refiner<Z>, stop: Stop, valid_samples: usize) -> Fit {
         }
     }
     // (An edge whose triangles were all dropped over nodata has no vertices left to join.)
-    let constrained = fixed_pairs
-        .iter()
-        .map(|&[a, b]| [index[a as usize], index[b as usize]])
-        .filter(|&[a, b]| a != u32::MAX && b != u32::MAX)
-        .collect();
+    let constrained = fixed_pairs.iter().map(|&[a, b]| [index[a as usize], index[b as usize]]).filter(|&[a, b]| a != u32::MAX && b != u32::MAX).collect();
     let report = Report {
         vertices: points.len(),
         triangles: triangles.len(),

@@ -146,12 +146,7 @@ pub fn check_inside<K: Kernel>(k: &K, points: &[u32], [x0, y0, x1, y1]: [f64; 4]
 /// Delaunay triangulation of `points` (indices into the kernel) inside the rectangle whose
 /// corners are the kernel points `corners`, counter-clockwise from the lower left. Points on
 /// a corner count as duplicates.
-pub fn tribuild_in_rectangle<K: Kernel>(
-    k: &K,
-    points: &[u32],
-    corners: [u32; 4],
-    per_bin: f64,
-) -> Result<Triangulation> {
+pub fn tribuild_in_rectangle<K: Kernel>(k: &K, points: &[u32], corners: [u32; 4], per_bin: f64) -> Result<Triangulation> {
     let [c0, _, c2, _] = corners;
     let ([x0, y0], [x1, y1]) = (k.xy(c0), k.xy(c2));
     if !(x0 < x1 && y0 < y1) {

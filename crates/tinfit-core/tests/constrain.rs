@@ -49,11 +49,7 @@ fn conflict(a: [i64; 2], b: [i64; 2], c: [i64; 2], d: [i64; 2]) -> bool {
     let on = |o: i64, p: [i64; 2], s: [i64; 2], t: [i64; 2]| {
         o == 0 && p[0] >= s[0].min(t[0]) && p[0] <= s[0].max(t[0]) && p[1] >= s[1].min(t[1]) && p[1] <= s[1].max(t[1])
     };
-    (o1.signum() * o2.signum() < 0 && o3.signum() * o4.signum() < 0)
-        || on(o1, c, a, b)
-        || on(o2, d, a, b)
-        || on(o3, a, c, d)
-        || on(o4, b, c, d)
+    (o1.signum() * o2.signum() < 0 && o3.signum() * o4.signum() < 0) || on(o1, c, a, b) || on(o2, d, a, b) || on(o3, a, c, d) || on(o4, b, c, d)
 }
 
 /// Random seeds and a set of segments between them that pairwise meet at most at end points.
@@ -94,12 +90,7 @@ fn features(w: i64, h: i64, n_seeds: usize, n_segments: usize, seed: u64) -> (Ve
 
 /// The segment a→b is a chain of TIN edges: the TIN's vertices on it, in order, are joined.
 fn assert_chain(fit: &Fit, a: [u32; 2], b: [u32; 2]) {
-    let edges: HashSet<(u32, u32)> = fit
-        .triangles
-        .iter()
-        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
-        .map(|(u, v)| (u.min(v), u.max(v)))
-        .collect();
+    let edges: HashSet<(u32, u32)> = fit.triangles.iter().flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])]).map(|(u, v)| (u.min(v), u.max(v))).collect();
     let (a, b) = ([a[0] as i64, a[1] as i64], [b[0] as i64, b[1] as i64]);
     let along = |p: [i64; 2]| (p[0] - a[0]) * (b[0] - a[0]) + (p[1] - a[1]) * (b[1] - a[1]);
     let mut on: Vec<(i64, u32)> = fit

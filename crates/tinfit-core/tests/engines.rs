@@ -130,10 +130,12 @@ fn rescaled_fixture_stays_valid() {
 
 #[test]
 fn parabola_of_appendix_a() {
-    let pts: Vec<[f64; 2]> = (0..2000).map(|i| {
-        let x = i as f64;
-        [x, x * x / 2.0]
-    }).collect();
+    let pts: Vec<[f64; 2]> = (0..2000)
+        .map(|i| {
+            let x = i as f64;
+            [x, x * x / 2.0]
+        })
+        .collect();
     for m in METHODS {
         run(&pts, m, None);
     }

@@ -3,15 +3,15 @@
 
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
-use std::sync::atomic::Ordering::Relaxed;
-use std::sync::Arc;
-use tinfit_core::raster::{Height, Raster};
-use tinfit_core::optimize::Optimize;
-use tinfit_core::refine::{refine, Params, Progress};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::atomic::Ordering::Relaxed;
+use std::sync::Arc;
 use tinfit_core::api::{Method, Options};
+use tinfit_core::optimize::Optimize;
+use tinfit_core::raster::{Height, Raster};
+use tinfit_core::refine::{refine, Params, Progress};
 use tinfit_core::Error;
 
 // Created under the public module name so that they pickle (e.g. across Dask workers).
@@ -186,18 +186,8 @@ fn refine_grid<'py>(
         }
     };
     let (seeds, segments) = (pairs(seeds, "seeds")?, pairs(segments, "segments")?);
-    let params = Params {
-        tol,
-        max_vertices,
-        max_triangles,
-        lock_border,
-        seeds,
-        segments,
-        strict,
-        progress: progress.map(|p| p.inner.clone()),
-        threads,
-        optimize,
-    };
+    let params =
+        Params { tol, max_vertices, max_triangles, lock_border, seeds, segments, strict, progress: progress.map(|p| p.inner.clone()), threads, optimize };
     let fit = if let Ok(z) = heights.extract::<PyReadonlyArray2<'py, f32>>() {
         run_refine(py, z, valid, params)?
     } else if let Ok(z) = heights.extract::<PyReadonlyArray2<'py, f64>>() {
