@@ -22,12 +22,13 @@ use std::collections::HashMap;
 
 use crate::border::{band_vertices, BAND};
 use crate::error::{Error, Result};
+use crate::greedy::{output_vertices, Refiner};
 use crate::insert::Inserter;
 use crate::mesh::{next, triangle, Mesh, GHOST};
 use crate::optimize::{Moves, Optimize};
+use crate::params::{Fit, Params};
 use crate::predicates::{IntKernel, Kernel};
 use crate::raster::{Height, Raster, Sides};
-use crate::refine::{output_vertices, Fit, Params, Refiner};
 
 /// The side of a block, in samples (blocks are as near this as the raster's size allows).
 /// Measured (benchmarks/fit.py, fBm 1025² and jacksboro): see the README.

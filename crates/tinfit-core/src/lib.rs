@@ -5,9 +5,11 @@
 //! ```text
 //! predicates → mesh → insert (locate, split, legalize) → tribuild, divide_conquer → api
 //!                  ↘ check (invariants)        ↘ constrain (segments kept as edges)
-//! raster (heightfield, triangle scan) → queue → refine (greedy insertion on `insert`)
-//!                  insert → remove (vertex removal, Delaunay refill) → optimize (after refine)
-//! refine, border → blocks (one raster on all cores: blocks fitted apart, stitched)
+//! raster (heightfield, triangle scan), queue, insert → remove (vertex removal, Delaunay refill)
+//!   → optimize (fewer vertices after the greedy fit)
+//! params (what a fit is asked and answers) → measure (the final figures)
+//!   → greedy (the greedy loop on `insert`, then `optimize`) → blocks (blocks fitted apart on
+//!   all cores, with `border`'s seams, stitched) → refine (the entry: checks, blocks or one loop)
 //! ```
 //!
 //! No pyo3 here: the crate builds and tests without Python (`cargo test -p tinfit-core`).
@@ -20,9 +22,12 @@ pub mod constrain;
 pub mod divide_conquer;
 pub mod error;
 pub mod exact;
+pub mod greedy;
 pub mod insert;
+pub mod measure;
 pub mod mesh;
 pub mod optimize;
+pub mod params;
 pub mod predicates;
 pub mod queue;
 pub mod raster;
