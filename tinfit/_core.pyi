@@ -28,6 +28,10 @@ class FitProgress:
 def build_profile() -> str:
     """The build profile, "release" or "debug" (a debug extension is many times slower)."""
 
+def fit_blocks(height: int, width: int) -> int:
+    """How many blocks a fit of a height × width raster is cut into (1: one refinement loop; a
+    fit with seeds, segments, a locked border or a budget always uses one)."""
+
 def delaunay(
     points: npt.NDArray[np.float64],  # (N, 2)
     *,

@@ -105,9 +105,16 @@ struct Optimizer<'a, 'r, Z: Height> {
 
 /// Optimizes the triangulation `ins` of `raster` in place: every move keeps every valid sample
 /// within `test.tol`. `keep[v]`: vertex v never moves (vertices beyond `keep` may).
+/// `candidates[v]`: the vertices tried first (all when `None`; the moves then spread from them).
 /// `cancel`: set by another thread to stop (checked once per vertex tried; [`Error::Cancelled`]).
 pub fn optimize<Z: Height>(
-    raster: &Raster<Z>, ins: &mut Inserter<IntKernel>, keep: Vec<bool>, test: Test, level: Optimize, cancel: Option<&std::sync::atomic::AtomicBool>,
+    raster: &Raster<Z>,
+    ins: &mut Inserter<IntKernel>,
+    keep: Vec<bool>,
+    test: Test,
+    level: Optimize,
+    candidates: Option<&[bool]>,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Moves> {
     if level == Optimize::None {
         return Ok(Moves::default());
@@ -115,7 +122,10 @@ pub fn optimize<Z: Height>(
     // Out-edges (a half-edge leaving each vertex) are kept current by the constraint
     // machinery: switch it on (no edge is flagged by this alone).
     ins.enable_constraints();
-    sort_triangles(ins, raster.height);
+    if candidates.is_none() {
+        // (For a few candidates the walk is short: sorting the whole mesh would cost more.)
+        sort_triangles(ins, raster.height);
+    }
     let n = ins.kernel.len();
     let mut o = Optimizer {
         raster,
@@ -125,14 +135,14 @@ pub fn optimize<Z: Height>(
         hole: Hole::default(),
         worst: Vec::new(),
         passed: Vec::new(),
-        dirty: vec![true; n],
+        dirty: (0..n).map(|v| candidates.is_none_or(|c| c.get(v).copied().unwrap_or(true))).collect(),
         queue: VecDeque::new(),
         queued: vec![false; n],
         moves: Moves::default(),
         cancel,
     };
     o.keep.resize(n, false);
-    for v in o.in_raster_order(|_, _| true) {
+    for v in o.in_raster_order(|o, v| o.dirty[v as usize]) {
         o.enqueue(v);
     }
     o.drain()?;
@@ -387,7 +397,9 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
             // holding it): a failing refill triangle beyond them would still fail.
             let p = self.ins.kernel.push(x, y);
             let k = &self.ins.kernel;
-            let reaches = |t: [u32; 3]| k.incircle(t[0], t[1], t[2], p) > 0 || (k.orient(t[0], t[1], p) >= 0 && k.orient(t[1], t[2], p) >= 0 && k.orient(t[2], t[0], p) >= 0);
+            let reaches = |t: [u32; 3]| {
+                k.incircle(t[0], t[1], t[2], p) > 0 || (k.orient(t[0], t[1], p) >= 0 && k.orient(t[1], t[2], p) >= 0 && k.orient(t[2], t[0], p) >= 0)
+            };
             if !failing_all.iter().all(|&j| reaches(self.hole.refill[j])) {
                 self.ins.kernel.pop();
                 continue;

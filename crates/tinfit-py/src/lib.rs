@@ -3,15 +3,15 @@
 
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
-use std::sync::atomic::Ordering::Relaxed;
-use std::sync::Arc;
-use tinfit_core::raster::{Height, Raster};
-use tinfit_core::optimize::Optimize;
-use tinfit_core::refine::{refine, Params, Progress};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::atomic::Ordering::Relaxed;
+use std::sync::Arc;
 use tinfit_core::api::{Method, Options};
+use tinfit_core::optimize::Optimize;
+use tinfit_core::raster::{Height, Raster};
+use tinfit_core::refine::{refine, Params, Progress};
 use tinfit_core::Error;
 
 // Created under the public module name so that they pickle (e.g. across Dask workers).
@@ -186,18 +186,8 @@ fn refine_grid<'py>(
         }
     };
     let (seeds, segments) = (pairs(seeds, "seeds")?, pairs(segments, "segments")?);
-    let params = Params {
-        tol,
-        max_vertices,
-        max_triangles,
-        lock_border,
-        seeds,
-        segments,
-        strict,
-        progress: progress.map(|p| p.inner.clone()),
-        threads,
-        optimize,
-    };
+    let params =
+        Params { tol, max_vertices, max_triangles, lock_border, seeds, segments, strict, progress: progress.map(|p| p.inner.clone()), threads, optimize };
     let fit = if let Ok(z) = heights.extract::<PyReadonlyArray2<'py, f32>>() {
         run_refine(py, z, valid, params)?
     } else if let Ok(z) = heights.extract::<PyReadonlyArray2<'py, f64>>() {
@@ -316,6 +306,16 @@ fn band_border<'py>(
     Ok(keep.into_iter().map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py))
 }
 
+/// How many blocks a fit of a `height × width` raster cuts it into (1: one refinement loop;
+/// a fit with seeds, segments, a locked border or a budget always uses one).
+#[pyfunction]
+fn fit_blocks(height: usize, width: usize) -> PyResult<usize> {
+    if height < 2 || width < 2 {
+        return Err(TinfitError::new_err(format!("expected a raster of at least 2×2 samples, got {height}×{width}")));
+    }
+    Ok(tinfit_core::blocks::Plan::for_size(width, height).blocks())
+}
+
 /// "release" or "debug": a debug extension is many times slower.
 #[pyfunction]
 fn build_profile() -> &'static str {
@@ -336,6 +336,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sample_tin, m)?)?;
     m.add_function(wrap_pyfunction!(simplify_profile, m)?)?;
     m.add_function(wrap_pyfunction!(band_border, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_blocks, m)?)?;
     m.add_class::<FitProgress>()?;
     m.add("BORDER_BAND", tinfit_core::border::BAND)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
