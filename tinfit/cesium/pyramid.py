@@ -34,7 +34,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from tinfit.cesium import geodesy
+from tinfit.cesium.quantized_mesh import MAX, encode_tile
 from tinfit.errors import TinfitError
+from tinfit.fitting.border import BORDER_BAND
+from tinfit.fitting.fit import fit
+from tinfit.io.atomic import atomic_write
+from tinfit.io.nodata import valid_mask
+from tinfit.io.raster import coordinate_system, read
+from tinfit.normals import vertex_normal_sums
+from tinfit.tiles.manifest import UNOPTIMIZED, completed, optimize_option, sha256
+from tinfit.tiles.runner import run_tasks
+from tinfit.validate import positive
 
 MAX_ZOOM = 22  # 180/2^22/217 degrees ≈ 2 cm; keeps the global sample keys within 63 bits
 MAX_TILES = 1_000_000
@@ -50,7 +60,6 @@ LAYER = "layer.json"
 @dataclass(frozen=True)
 class Source:
     """A geographic raster: its path, reading options, georeference and footprint."""
-
     path: str
     height: int
     width: int
@@ -72,8 +81,6 @@ class Source:
 def open_source(path, *, channel=None, nodata=None) -> Source:
     """The raster's header, if it is in longitude and latitude degrees; otherwise a one-line
     TinfitError saying why not."""
-    from tinfit.io.raster import coordinate_system, read
-
     path = os.fspath(path)
     head = read(path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
     crs = coordinate_system(path)
@@ -123,7 +130,6 @@ def chord_depth(samples: int, step_deg: float) -> float:
 @dataclass(frozen=True)
 class Zoom:
     """One level of the pyramid: grid, tolerances (in the raster's height units) and tiles."""
-
     zoom: int
     n: int  # grid intervals per tile side
     block: int  # fitted in blocks of block×block intervals (a divisor of n)
@@ -170,8 +176,6 @@ def plan_zooms(src: Source, *, min_zoom=None, max_zoom=None, tol=None, tol_facto
     The tolerance of a zoom is ``tol`` (height units) if given, else ``tol_factor`` (default
     0.5) × the metres of one grid step, converted to height units by ``z_scale``.
     """
-    from tinfit.validate import positive
-
     natural = natural_max_zoom(src.resolution)
     lo = 0 if min_zoom is None else min_zoom
     hi = natural if max_zoom is None else max_zoom
@@ -240,9 +244,6 @@ def _axis(pos: np.ndarray, count: int):
 def _read_samples(src: Source, rows: np.ndarray, cols: np.ndarray):
     """Heights and validity of the raster at rows × cols (sorted unique indices), reading one
     window when it is small, else the needed rows in runs (coarse zooms of big rasters)."""
-    from tinfit.io.nodata import valid_mask
-    from tinfit.io.raster import read
-
     c0, c1 = int(cols[0]), int(cols[-1]) + 1
 
     def window(r0, r1):
@@ -306,7 +307,6 @@ def tile_heights(src: Source, zoom: int, x: int, y: int, n: int, margin: int = 0
 class TileMesh:
     """A fitted tile: grid positions (column, row; row 0 at the north), triangles
     counter-clockwise seen from above, heights in raster units, the fit's worst error."""
-
     grid: np.ndarray  # (N, 2) int64
     triangles: np.ndarray  # (M, 3) int64
     heights: np.ndarray  # (N,) float64
@@ -328,9 +328,6 @@ def fit_grid(z: np.ndarray, tol: float, block: int, optimize: str | None = None,
     ``optimize``: the optimizer level of every piece (default: the fit's). ``z`` may carry
     ``margin`` more samples on each side (of the same global lattice): each piece then gets a
     halo of up to ``BORDER_BAND`` of them, so its border triangles are well shaped."""
-    from tinfit.fitting.border import BORDER_BAND
-    from tinfit.fitting.fit import fit
-
     n = z.shape[0] - 1 - 2 * margin
     if block == 1:
         return full_grid(z[margin : margin + n + 1, margin : margin + n + 1])
@@ -358,9 +355,6 @@ def _source(task: dict) -> Source:
 
 def fit_tile(task: dict) -> TileMesh:
     """The TIN of one tile of a pyramid task (deterministic: the same task, the same mesh)."""
-    from tinfit.fitting.border import BORDER_BAND
-    from tinfit.tiles.manifest import UNOPTIMIZED
-
     margin = BORDER_BAND if task["block"] > 1 else 0
     z = tile_heights(_source(task), task["zoom"], task["x"], task["y"], task["n"], margin)
     return fit_grid(z, task["fit_tol"], task["block"], optimize=task.get("optimize", UNOPTIMIZED), margin=margin)
@@ -385,8 +379,6 @@ def _on_border(mesh: TileMesh, n: int) -> np.ndarray:
 def border_sums(task: dict) -> dict:
     """Phase 1 of a pyramid with normals: the tile's own area-weighted ECEF face-normal sums at
     its border vertices, keyed by global sample (runs in a worker)."""
-    from tinfit.normals import vertex_normal_sums
-
     out = {k: task[k] for k in ("file", "zoom", "x", "y")}
     try:
         mesh = fit_tile(task)
@@ -425,8 +417,6 @@ def combine_border_sums(results: list[dict]) -> dict[tuple[int, int], tuple[np.n
 
 def seamless_normals(task: dict, mesh: TileMesh, lon, lat, points, keys) -> np.ndarray:
     """Unit ECEF normals: own faces inside, the whole zoom's faces on the border."""
-    from tinfit.normals import vertex_normal_sums
-
     sums = vertex_normal_sums(points, mesh.triangles)
     border = _on_border(mesh, task["n"])
     border_keys, border_totals = task["border_keys"], task["border_totals"]
@@ -446,10 +436,6 @@ def seamless_normals(task: dict, mesh: TileMesh, lon, lat, points, keys) -> np.n
 def write_tile(task: dict) -> dict:
     """Fits one tile, encodes it, writes ``OUTDIR/z/x/y.terrain`` atomically and returns its
     manifest entry (runs in a worker; a user error comes back as a failed entry)."""
-    from tinfit.cesium.quantized_mesh import MAX, encode_tile
-    from tinfit.io.atomic import atomic_write
-    from tinfit.tiles.manifest import sha256
-
     entry = {k: task[k] for k in ("file", "zoom", "x", "y")}
     try:
         if task.get("error"):
@@ -544,8 +530,6 @@ def pyramid_tasks(
 ) -> tuple[list[dict], dict]:
     """One task per tile, and the run's options as the manifest records them. ``optimize``: the
     optimizer level of every fit (default: the fit's), recorded unless greedy only."""
-    from tinfit.tiles.manifest import UNOPTIMIZED, optimize_option
-
     level = optimize_option(optimize)
     options = {
         "input": os.path.abspath(src.path),
@@ -589,10 +573,6 @@ def run_pyramid(
 
     ``make_executor()`` gives a fresh executor per phase (a Dask client closes after its map).
     """
-    from tinfit.io.atomic import atomic_write
-    from tinfit.tiles.manifest import completed
-    from tinfit.tiles.runner import run_tasks
-
     tasks, options = pyramid_tasks(src, zooms, outdir, normals=normals, z_scale=z_scale, optimize=optimize)
     if normals:
         done = completed(outdir, options)
