@@ -19,8 +19,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tinfit.display import texture as tx
+from tinfit.display.texture import pad_halo
 from tinfit.errors import TinfitError
+from tinfit.io.mesh import check_carries
 from tinfit.io.nodata import filled
+from tinfit.io.raster import read
 
 KINDS = ("hillshade", "elevation")
 
@@ -58,7 +62,6 @@ class Display:
     def check_output(self, suffix: str, what: str) -> None:
         """Refuses a format that cannot carry what was asked for (``what`` names the file or
         the format option): ``tinfit.io.mesh.check_carries``."""
-        from tinfit.io.mesh import check_carries
 
         check_carries(suffix, self.wanted, what)
 
@@ -79,9 +82,6 @@ def heights_with_halo(path: str, window, full_shape, *, channel=None, nodata=Non
     does not; nodata filled from the nearest valid sample (as the fit does). A halo that cannot
     be read (a corrupt block beyond the window, whose tile fails anyway) is replicated too.
     Returns (heights, whether the halo is as asked)."""
-    from tinfit.display.texture import pad_halo
-    from tinfit.io.raster import read
-
     r0, r1, c0, c1 = window
     H, W = full_shape
     have = (r0 > 0, r1 < H - 1, c0 > 0, c1 < W - 1) if halo else (False,) * 4
@@ -101,8 +101,6 @@ def make_texture(display: Display, halo: np.ndarray | None, window, full_shape, 
     """The texture of an inclusive window and the span of samples its image covers (for
     ``Tin.with_uv``). ``halo``: the window's heights with a one-sample halo (hillshade,
     elevation); ``elevation_range``: the (lo, hi) of the whole raster."""
-    from tinfit.display import texture as tx
-
     span = tuple(float(v) for v in window)
     if display.texture == "hillshade":
         return tx.encode(tx.hillshade(halo, dx=transform.dx, dy=transform.dy, z_scale=z_scale)), span

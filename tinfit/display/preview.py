@@ -19,7 +19,15 @@ import os
 
 import numpy as np
 
+from tinfit.display.stats import mesh_stats, miles_density
+from tinfit.display.texture import hillshade, pad_halo
 from tinfit.errors import TinfitError
+from tinfit.fitting.tin import Tin
+from tinfit.io.atomic import atomic_write
+from tinfit.io.mesh.read import read_mesh
+from tinfit.io.nodata import fill_nodata, valid_mask
+from tinfit.io.raster import read
+from tinfit.io.transform import Transform
 
 FIGSIZE = (18.0, 6.0)  # inches
 DPI = 100  # so the PNG is 1800×600 pixels
@@ -59,8 +67,6 @@ def error_map(vertices, triangles, z, valid, transform, z_scale: float) -> np.nd
     The TIN is evaluated in sample coordinates (vertices within 1e-6 of a sample snapped to
     it, which undoes a float32 file's rounding of x and y), so the only rounding left is that
     of the float64 interpolation itself (``EVAL_ROUNDING``) and of the stored heights."""
-    from tinfit.fitting.tin import Tin
-
     h, w = z.shape
     v = np.asarray(vertices, dtype=np.float64)
     cr = np.column_stack([transform.column(v[:, 0]), transform.row(v[:, 1])])
@@ -84,9 +90,6 @@ def render(mesh, z, valid, transform, *, z_scale: float, tol: float, title: str)
     Figure, FigureCanvas = _matplotlib()
     from matplotlib.colors import ListedColormap
 
-    from tinfit.display.stats import mesh_stats, miles_density
-    from tinfit.display.texture import hillshade, pad_halo
-    from tinfit.io.nodata import fill_nodata
 
     err = error_map(mesh.vertices, mesh.triangles, z, valid, transform, z_scale)
     covered = np.isfinite(err)
@@ -185,12 +188,6 @@ def preview(mesh_path: str, dem_path: str, out_path: str, *, tol=None, make_tran
     ``tol``: default, the tolerance the mesh file records. ``make_transform(raster)``: the
     world transform of the whole DEM as the fit used it (default: the file's georeference, or
     DESIGN §2's default). Returns the tolerance used and the DEM window shown."""
-    from tinfit.io.atomic import atomic_write
-    from tinfit.io.mesh.read import read_mesh
-    from tinfit.io.nodata import valid_mask
-    from tinfit.io.raster import read
-    from tinfit.io.transform import Transform
-
     if os.path.splitext(out_path)[1].lower() != ".png":
         raise TinfitError(f"{out_path}: the preview is a PNG; name it .png")
     mesh = read_mesh(mesh_path)

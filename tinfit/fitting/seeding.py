@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from tinfit.landforms.extract import extract
+from tinfit.landforms.seeds import section44
 from tinfit.validate import choice
 
 FEATURE_MODES = ("none", "extrema", "ridges")
@@ -17,8 +19,6 @@ def feature_seeding(z, nodata, mode, options, fixed_border):
     choice("features", mode, FEATURE_MODES)
     if mode == "none":
         return none, none
-    from tinfit.landforms.extract import extract
-    from tinfit.landforms.seeds import section44
 
     found = extract(z, nodata=nodata, lines=mode == "ridges", **(options or {}))
     if mode == "extrema":

@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 
 from tinfit.errors import TinfitError
-from tinfit.io.heights import HeightsLike, TransformLike
+from tinfit.io.heights import HeightsLike, TransformLike, unwrap
 from tinfit.io.nodata import valid_mask
 from tinfit.io.transform import Transform, world_transform
 from tinfit.landforms import extrema as _extrema
@@ -94,7 +94,6 @@ class Features:
     ``*_heights``: the original heights at those samples; ``*_prominence``: each extremum's
     prominence (pits: depth) on the filtered surface; ``options``: the resolved extraction options.
     """
-
     peaks: np.ndarray
     pits: np.ndarray
     ridges: list
@@ -235,8 +234,6 @@ def extract(
 
 def _heights(heights, nodata, transform):
     """(heights, valid mask, Transform or None), normalised as ``tinfit.fit`` does."""
-    from tinfit.io.heights import unwrap
-
     z, nodata, raster_transform, offset, full_height = unwrap(heights, nodata)
     # The transform the fit of the same input uses, so features lie on its TIN (a window of a
     # raster without georeference included).

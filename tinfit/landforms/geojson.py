@@ -14,6 +14,7 @@ import json
 
 import numpy as np
 
+from tinfit.io.atomic import atomic_write
 from tinfit.io.transform import Transform
 from tinfit.validate import finite
 
@@ -58,8 +59,6 @@ def dumps(features, *, z_scale: float = 1.0) -> bytes:
 
 def write_geojson(features, path, *, z_scale: float = 1.0) -> None:
     """Writes the features to ``path`` atomically (no partial file, a good one never replaced)."""
-    from tinfit.io.atomic import atomic_write
-
     data = dumps(features, z_scale=z_scale)
     with atomic_write(path, "wb") as f:
         f.write(data)

@@ -21,6 +21,7 @@ import math
 import numpy as np
 
 from tinfit.errors import TinfitError
+from tinfit.io.nodata import fill_nodata
 
 FILTERS = ("gaussian", "wiener", "none")
 RIDGE_SCALE = 3.0  # ridge-ness compares the surface with its mean at RIDGE_SCALE·sigma
@@ -42,7 +43,6 @@ def gaussian(z: np.ndarray, valid: np.ndarray, sigma: float) -> np.ndarray:
     """Gaussian smoothing where nodata has no weight; planes stay planes up to the raster's edge."""
     from scipy import ndimage
 
-    from tinfit.io.nodata import fill_nodata
 
     r = int(4.0 * sigma + 0.5)  # scipy's kernel radius for truncate=4
     full = bool(valid.all())
@@ -66,7 +66,6 @@ def wiener(z: np.ndarray, valid: np.ndarray, sigma: float, noise: float) -> np.n
     """``scipy.signal.wiener`` with a window matching ``sigma`` and the estimated noise power."""
     from scipy import signal
 
-    from tinfit.io.nodata import fill_nodata
 
     size = wiener_window(sigma)
     zf = fill_nodata(z, valid)

@@ -9,6 +9,7 @@ import hashlib
 import json
 import os
 
+from tinfit.fitting.fit import DEFAULT_OPTIMIZE, optimize_level
 from tinfit.io.atomic import atomic_write
 
 MANIFEST = "manifest.json"
@@ -112,6 +113,4 @@ def completed(outdir: str, options: dict, tasks: list[dict] | None = None, previ
 def optimize_option(level) -> str:
     """The optimizer level of a run: the fit's default (``tinfit.fitting.fit.DEFAULT_OPTIMIZE``)
     when none is given, else the given one, checked (a one-line error naming ``optimize``)."""
-    from tinfit.fitting.fit import DEFAULT_OPTIMIZE, optimize_level
-
     return DEFAULT_OPTIMIZE if level is None else optimize_level(level)

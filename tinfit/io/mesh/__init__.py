@@ -17,12 +17,12 @@ import numpy as np
 from tinfit.errors import TinfitError
 from tinfit.io.atomic import atomic_write, atomic_write_all
 from tinfit.io.mesh import glb, obj, ply, stl
+from tinfit.io.mesh.origin import FLOAT32_SUFFIXES, checked_origin
 
 
 class MeshLike(Protocol):
     """What a writer needs of a mesh (a ``tinfit.Tin``): (N, 3) vertices and (M, 3) triangles;
     ``normals``, ``uv`` and ``report`` are written when the mesh has them."""
-
     @property
     def vertices(self) -> np.ndarray: ...
     @property
@@ -31,7 +31,6 @@ class MeshLike(Protocol):
 
 class Image(Protocol):
     """What a writer needs of a texture (a ``tinfit.display.texture.Texture``): PNG bytes."""
-
     @property
     def png(self) -> bytes: ...
     def image(self) -> Any: ...
@@ -72,8 +71,6 @@ def export(tin: MeshLike, path: str | os.PathLike[str], *, texture: Image | None
     one for all the tiles of a run, so that their seams decode identically; by default the
     mesh's own centre. OBJ stores exact coordinates and needs none.
     Returns the paths written, the mesh first."""
-    from tinfit.io.mesh.origin import FLOAT32_SUFFIXES, checked_origin
-
     path = os.fspath(path)
     write = writer_for(path)
     suffix = os.path.splitext(path)[1].lower()

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tinfit.errors import TinfitError, TinfitFileError
+from tinfit.io.mesh.glb import Z_UP_TO_Y_UP
 
 _ORIGIN = re.compile(r"tinfit_origin (\S+) (\S+) (\S+)")
 _TOL = re.compile(r"tinfit_tol (\S+)")
@@ -111,7 +112,6 @@ def _read_stl(path: str) -> Mesh:
 def _read_glb(path: str) -> Mesh:
     import trimesh
 
-    from tinfit.io.mesh.glb import Z_UP_TO_Y_UP
 
     scene = trimesh.load(path, process=False, force="scene")
     m = scene.to_geometry()
