@@ -60,9 +60,9 @@
 use std::cmp::Ordering;
 
 use crate::error::{Error, Result};
+use crate::mesh::Triangulation;
 use crate::mesh::{Mesh, GHOST};
 use crate::predicates::Kernel;
-use crate::tribuild::Triangulation;
 
 const NIL: u32 = u32::MAX;
 

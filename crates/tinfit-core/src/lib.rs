@@ -3,7 +3,8 @@
 //! Modules, arrows pointing one way (each uses only those to its left):
 //!
 //! ```text
-//! predicates → mesh → insert (locate, split, legalize) → tribuild, divide_conquer → api
+//! predicates → mesh (and `Triangulation`, both engines' result) → insert (locate, split, legalize)
+//!   → tribuild, divide_conquer → api
 //!                  ↘ check (invariants)        ↘ constrain (segments kept as edges)
 //! raster (heightfield, triangle scan), queue, insert → remove (vertex removal, Delaunay refill)
 //!   → optimize (fewer vertices after the greedy fit)

@@ -23,6 +23,14 @@
 
 pub const GHOST: u32 = u32::MAX;
 
+/// The result of a triangulation by either engine (TRIBUILD, divide and conquer): the closed
+/// mesh and the points that were skipped because they coincide with an earlier vertex.
+#[derive(Debug)]
+pub struct Triangulation {
+    pub mesh: Mesh,
+    pub duplicates: Vec<u32>,
+}
+
 #[inline(always)]
 pub fn next(e: u32) -> u32 {
     if e % 3 == 2 {

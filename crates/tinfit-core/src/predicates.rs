@@ -92,6 +92,14 @@ fn sign_f64(v: f64) -> i32 {
     (v > 0.0) as i32 - (v < 0.0) as i32
 }
 
+/// The exact orientation of three float points: +1 counter-clockwise, −1 clockwise, 0 collinear
+/// (Shewchuk's adaptive predicate, through `robust`).
+#[inline(always)]
+pub fn orient_xy(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> i32 {
+    let at = |p: [f64; 2]| robust::Coord { x: p[0], y: p[1] };
+    sign_f64(robust::orient2d(at(a), at(b), at(c)))
+}
+
 /// Integer coordinates with |x|, |y| ≤ 2^28.
 #[derive(Clone, Debug)]
 pub struct IntKernel {
@@ -235,7 +243,7 @@ impl Kernel for FloatKernel {
     }
     #[inline(always)]
     fn orient(&self, a: u32, b: u32, c: u32) -> i32 {
-        sign_f64(robust::orient2d(self.coord(a), self.coord(b), self.coord(c)))
+        orient_xy(self.pts[a as usize], self.pts[b as usize], self.pts[c as usize])
     }
     #[inline(always)]
     fn incircle(&self, a: u32, b: u32, c: u32, d: u32) -> i32 {

@@ -71,7 +71,7 @@ pub fn sample(xy: &[[f64; 2]], z: &[f64], triangles: &[[u32; 3]], queries: &[[f6
     out
 }
 
-/// The TIN's vertices plus one query point, as a kernel (exact orientation through `robust`).
+/// The TIN's vertices plus one query point, with the crate's exact orientation test.
 struct KernelWithQuery<'a> {
     xy: &'a [[f64; 2]],
     q: [f64; 2],
@@ -79,12 +79,14 @@ struct KernelWithQuery<'a> {
 }
 
 impl KernelWithQuery<'_> {
-    fn at(&self, i: u32) -> robust::Coord<f64> {
-        let p = if i == self.q_index { self.q } else { self.xy[i as usize] };
-        robust::Coord { x: p[0], y: p[1] }
+    fn at(&self, i: u32) -> [f64; 2] {
+        if i == self.q_index {
+            self.q
+        } else {
+            self.xy[i as usize]
+        }
     }
     fn orient(&self, a: u32, b: u32, c: u32) -> i32 {
-        let v = robust::orient2d(self.at(a), self.at(b), self.at(c));
-        (v > 0.0) as i32 - (v < 0.0) as i32
+        crate::predicates::orient_xy(self.at(a), self.at(b), self.at(c))
     }
 }

@@ -22,13 +22,7 @@ use crate::predicates::Kernel;
 /// times faster at 10^6 points because every walk is then a step or two.
 pub const DEFAULT_POINTS_PER_BIN: f64 = 2.0;
 
-/// The result of a triangulation: the closed mesh and the points that were skipped because
-/// they coincide with an earlier vertex.
-#[derive(Debug)]
-pub struct Triangulation {
-    pub mesh: Mesh,
-    pub duplicates: Vec<u32>,
-}
+pub use crate::mesh::Triangulation;
 
 /// Orders `points` by bins of about `per_bin` points each over the box `[x0, x1] × [y0, y1]`,
 /// rows of bins bottom to top, alternating direction (Fig. 8). Stable: points of one bin keep
