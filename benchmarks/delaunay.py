@@ -46,8 +46,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+# The installed tinfit wins; a checkout without one falls back to its source tree (and data_synth).
 if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+    sys.path.append(str(ROOT))
 
 import numpy as np  # noqa: E402
 

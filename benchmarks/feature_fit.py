@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent
-sys.path.insert(0, str(ROOT.parent))
+# The installed tinfit wins; a checkout without one falls back to its source tree (and data_synth).
+sys.path.append(str(ROOT.parent))
 sys.path.insert(0, str(ROOT))
 
 import tinfit  # noqa: E402

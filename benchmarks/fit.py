@@ -79,8 +79,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+# The installed tinfit wins; a checkout without one falls back to its source tree (and data_synth).
 if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+    sys.path.append(str(ROOT))
 
 import numpy as np  # noqa: E402
 
@@ -816,7 +817,7 @@ def versions():
 
 def print_machine():
     v = versions()
-    print(f"tinfit build profile: {tinfit.build_profile()}")
+    print(f"tinfit build profile: {tinfit.build_profile()}, from {os.path.dirname(tinfit.__file__)}")
     print(f"Machine: {platform.platform()}, {cpu_model()}, {os.cpu_count()} CPUs, "
           f"load average {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print("Versions: " + ", ".join(f"{k} {val}" for k, val in v.items()))

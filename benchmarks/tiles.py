@@ -20,7 +20,8 @@ import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
+# The installed tinfit wins; a checkout without one falls back to its source tree (and data_synth).
+sys.path.append(os.path.dirname(HERE))
 
 
 def tree_rss(pid: int) -> int:
