@@ -163,6 +163,9 @@ impl<'r, Z: Height> Refiner<'r, Z> {
 /// One parallel scan job: (index in the batch, triangle corners, test, rows).
 type Band = (usize, [[i64; 2]; 3], Test, (i64, i64));
 
+/// Insertions between two updates of the live progress counters.
+const PROGRESS_STEP: u32 = 1024;
+
 /// Rescans covering fewer samples than this run on one thread (dispatch would cost more).
 const PARALLEL_SAMPLES: i64 = 1 << 13;
 /// Samples per band when a big triangle is cut into rows for parallel scanning.
@@ -267,9 +270,9 @@ impl<'r, Z: Height> Refiner<'r, Z> {
             }
             round = round.wrapping_add(1);
             self.rescan_touched(area);
-            if let Some(p) = params.progress.as_deref().filter(|_| round.is_multiple_of(1024)) {
+            if let Some(p) = params.progress.as_deref().filter(|_| round.is_multiple_of(PROGRESS_STEP)) {
                 use std::sync::atomic::Ordering::Relaxed;
-                p.vertices.store(self.ins.kernel.len() as u64, Relaxed);
+                p.vertices.fetch_add(PROGRESS_STEP as u64, Relaxed);
                 p.worst_error_bits.store(key.to_bits(), Relaxed);
             }
         }

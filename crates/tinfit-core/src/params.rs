@@ -27,9 +27,10 @@ pub struct Params {
     pub optimize: Optimize,
 }
 
-/// Live progress of a refinement: vertices so far and the current worst error (as f64 bits),
-/// and a flag another thread sets to stop it (the greedy loop and the optimizer's loops check
-/// it once per step and return [`Error::Cancelled`]).
+/// Live progress of a refinement: vertices inserted so far (never decreasing: the greedy loops
+/// of all blocks add theirs, in steps of 1024) and the current worst error of a loop (as f64
+/// bits), and a flag another thread sets to stop it (the greedy loop and the optimizer's loops
+/// check it once per step and return [`Error::Cancelled`]).
 #[derive(Debug, Default)]
 pub struct Progress {
     pub vertices: std::sync::atomic::AtomicU64,

@@ -8,6 +8,7 @@ use crate::blocks;
 use crate::error::{Error, Result};
 use crate::greedy::{height_bound, output_vertices, Refiner};
 use crate::optimize::Optimize;
+use crate::predicates::Kernel;
 use crate::raster::{Height, Raster, Sides};
 
 pub use crate::params::{Fit, Params, Phases, Progress, Report, Stop};
@@ -51,6 +52,9 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
 
     let mut r = Refiner::new(raster, zmax, params.tol, Sides::all(params.lock_border), params.threads != Some(1));
     let seed_vertex = r.seed(&params.seeds, &params.segments)?;
+    if let Some(p) = params.progress.as_deref() {
+        p.vertices.store(r.ins.kernel.len() as u64, std::sync::atomic::Ordering::Relaxed);
+    }
     // The first scan covers the whole raster: in bands, on all threads (same result).
     r.rescan_all();
     let (stop, achieved) = r.greedy(params)?;

@@ -81,10 +81,10 @@ impl FitProgress {
     fn new() -> Self {
         FitProgress { inner: Arc::new(Progress::default()) }
     }
-    /// (vertices so far, current worst error; NaN before the first report).
+    /// (vertices inserted so far, never decreasing; current worst error, NaN before the first report).
     fn read(&self) -> (u64, f64) {
         let v = self.inner.vertices.load(Relaxed);
-        (v, if v == 0 { f64::NAN } else { self.inner.worst_error() })
+        (v, if self.inner.worst_error_bits.load(Relaxed) == 0 { f64::NAN } else { self.inner.worst_error() })
     }
     /// Asks the running fit to stop: it raises KeyboardInterrupt within one refinement step.
     fn cancel(&self) {
