@@ -262,3 +262,20 @@ def test_a_partly_failed_run_says_so_in_one_line(tmp_path):
     assert "1 of 4 tiles failed, first tile_r0000_c0000.obj: heights: every sample is nodata (manifest.json lists them)" in r.stderr
     m = json.loads((tmp_path / "out" / "manifest.json").read_text())
     assert [e["status"] for e in m["tiles"]] == ["failed", "ok", "ok", "ok"]
+
+
+def test_manifest_writes_are_throttled_but_the_last_is_always_written(tmp_path):
+    """Thousands of tiles must not rewrite the whole manifest once per tile: a write waits for
+    MIN_INTERVAL and for COST_FACTOR × its last duration; the final one always happens."""
+    from tinfit.tiles.manifest import ManifestWriter, load_manifest
+
+    now = [0.0]
+    w = ManifestWriter(str(tmp_path), {"tol": 1.0}, None, clock=lambda: now[0])
+    entries = []
+    for i in range(1000):
+        entries.append({"file": f"t{i}.obj", "status": "ok"})
+        now[0] += 0.01  # a tile every 10 ms
+        w.write(list(entries))
+    assert 5 <= w.writes <= 11, w.writes  # 10 s of tiles: about one write a second
+    w.write(list(entries), final=True)
+    assert len(load_manifest(str(tmp_path))["tiles"]) == 1000

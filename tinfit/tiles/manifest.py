@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import time
 import os
 
 from tinfit.fitting.fit import DEFAULT_OPTIMIZE, optimize_level
@@ -81,18 +82,37 @@ def write_manifest(outdir: str, options: dict, entries: list[dict]) -> None:
 class ManifestWriter:
     """Keeps ``OUTDIR/manifest.json`` current as a run goes. A run whose options differ from
     the manifest's on disk (or that finds none) writes it only once one of its tasks has
-    succeeded: a run that fails outright leaves an earlier run's manifest as it was."""
+    succeeded: a run that fails outright leaves an earlier run's manifest as it was.
 
-    def __init__(self, outdir: str, options: dict, previous: dict | None):
-        self.outdir, self.options = outdir, options
+    The whole file is rewritten (atomically), so a write costs the manifest's size: with
+    thousands of tiles, once after every tile would cost more than the tiles. It is written
+    after a task only when the last write is older than ``MIN_INTERVAL`` seconds and than
+    ``COST_FACTOR`` times its own duration (writes then take at most about 1/COST_FACTOR of
+    the run), and always at the end. A killed run loses at most that much of its record: the
+    next run redoes those tiles, byte for byte the same."""
+
+    MIN_INTERVAL = 1.0
+    COST_FACTOR = 20.0
+
+    def __init__(self, outdir: str, options: dict, previous: dict | None, clock=time.monotonic):
+        self.outdir, self.options, self.clock = outdir, options, clock
         self.armed = bool(previous) and previous.get("options") == options
+        self.last_write, self.last_cost = None, 0.0
+        self.writes = 0
 
-    def write(self, entries: list[dict]) -> None:
+    def write(self, entries: list[dict], final: bool = False) -> None:
         if not self.armed:
             if not any(e.get("status") == "ok" for e in entries):
                 return
             self.armed = True
+        now = self.clock()
+        if not final and self.last_write is not None:
+            if now - self.last_write < max(self.MIN_INTERVAL, self.COST_FACTOR * self.last_cost):
+                return
         write_manifest(self.outdir, self.options, entries)
+        self.last_write = self.clock()
+        self.last_cost = self.last_write - now
+        self.writes += 1
 
 
 def completed(outdir: str, options: dict, tasks: list[dict] | None = None, previous: dict | None = None) -> dict[str, dict]:

@@ -80,10 +80,13 @@ def run_tasks(tasks: list[dict], options: dict, outdir: str, executor, work, pro
     entries = dict(done)
     if progress:
         progress(len(done), len(tasks))
-    for entry in executor.map_unordered(work, todo):
-        entries[entry["file"]] = entry
-        manifest.write(list(entries.values()))
-        if progress:
-            progress(len(entries), len(tasks))
-    manifest.write(list(entries.values()))
+    try:
+        for entry in executor.map_unordered(work, todo):
+            entries[entry["file"]] = entry
+            manifest.write(list(entries.values()))
+            if progress:
+                progress(len(entries), len(tasks))
+    finally:
+        # (Also when a worker or Ctrl-C ends the run: what finished stays recorded.)
+        manifest.write(list(entries.values()), final=True)
     return sorted(entries.values(), key=lambda e: (e.get("row", 0), e.get("col", 0), e["file"]))
