@@ -142,9 +142,7 @@ def test_config_files_that_are_not_toml_or_not_utf8_or_mistyped(dem, tmp_path):
     for name, (content, message) in cases.items():
         (tmp_path / name).write_bytes(content)
         for argv in ([dem, "--config", tmp_path / name, "-o", out], ["tiles", dem, "--config", tmp_path / name, "--tile-size", 32, "-o", tmp_path / "tiles"]):
-            r = run(*argv)
-            if argv[0] == "tiles" and name in ("infinite.toml", "strict.toml"):
-                message = f"{name}: unknown config key"  # not keys of a tiles preset
+            r = run(*argv)  # (max_vertices and strict are keys of a tiles preset too)
             assert r.returncode == 2 and message in r.stderr and name in r.stderr, (argv, r.stderr)
             assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
             assert not out.exists() and not (tmp_path / "tiles").exists()

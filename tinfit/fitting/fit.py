@@ -20,7 +20,7 @@ import numpy as np
 from tinfit import _core
 from tinfit.errors import TinfitError
 from tinfit.fitting.border import border_seeds, checked_halo, fill_border_nodata
-from tinfit.fitting.progress import progress_bar
+from tinfit.fitting.progress import Progress
 from tinfit.fitting.seeding import feature_seeding
 from tinfit.fitting.tin import Report, Tin
 from tinfit.io.heights import HeightsLike, TransformLike, unwrap
@@ -49,7 +49,7 @@ def fit(
     pixel_size: float | Sequence[float] | None = None,
     origin: Sequence[float] | None = None,
     strict: bool = False,
-    progress: bool = False,
+    progress: bool | Progress = False,
     fixed_border: bool = False,
     halo: Sequence[int] | None = None,
     threads: int | None = None,
@@ -76,6 +76,9 @@ def fit(
     vertices also answer to a band of ``BORDER_BAND`` samples on both sides of it, so that the
     triangles along the border can be as well shaped as inside. Neighbours that each pass
     ``BORDER_BAND`` samples of halo (or all there are, at the raster's edge) still meet exactly.
+    ``progress``: True draws the fit's progress (vertices placed, elapsed time, the current worst
+    error) on standard error when it is a terminal; a ``tinfit.fitting.progress.Progress`` draws
+    it as the "fit" phase of that display.
     ``threads``: threads for scanning big triangles (default: all cores); the TIN is the same
     for any value.
     ``features``: Section 4.4's feature seeding. ``"extrema"``: the peaks and pits
@@ -184,15 +187,14 @@ def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None
     kw.update(lock_border=lock_border)
     if not progress:
         return _core.refine_grid(z, **kw)
-    import sys
-    import threading
-
+    shown = progress if isinstance(progress, Progress) else Progress()
     handle = _core.FitProgress()
-    done = threading.Event()
-    bar = threading.Thread(target=progress_bar, args=(handle, tol, done, sys.stderr), daemon=True)
-    bar.start()
-    try:
+    then = f", then optimize {optimize}" if optimize != "none" else ""
+
+    def poll():
+        vertices, worst = handle.read()
+        return vertices, (f"max error {worst:.4g}{then}" if np.isfinite(worst) else None)
+
+    with shown.phase("fit", unit="vertices") as phase:
+        phase.watch(poll)
         return _core.refine_grid(z, progress=handle, **kw)
-    finally:
-        done.set()
-        bar.join()

@@ -76,7 +76,8 @@ def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **
     # into this one: its tiles' borders would not meet these.
     options = {"input": os.path.abspath(input_path), "tol": tol, "tile_size": size, "format": fmt, "border_band": BORDER_BAND, **opts}
     if _float32(fmt):
-        opts = {**opts, "local_origin": list(grid_origin(world_transform(head.transform, h), (0, h - 1), (0, w - 1)))}
+        placed = world_transform(head.transform, h, pixel_size=opts.get("pixel_size"), origin=opts.get("origin"))
+        opts = {**opts, "local_origin": list(grid_origin(placed, (0, h - 1), (0, w - 1)))}
     tasks = []
     for t in tiles:
         tasks.append(

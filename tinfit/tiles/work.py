@@ -35,6 +35,8 @@ def fit_window(task: dict):
     tin = fit(
         raster, tol=task["tol"], z_scale=task.get("z_scale", 1.0), transform=tf, fixed_border=True, threads=1,
         features=task.get("features", "none"), optimize=task.get("optimize", UNOPTIMIZED), **({"halo": halo} if any(halo) else {}),
+        max_vertices=task.get("max_vertices"), max_triangles=task.get("max_triangles"), strict=bool(task.get("strict", False)),
+        pixel_size=task.get("pixel_size"), origin=task.get("origin"),
     )
     if any(halo):
         top, bottom, left, right = halo
