@@ -495,11 +495,13 @@ def test_cli_optimize_and_its_report(dem, tmp_path):
     v, f = load_obj(out)
     assert len(v) == report["vertices"]
     assert_within_tol(tinfit.Tin(v, f, None, None, tinfit.Transform.default(129)), z, np.ones(z.shape, bool), 20.0)
-    # Without the flag, the report says the fit's default level (and the options do not).
+    # Without the flag, the report says the fit's default level, among the resolved options too
+    # (and the options as given do not name it).
     r = cli(dem, "--tol", 20, "-o", tmp_path / "d.obj", "--report", tmp_path / "d.json", "--quiet")
     assert r.returncode == 0 and r.stderr == ""
     default = json.loads((tmp_path / "d.json").read_text())
-    assert default["optimize"] == DEFAULT_OPTIMIZE and "optimize" not in default["options"]
+    assert default["optimize"] == DEFAULT_OPTIMIZE and default["options"]["optimize"] == DEFAULT_OPTIMIZE
+    assert "optimize" not in default["given"]
 
 
 def test_cli_toml_optimize(dem, tmp_path):

@@ -126,6 +126,7 @@ def run(args) -> int:
             sweep(folder)  # what killed runs left
         with together():  # the mesh, its sidecars and its report appear together, or none of them
             written = export(tin, args.output, texture=texture)
+            write_seconds = time.perf_counter() - writing.started  # the mesh and its sidecars
             if args.report:
                 resolved = {
                     "tol": r.tol, "max_vertices": opts.get("max_vertices"), "max_triangles": opts.get("max_triangles"),
@@ -148,7 +149,7 @@ def run(args) -> int:
                     "display": display.record(),
                     "stats": mesh_stats(tin.vertices, tin.triangles),
                 }
-                doc["timings"] = _timings(progress.seconds, r, time.perf_counter() - writing.started)
+                doc["timings"] = _timings(progress.seconds, r, write_seconds)
                 with atomic_write(args.report, "wb") as f:
                     f.write(json.dumps(_plain(doc), indent=2).encode())
     if not args.quiet:

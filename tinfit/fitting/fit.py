@@ -190,11 +190,17 @@ def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None
     shown = progress if isinstance(progress, Progress) else Progress()
     handle = _core.FitProgress()
     then = f", then optimize {optimize}" if optimize != "none" else ""
+    # A big fit without seeds or budgets runs in blocks, in parallel: the core's counters then
+    # hold one block's figures at a time, so the line says so (and shows no block's error).
+    blocks = _core.fit_blocks(*z.shape) if not (len(kw.get("seeds", ())) or lock_border or max_vertices or max_triangles) else 1
+    unit = "vertices" if blocks == 1 else f"vertices in the largest of {blocks} blocks"
 
     def poll():
         vertices, worst = handle.read()
-        return vertices, (f"max error {worst:.4g}{then}" if np.isfinite(worst) else None)
+        if blocks > 1 or not np.isfinite(worst):
+            return vertices, (then[2:] or None)
+        return vertices, f"max error {worst:.4g}{then}"
 
-    with shown.phase("fit", unit="vertices") as phase:
+    with shown.phase("fit", unit=unit) as phase:
         phase.watch(poll)
         return _core.refine_grid(z, progress=handle, **kw)

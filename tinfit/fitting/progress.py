@@ -13,6 +13,7 @@ Off a terminal (a pipe, a file, ``enabled=False``) nothing is drawn and nothing 
 
 from __future__ import annotations
 
+import shutil
 import sys
 import threading
 import time
@@ -87,17 +88,21 @@ class Progress:
         """A phase's line while the block runs; its seconds are then in ``self.seconds[name]``."""
         bar = None
         if self.enabled:
+            size = shutil.get_terminal_size()
             bar = tqdm(
                 total=total,
                 desc=name,
                 unit=f" {unit}" if unit else "",
                 file=self.stream,
                 leave=False,
-                dynamic_ncols=True,
+                # The terminal's size (80×24 where it tells none, as a new pseudo-terminal does:
+                # tqdm would take 0 rows as no room for a line, and draw nothing).
+                ncols=size.columns,
+                nrows=size.lines,
                 mininterval=0,
                 # Counts in full (no 12.3k): the figure a test or a person reads is the count itself.
                 unit_scale=False,
-                bar_format=_FORMAT_TOTAL if total is not None else _FORMAT_COUNT,
+                bar_format=_FORMAT_TOTAL if total is not None else _FORMAT_COUNT if unit else _FORMAT_PLAIN,
             )
         p = Phase(bar, name)
         stop = threading.Event()
@@ -137,7 +142,8 @@ class Progress:
         return show
 
 
-_FORMAT_COUNT = "{desc}: {n}{unit} [{elapsed}, {rate_fmt}{postfix}]"
+_FORMAT_COUNT = "{desc}: {n}{unit} [{elapsed}{postfix}]"
+_FORMAT_PLAIN = "{desc} [{elapsed}{postfix}]"
 _FORMAT_TOTAL = "{desc}: {percentage:3.0f}%|{bar}| {n}/{total} [{elapsed}<{remaining}{postfix}]"
 
 
