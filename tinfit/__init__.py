@@ -19,14 +19,15 @@ module imports this facade):
                     atomic (temporary file, rename; run locks)
     landforms/      peaks, pits, ridge and valley lines; Section 4.4 seeds; GeoJSON
     fitting/        fit, Tin and Report, the seam-compatible border rule, feature seeding,
-                    the progress bar
+                    progress (one tqdm line per phase, its figure never decreasing)
     display/        what a mesh carries (normals, UVs, texture), textures, angle statistics,
                     the preview picture
     tiles/          plan, manifest, the resumable runner, executors, one task's work, the
                     two-phase seamed run, the tasks of tiles and batches
     cesium/         geodesy, the quantized-mesh encoder, the terrain pyramid (on tiles' runner)
-    cli             the ``tinfit`` command: flags, presets, messages; it alone speaks in flags
-                    (``--tile-size``), the library in keywords (``tile_size``)
+    cli/            the ``tinfit`` command: options (every knob defined once, presets), one
+                    module per command, main (global flags, exit statuses); it alone speaks in
+                    flags (``--tile-size``), the library in keywords (``tile_size``)
 """
 
 from tinfit._core import __version__, build_profile
