@@ -3,8 +3,6 @@ anywhere on the line, every command's help with examples, one name per knob (its
 key and its ``fit()`` keyword give the same bytes), presets shipped with the package, the JSON
 report's keys, and the progress line under a pseudo-terminal, whose figures never decrease."""
 
-import contextlib
-import io
 import json
 import os
 import pty
@@ -19,23 +17,11 @@ import pytest
 
 import tinfit
 from data_synth import heightfields as hf
+from inprocess import cli
 from tinfit.cli.main import COMMANDS
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 TOL = 8.0
-
-
-def cli(*args):
-    """The command line in this process: exit status, stdout, stderr."""
-    from tinfit.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = main([str(a) for a in args])
-        except SystemExit as exc:
-            code = exc.code
-    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())
 
 
 def run(*args):

@@ -19,6 +19,7 @@ from data_synth import heightfields as hf
 from tinfit.io.mesh import export
 from tinfit.io.mesh.glb import Z_UP_TO_Y_UP
 from tinfit.normals import vertex_normals
+from inprocess import cli
 from mesh_merge import merge_exact
 from tinfit.tiles.plan import plan
 
@@ -28,21 +29,6 @@ ROOT = os.path.join(os.path.dirname(__file__), "..")
 def run(*args):
     """The command line in a subprocess: exit status, stdout and stderr as a user sees them."""
     return subprocess.run([sys.executable, "-m", "tinfit.cli", *map(str, args)], capture_output=True, text=True)
-
-
-def cli(*args):
-    """The command line in this process (``tinfit.cli.main``), which saves an interpreter start."""
-    import contextlib
-
-    from tinfit.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = main([str(a) for a in args])
-        except SystemExit as exc:
-            code = exc.code
-    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())
 
 
 def one_line_error(r, message):

@@ -7,7 +7,7 @@ import os
 import sys
 import time
 
-from tinfit.cli.options import add_knobs, as_flags, check_placement, checked, distinct, elapsed, given, output_folders_exist, transform_of
+from tinfit.cli.options import add_knobs, check_placement, checked, distinct, elapsed, given, output_folders_exist, placed_heights
 
 SUMMARY = "peaks, pits, ridge and valley lines of a heightfield, as GeoJSON"
 EXAMPLES = """\
@@ -19,9 +19,7 @@ examples:
 
 def run(args) -> int:
     from tinfit.errors import TinfitError
-    from tinfit.io.nodata import valid_mask
     from tinfit.io.raster import read
-    from tinfit.io.transform import check_world_range
     from tinfit.landforms.extract import extract as extract_features
 
     if os.path.splitext(args.output)[1].lower() not in (".geojson", ".json"):
@@ -36,13 +34,7 @@ def run(args) -> int:
         if k != "filter" and not math.isfinite(v):
             raise TinfitError(f"--{k.replace('_', '-')}: expected a finite number, got {v!r}")
     raster = read(args.input, channel=args.channel, nodata=args.nodata)
-    tf = transform_of(raster, placed)  # as `tinfit fit` places the TIN
-    valid = valid_mask(raster.z, raster.nodata)
-    if not valid.any():
-        raise TinfitError(f"{args.input}: every sample is nodata")
-    with as_flags("pixel_size", "origin", "z_scale"):
-        check_world_range(tf, raster.z, valid, z_scale)
-    del valid
+    tf = placed_heights(raster, placed, args.input, z_scale)  # as `tinfit fit` places the TIN
     # The Gaussian reaches 4σ samples each way (and pads the raster by as much): no further
     # than the raster's larger side, which it then averages whole.
     widest = max(raster.shape) / 4

@@ -22,7 +22,7 @@ from tinfit.cli.options import (
     elapsed,
     options,
     output_folders_exist,
-    transform_of,
+    placed_heights,
 )
 
 log = logging.getLogger("tinfit.cli")
@@ -66,9 +66,8 @@ def run(args) -> int:
     from tinfit.io.atomic import atomic_write, sweep, together
     from tinfit.io.mesh import export, writer_for
     from tinfit.io.mesh.origin import check_storable
-    from tinfit.io.nodata import filled, valid_mask, valid_range
+    from tinfit.io.nodata import filled, valid_range
     from tinfit.io.raster import read
-    from tinfit.io.transform import check_world_range
 
     # Everything is checked before the input is read, and the input before anything is written.
     opts = options(args, FIT_KEYS, [k for k in FIT_KEYS if k != "format"])
@@ -89,14 +88,8 @@ def run(args) -> int:
         raster = read(args.input, channel=opts.get("channel"), nodata=opts.get("nodata"))
     h, w = raster.shape
     log.info("read %s: %d×%d %s, nodata %s, %s", args.input, h, w, raster.z.dtype, raster.nodata, "georeferenced" if raster.transform else "no georeference")
-    tf = transform_of(raster, opts)
     z_scale = opts.get("z_scale", 1.0)
-    valid = valid_mask(raster.z, raster.nodata)
-    if not valid.any():
-        raise TinfitError(f"{args.input}: every sample is nodata")
-    with as_flags("pixel_size", "origin", "z_scale"):
-        check_world_range(tf, raster.z, valid, z_scale)
-    del valid
+    tf = placed_heights(raster, opts, args.input, z_scale)
     with as_flags("threads", "fixed_border"):
         tin = fit(
             raster,

@@ -8,8 +8,9 @@ import logging
 import os
 import re
 import sys
+import time
 
-from tinfit.cli import batch, delaunay, features, fit, preview, stats, tiles
+from tinfit.cli import batch, delaunay, features, fit, options, preview, stats, tiles
 from tinfit.cli.options import INTERNAL_ERROR, USAGE_ERROR, version
 
 # One module per command, in the order --help lists them; fit is the default command.
@@ -125,6 +126,9 @@ def _logging(verbose: int, quiet: int) -> None:
 
 
 def main(argv=None) -> int:
+    # The command's time: from the process's start when this is the ``tinfit`` command, from
+    # this call when a program calls main([...]).
+    options.STARTED = options.process_start() if argv is None else time.perf_counter()
     argv = list(sys.argv[1:] if argv is None else argv)
     flags, rest = split_globals(argv)
     if flags["version"]:

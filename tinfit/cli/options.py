@@ -20,13 +20,27 @@ from tinfit.fitting.seeding import FEATURE_MODES
 
 USAGE_ERROR = 2
 INTERNAL_ERROR = 1
-# When the command started (this module is imported first): the wall time it prints at the end.
+# When the command started, on the perf_counter clock (``main`` sets it): the wall time it
+# prints at the end.
 STARTED = time.perf_counter()
 
 
 def elapsed() -> float:
     """Seconds since the command started."""
     return time.perf_counter() - STARTED
+
+
+def process_start() -> float:
+    """When this process started, on the perf_counter clock: the interpreter's start and the
+    imports count in a command's time (Linux's /proc, to 10 ms; elsewhere: now)."""
+    try:
+        with open("/proc/self/stat") as f:
+            ticks = int(f.read().rsplit(")", 1)[1].split()[19])  # field 22, starttime
+        with open("/proc/uptime") as f:
+            uptime = float(f.read().split()[0])
+        return time.perf_counter() - max(0.0, uptime - ticks / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError):
+        return time.perf_counter()
 
 
 @contextlib.contextmanager
@@ -387,6 +401,22 @@ def transform_of(raster, opts: dict):
             pixel_size=opts.get("pixel_size"),
             origin=opts.get("origin"),
         )
+
+
+def placed_heights(raster, opts: dict, path: str, z_scale: float):
+    """The raster's world transform (``transform_of``), once it is known that some sample is
+    valid and that every world coordinate and scaled height is finite."""
+    from tinfit.errors import TinfitError
+    from tinfit.io.nodata import valid_mask
+    from tinfit.io.transform import check_world_range
+
+    tf = transform_of(raster, opts)
+    valid = valid_mask(raster.z, raster.nodata)
+    if not valid.any():
+        raise TinfitError(f"{path}: every sample is nodata")
+    with as_flags("pixel_size", "origin", "z_scale"):
+        check_world_range(tf, raster.z, valid, z_scale)
+    return tf
 
 
 def finite_z_scale(v) -> float:
