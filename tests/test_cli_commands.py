@@ -65,7 +65,7 @@ def test_defaults_are_shown_where_they_apply():
     r = cli("fit", "--help")
     text = " ".join(r.stdout.split())
     assert "(default: remove)" in text and "(default: none)" in text and "(default: 1)" in text
-    assert "--tol TOL maximum vertical error, in the heights' units (required)" in text
+    assert "--tol T maximum vertical error, in the heights' units (required)" in text
     assert "flightsim-glb" in text  # the presets shipped with the package are named
 
 

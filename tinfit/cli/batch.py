@@ -36,7 +36,8 @@ def add_parser(sub, parents) -> None:
     b = sub.add_parser("batch", help=SUMMARY, description=SUMMARY[0].upper() + SUMMARY[1:] + ".", epilog=EXAMPLES, parents=parents)
     b.add_argument("inputs", nargs="+", help="heightfield files, or one job.toml")
     b.add_argument("-o", "--output", required=True, help="output directory")
-    add_knobs(b, BATCH_KEYS, {**PER_TILE, "max_vertices": "stop refining each file at this many vertices", "max_triangles": "stop refining each file at this many triangles"})
+    per_file = {k: v for k, v in PER_TILE.items() if k != "tol"}
+    add_knobs(b, BATCH_KEYS, {**per_file, "max_vertices": "stop refining each file at this many vertices", "max_triangles": "stop refining each file at this many triangles"})
     add_preset_options(b, "configs/flightsim-glb.toml")
     b.set_defaults(run=run)
 

@@ -174,12 +174,12 @@ _YES = {"action": "store_true", "default": None}
 KNOBS: dict[str, Knob] = {
     k.name: k
     for k in (
-        Knob("tol", _positive, "maximum vertical error, in the heights' units", {"type": float}, "required"),
-        Knob("max_vertices", _integer(4), "stop refining at this many vertices", {"type": int}, "no limit"),
-        Knob("max_triangles", _integer(2), "stop refining at this many triangles", {"type": int}, "no limit"),
-        Knob("nodata", _nodata, "nodata sentinel (NaN is always nodata)", {"type": float}, "the file's"),
-        Knob("channel", _text, "image channel holding the heights", {}, "Z, Y, R or the first"),
-        Knob("z_scale", _finite, "factor on the heights written as Z", {"type": float}, "1"),
+        Knob("tol", _positive, "maximum vertical error, in the heights' units", {"type": float, "metavar": "T"}, "required"),
+        Knob("max_vertices", _integer(4), "stop refining at this many vertices", {"type": int, "metavar": "N"}, "no limit"),
+        Knob("max_triangles", _integer(2), "stop refining at this many triangles", {"type": int, "metavar": "N"}, "no limit"),
+        Knob("nodata", _nodata, "nodata sentinel (NaN is always nodata)", {"type": float, "metavar": "VALUE"}, "the file's"),
+        Knob("channel", _text, "image channel holding the heights", {"metavar": "NAME"}, "Z, Y, R or the first"),
+        Knob("z_scale", _finite, "factor on the heights written as Z", {"type": float, "metavar": "S"}, "1"),
         Knob("pixel_size", _sizes, "ground size of a sample, DX or DX DY", {"type": float, "nargs": "+", "metavar": "D"}, "the file's, else 1"),
         Knob(
             "origin", _point, "world position of the top-left sample", {"type": float, "nargs": 2, "metavar": ("X", "Y")},
@@ -202,7 +202,7 @@ KNOBS: dict[str, Knob] = {
             "seam-compatible border: each side's vertices from its own samples and --tol alone, so rasters sharing a row or column meet exactly",
             _YES, "off", aliases=("lock_border",),
         ),
-        Knob("threads", _integer(1), "threads scanning big triangles (the TIN is the same for any number)", {"type": int}, "all cores"),
+        Knob("threads", _integer(1), "threads scanning big triangles (the TIN is the same for any number)", {"type": int, "metavar": "N"}, "all cores"),
         Knob("strict", _flag, "run the invariant checker on the TIN", _YES, "off"),
         Knob("normals", _flag, "area-weighted vertex normals (seamless across tiles)", _YES, "off"),
         Knob("uv", _flag, "texture coordinates, 0–1 across the whole raster", _YES, "off"),
@@ -210,13 +210,13 @@ KNOBS: dict[str, Knob] = {
             "texture", _text, "hillshade, elevation, or FILE.png covering the raster (implies --uv; .obj or .glb)",
             {"metavar": "KIND"}, "none",
         ),
-        Knob("format", _text, "tile format: obj, ply, stl or glb; tinfit tiles also: terrain", {}, "obj"),
-        Knob("tile_size", _integer(2), "samples per tile side (tiles share a row/column); not for --format terrain", {"type": int}),
-        Knob("workers", _integer(1), "local worker processes", {"type": int}, "the number of cores"),
-        Knob("scheduler", _text, "run on a Dask cluster: tcp://HOST:PORT", {}, "a local pool"),
-        Knob("min_zoom", _integer(0), "coarsest zoom (CesiumJS loads the root tiles first)", {"type": int}, "0"),
-        Knob("max_zoom", _integer(0), "finest zoom", {"type": int}, "the first whose tile grids are as fine as the raster"),
-        Knob("tol_factor", _positive, "each zoom's tolerance = this × metres per grid sample, unless --tol", {"type": float}, "0.5"),
+        Knob("format", _text, "tile format: obj, ply, stl or glb; tinfit tiles also: terrain", {"metavar": "FMT"}, "obj"),
+        Knob("tile_size", _integer(2), "samples per tile side (tiles share a row/column); not for --format terrain", {"type": int, "metavar": "S"}),
+        Knob("workers", _integer(1), "local worker processes", {"type": int, "metavar": "N"}, "the number of cores"),
+        Knob("scheduler", _text, "run on a Dask cluster: tcp://HOST:PORT", {"metavar": "URL"}, "a local pool"),
+        Knob("min_zoom", _integer(0), "coarsest zoom (CesiumJS loads the root tiles first)", {"type": int, "metavar": "Z"}, "0"),
+        Knob("max_zoom", _integer(0), "finest zoom", {"type": int, "metavar": "Z"}, "the first whose tile grids are as fine as the raster"),
+        Knob("tol_factor", _positive, "each zoom's tolerance = this × metres per grid sample, unless --tol", {"type": float, "metavar": "F"}, "0.5"),
     )
 }
 ALIASES = {a: k.name for k in KNOBS.values() for a in k.aliases}
@@ -238,7 +238,9 @@ def add_knobs(parser, names, helps: dict[str, str] | None = None) -> None:
     for name in names:
         k = KNOBS[name]
         text = (helps or {}).get(name, k.help)
-        if k.default == "required":
+        if k.default == "required" and name in (helps or {}):
+            pass  # the command's own help says when
+        elif k.default == "required":
             text += " (required)"
         elif k.default is not None and "default" not in text:
             text += f" (default: {k.default})"

@@ -37,6 +37,7 @@ are identical in both neighbours. OUTDIR/manifest.json lists the tiles; a re-run
 
 # Help that differs from the knob's own for a tiled run.
 PER_TILE = {
+    "tol": "maximum vertical error, in the heights' units (required, except with --format terrain: --tol-factor)",
     "max_vertices": "stop refining each tile at this many vertices",
     "max_triangles": "stop refining each tile at this many triangles",
     "features": "Section 4.4 seeding of each tile (features on tile borders are left out): extrema or ridges",
