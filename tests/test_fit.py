@@ -210,28 +210,34 @@ def test_thread_count_does_not_change_the_tin():
     np.testing.assert_array_equal(a.triangles, b.triangles)
 
 
-def test_progress_bar_draws_and_clears():
+def test_progress_draws_a_count_that_never_decreases_and_clears():
+    # (It replaced a bar that drew the key of the triangle just split, which moves backwards.)
     import io
-    import threading
+    import re
+    import time
 
-    from tinfit.fitting.progress import progress_bar
+    from tinfit.fitting.progress import Progress
 
-    class Fake:
-        def __init__(self):
-            self.calls = 0
+    counts = iter([100, 300, 200, 250, 900, 50, 1000])
 
-        def read(self):
-            self.calls += 1
-            return 100 * self.calls, 100.0 / self.calls
+    def poll():
+        return next(counts, 1000), "max error 1.5"
 
-    out, done = io.StringIO(), threading.Event()
-    t = threading.Thread(target=progress_bar, args=(Fake(), 1.0, done, out))
-    t.start()
-    threading.Event().wait(1.6)
-    done.set()
-    t.join()
+    out = io.StringIO()
+    shown = Progress(out, enabled=True, interval=0.02)
+    with shown.phase("fit", unit="vertices") as phase:
+        phase.watch(poll)
+        time.sleep(0.3)
     text = out.getvalue()
-    assert "fitting [" in text and "vertices" in text and text.endswith("\r")
+    drawn = [int(n) for n in re.findall(r"fit: (\d+) vertices \[\d\d:\d\d", text)]
+    assert drawn == sorted(drawn) and drawn[-1] == 1000 and 200 not in drawn[drawn.index(300):]
+    assert "max error 1.5" in text and text.endswith("\r")  # the line is cleared at the end
+    assert shown.seconds["fit"] >= 0.3
+    # Off a terminal nothing is drawn.
+    quiet = io.StringIO()
+    with Progress(quiet).phase("read"):
+        pass
+    assert quiet.getvalue() == ""
 
 
 @pytest.mark.parametrize("name", ["fbm", "nan-holes", "white-noise", "stairs", "nodata-corners"])

@@ -284,6 +284,7 @@ def add_preset_options(p, example: str) -> None:
     p.add_argument("--preset", metavar="NAME", help=f"a preset shipped with tinfit: {', '.join(preset_names())}")
     p.add_argument("--config", metavar="FILE.toml", help=f"a TOML preset of your own (keys as these flags), e.g. {example}; flags override it")
 
+
 def checked(opts: dict, where: str | None = None) -> dict:
     """Every option checked against its kind: one line naming the flag (``--max-vertices``),
     and for a value from a TOML file (``where``), the file too."""
