@@ -190,10 +190,10 @@ def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None
     shown = progress if isinstance(progress, Progress) else Progress()
     handle = _core.FitProgress()
     then = f", then optimize {optimize}" if optimize != "none" else ""
-    # A big fit without seeds or budgets runs in blocks, in parallel: the core's counters then
-    # hold one block's figures at a time, so the line says so (and shows no block's error).
+    # The core counts the vertices inserted so far (never fewer: a big fit's blocks, fitted in
+    # parallel, all add to it); its error is one loop's, which is shown while a single loop runs.
     blocks = _core.fit_blocks(*z.shape) if not (len(kw.get("seeds", ())) or lock_border or max_vertices or max_triangles) else 1
-    unit = "vertices" if blocks == 1 else f"vertices in the largest of {blocks} blocks"
+    unit = "vertices" if blocks == 1 else f"vertices ({blocks} blocks)"
 
     def poll():
         vertices, worst = handle.read()

@@ -203,7 +203,7 @@ def run_seamed(tasks: list[dict], options: dict, outdir: str, executor, progress
     fp = fingerprint(options)
     by_file = {t["file"]: t for t in tasks}
     entries = dict(done)
-    save(list(entries.values()))  # the work directory belongs to these options
+    save(list(entries.values()), final=True)  # the work directory belongs to these options
     info = {f: {"extent": e.get("extent"), "z_range": e.get("z_range")} for f, e in done.items()}
     failed: dict[str, dict] = {}
 
@@ -251,18 +251,20 @@ def run_seamed(tasks: list[dict], options: dict, outdir: str, executor, progress
     for f, s in failed.items():
         if f not in done:
             entries[f] = {k: v for k, v in s.items() if k not in ("extent", "z_range")}
-    save(list(entries.values()))
+    save(list(entries.values()), final=True)
     jobs = [
         dict(by_file[f], fingerprint=fp, neighbours=near[f], elevation_range=elevation, extent=info[f]["extent"], z_range=info[f]["z_range"])
         for f in rewrite
         if f not in failed
     ]
-    for k, entry in enumerate(executor.map_unordered(write_from_work, jobs), 1):
-        entries[entry["file"]] = entry
-        save(list(entries.values()))
-        if progress:
-            progress(k, len(jobs), "writing")
-    save(list(entries.values()))
+    try:
+        for k, entry in enumerate(executor.map_unordered(write_from_work, jobs), 1):
+            entries[entry["file"]] = entry
+            save(list(entries.values()))
+            if progress:
+                progress(k, len(jobs), "writing")
+    finally:
+        save(list(entries.values()), final=True)
     if all(entries.get(f, {}).get("status") == "ok" for f in by_file):
         shutil.rmtree(os.path.join(outdir, WORK_DIR), ignore_errors=True)
     else:
