@@ -4,6 +4,7 @@ examples:
   python -m data_synth terrain 1025 -o dem.tif      # the quick start's field: hill country, 10 m samples, a GeoTIFF in EPSG:32610
   python -m data_synth terrain 513 --seed 7 --relief 300 --beta 3 --rolloff 32 -o dem.tif
   python -m data_synth terrain 1025 --pixel-size 2 --origin 551000 4183000 -o dem.tif
+  python -m data_synth terrain 1025 -o dem.exr      # the same georeference, as EXR header attributes
   python -m data_synth fbm 1025 -o dem.exr          # Brownian and steep: the tests' and benchmarks' field
   python -m data_synth value-fbm 16385 --tile 256 -o big.exr   # written tile by tile
 """
@@ -16,7 +17,7 @@ import sys
 
 import numpy as np
 
-from data_synth.heightfields import HEIGHTFIELDS, PIXEL_SIZE, Georeference, write, write_tiled_exr
+from data_synth.heightfields import HEIGHTFIELDS, NODATA, PIXEL_SIZE, Georeference, write, write_tiled_exr
 
 # The fields' own keyword arguments that are flags here; each field takes those in its signature.
 KNOBS = {
@@ -41,13 +42,13 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m data_synth", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("name", choices=sorted(HEIGHTFIELDS), metavar="NAME", help=f"the field: {', '.join(sorted(HEIGHTFIELDS))}")
     p.add_argument("size", type=int, metavar="SIZE", help="samples per side (at least 2)")
-    p.add_argument("-o", "--output", required=True, help=".tif, .exr, .png or .npy (only .tif records the georeference)")
+    p.add_argument("-o", "--output", required=True, help=".tif, .exr, .png or .npy (.tif and .exr record the georeference and nodata)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     for knob, what in KNOBS.items():
         p.add_argument(f"--{knob}", type=float, metavar=knob[0].upper() if knob != "rolloff" else "L", help=f"{what} (default: {_defaults(knob)})")
     geo = Georeference()
     sizes = ", ".join(f"{name} {d:g}" for name, d in sorted(PIXEL_SIZE.items()))
-    p.add_argument("--pixel-size", type=float, metavar="D", help=f"sample spacing in metres; with one the .tif is a GeoTIFF (default: {sizes}; none for the others)")
+    p.add_argument("--pixel-size", type=float, metavar="D", help=f"sample spacing in metres; with one the .tif is a GeoTIFF, the .exr georeferenced (default: {sizes}; none for the others)")
     p.add_argument("--origin", type=float, nargs=2, metavar=("X", "Y"), help=f"world position of the top-left sample's centre, as tinfit's --origin (default {geo.x0:.12g} {geo.y0:.12g})")
     p.add_argument("--epsg", type=int, help=f"EPSG code of the projected CRS, in metres (default {geo.epsg}: WGS 84 / UTM zone 10N)")
     p.add_argument("--tile", type=int, help="write a tiled EXR/TIFF with this tile size (value-fbm as .exr: computed tile by tile)")
@@ -95,8 +96,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     geo = _check(p, args)
     kwargs = {k: getattr(args, k) for k in KNOBS if getattr(args, k) is not None}
-    is_tif = os.path.splitext(args.output)[1].lower() in (".tif", ".tiff")
-    if geo is not None and not is_tif:
+    georeferenced = os.path.splitext(args.output)[1].lower() in (".tif", ".tiff", ".exr")  # formats that record one
+    if geo is not None and not georeferenced:
         print(f"data_synth: note: {args.output} records no georeference; tinfit places it with "
               f"--pixel-size {geo.dx:g} --origin {geo.x0:.12g} {geo.y0:.12g}", file=sys.stderr)
     if args.name == "value-fbm" and args.tile and args.output.lower().endswith(".exr"):
@@ -106,13 +107,13 @@ def main(argv=None) -> int:
         return 0
     z = HEIGHTFIELDS[args.name](args.size, seed=args.seed, **kwargs)
     try:
-        write(z, args.output, tile=args.tile, georeference=geo if is_tif else None)
-    except (OSError, ValueError) as exc:
+        write(z, args.output, tile=args.tile, georeference=geo if georeferenced else None, nodata=NODATA.get(args.name))
+    except (OSError, ValueError) as exc:  # TinfitError (an EXR's) is a ValueError
         p.exit(2, f"data_synth: {exc}\n")
     line = f"{args.output}: {args.name} {z.shape[0]}×{z.shape[1]}, heights {float(z.min()):.6g}…{float(z.max()):.6g}"
     if geo is not None:
         line += f", {geo.dx:g} m samples (mean slope {_mean_slope(z, geo.dx):.1f}°)"
-        if is_tif:
+        if georeferenced:
             line += f", top-left sample at {geo.x0:.12g} {geo.y0:.12g} in EPSG:{geo.epsg}"
     print(line)
     return 0

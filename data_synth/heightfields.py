@@ -2,7 +2,8 @@
 
 Every generator returns an (H, W) float32 array, row 0 at the top, deterministic for its
 arguments. ``python -m data_synth NAME SIZE -o dem.tif`` writes one as .tif (a GeoTIFF when the
-field has a pixel size: ``terrain``, or ``--pixel-size``), .exr, .png or .npy.
+field has a pixel size: ``terrain``, or ``--pixel-size``), .exr (the same georeference in
+tinfit's header attributes), .png or .npy.
 """
 
 from __future__ import annotations
@@ -171,10 +172,16 @@ class Georeference:
                 (34735, "H", len(keys), keys)]
 
 
-def write(z: np.ndarray, path: str, *, tile: int | None = None, georeference: Georeference | None = None) -> None:
-    """Writes heights as .npy, .exr (float, channel Z; tiled with ``tile``), .tif (float32, tiled
-    with ``tile``; a GeoTIFF with ``georeference``) or .png (16-bit: heights must be integers in
-    0…65535). Only .tif records the georeference."""
+# The nodata sentinel a field fills some samples with; written as GDAL_NODATA (.tif) or
+# tinfit:nodata (.exr).
+NODATA = {"nodata-corners": -9999.0}
+
+
+def write(z: np.ndarray, path: str, *, tile: int | None = None, georeference: Georeference | None = None, nodata: float | None = None) -> None:
+    """Writes heights as .npy, .exr (float32, channel Z; tiled with ``tile``), .tif (float32,
+    tiled with ``tile``) or .png (16-bit: heights must be integers in 0…65535). ``georeference``
+    and ``nodata`` are recorded in a .tif (GeoTIFF tags, GDAL_NODATA) and an .exr (tinfit's
+    header attributes, through ``tinfit.io.exr``); .npy and .png record neither."""
     import os
 
     suffix = os.path.splitext(path)[1].lower()
@@ -185,25 +192,31 @@ def write(z: np.ndarray, path: str, *, tile: int | None = None, georeference: Ge
         import tifffile
 
         tags = georeference.geotiff_tags() if georeference else []
+        if nodata is not None:
+            tags.append((42113, "s", 0, f"{nodata:.17g}"))  # GDAL_NODATA
         tifffile.imwrite(path, z.astype(np.float32), photometric="minisblack", metadata=None,
                          tile=(tile, tile) if tile else None, extratags=tags)
         return
+    if suffix == ".exr":
+        from tinfit.io.exr import write_exr
+        from tinfit.io.transform import Transform
+
+        geo = georeference
+        write_exr(path, z, transform=Transform(geo.x0, geo.y0, geo.dx, geo.dy) if geo else None,
+                  nodata=nodata, epsg=geo.epsg if geo else None, tile=tile)
+        return
+    if suffix != ".png":
+        raise ValueError(f"{path}: write .npy, .exr, .tif or .png")
     import OpenImageIO as oiio
 
-    if suffix == ".png":
-        if np.isnan(z).any() or z.min() < 0 or z.max() > 65535 or (np.round(z) != z).any():
-            raise ValueError("16-bit PNG holds integers 0…65535: round or rescale the heights first")
-        data, fmt = z.astype(np.uint16), "uint16"
-    elif suffix == ".exr":
-        data, fmt = z.astype(np.float32), "float"
-    else:
-        raise ValueError(f"{path}: write .npy, .exr, .tif or .png")
-    spec = oiio.ImageSpec(z.shape[1], z.shape[0], 1, fmt)
+    if np.isnan(z).any() or z.min() < 0 or z.max() > 65535 or (np.round(z) != z).any():
+        raise ValueError("16-bit PNG holds integers 0…65535: round or rescale the heights first")
+    spec = oiio.ImageSpec(z.shape[1], z.shape[0], 1, "uint16")
     spec.channelnames = ("Z",)
     if tile:
         spec.tile_width = spec.tile_height = tile
     out = oiio.ImageOutput.create(path)
-    if out is None or not out.open(path, spec) or not out.write_image(data[..., None]) or not out.close():
+    if out is None or not out.open(path, spec) or not out.write_image(z.astype(np.uint16)[..., None]) or not out.close():
         raise OSError(f"{path}: {oiio.geterror()}")
 
 
@@ -245,7 +258,9 @@ def value_fbm_window(r0: int, r1: int, c0: int, c1: int, seed: int = 0, base: in
 
 
 def write_tiled_exr(path: str, size: int, *, tile: int = 256, seed: int = 0, relief: float = 1000.0) -> None:
-    """Writes a size×size float32 EXR of ``value_fbm_window`` tile by tile (memory: one row of tiles)."""
+    """Writes a size×size float32 EXR of ``value_fbm_window`` tile by tile (memory: one row of
+    tiles). Through OpenImageIO, whose binding writes one tile at a time; the OpenEXR
+    package's (``write`` above) takes whole images only. The field has no georeference."""
     import OpenImageIO as oiio
 
     spec = oiio.ImageSpec(size, size, 1, "float")

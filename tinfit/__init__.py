@@ -14,9 +14,10 @@ module imports this facade):
     validate        checks of user values, messages naming the keyword
     triangulation   delaunay, voronoi: exact triangulations of point sets
     normals         area-weighted vertex normals, seam-exact partial sums
-    io/             files in and out: transform, nodata, raster (readers), heights (the input
-                    contract of fit and features), mesh/ (writers by suffix, a reader back),
-                    atomic (temporary file, rename; run locks)
+    io/             files in and out: transform, nodata, raster (readers), exr (an EXR's
+                    georeference attributes, an EXR writer), heights (the input contract of
+                    fit and features), mesh/ (writers by suffix, a reader back), atomic
+                    (temporary file, rename; run locks)
     landforms/      peaks, pits, ridge and valley lines; Section 4.4 seeds; GeoJSON
     fitting/        fit, Tin and Report, the seam-compatible border rule, feature seeding,
                     the progress bar

@@ -1,6 +1,6 @@
 """Writes the fuzzing seeds into ``corpus/``: small valid files of every format ``tinfit.read``
 takes, each exercising a different branch of its reader (scanline and tiled EXR, half and
-float; strip, tiled, deflate, LZMA, LZW and BigTIFF GeoTIFF with each way of
+float, with tinfit's georeference attributes; strip, tiled, deflate, LZMA, LZW and BigTIFF GeoTIFF with each way of
 georeferencing; 16-bit PNG; SRTM .hgt; ESRI ASCII grid with corner and centre origins; .npy
 in both orders). Small files keep
 mutations close to the headers, where the readers decide what to trust.
@@ -55,6 +55,9 @@ def write_corpus(folder: str = CORPUS) -> list[str]:
     _oiio_write(at("scanline-zip.exr"), z, "float", compression="zip")
     _oiio_write(at("tiled-half-piz.exr"), np.stack([z, z / 2], axis=-1), "half", channels=("R", "G"), tile=8, compression="piz")
     _oiio_write(at("scanline-none.exr"), z[:9, :7], "float", compression="none")
+    from tinfit.io.exr import write_exr  # tinfit's georeference and nodata attributes
+
+    write_exr(at("georef-attributes.exr"), z[:9, :7], transform=(551000.5, 4183000.5, 2.0, 2.0), nodata=-9999.0, epsg=32610)
 
     geo = [
         (33550, "d", 3, (30.0, 30.0, 0.0)),  # ModelPixelScaleTag

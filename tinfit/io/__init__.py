@@ -3,6 +3,7 @@
 - ``transform``: where samples lie in the world (``Transform``, ``world_transform``);
 - ``nodata``: valid samples and stand-in heights for the others;
 - ``raster``: heightfield readers (``read``, ``Raster``), whole or by window;
+- ``exr``: an EXR's georeference and nodata as header attributes (checked), and ``write_exr``;
 - ``heights``: the one heights contract of ``fit`` and ``features`` (an array or a ``Raster``);
 - ``mesh``: mesh writers, one module per format, a registry keyed by suffix, and a reader back;
 - ``atomic``: output written to a temporary file and renamed into place; run locks.

@@ -5,7 +5,8 @@ georeference. ``read(path, window=...)`` picks the format by content (magic byte
 suffix:
 
 - OpenEXR (half or float; channel Z, Y, R, … or ``channel=``) and PNG (8/16-bit), and TIFF
-  pixels, through OpenImageIO — windows are read as scanline ranges or aligned tiles;
+  pixels, through OpenImageIO — windows are read as scanline ranges or aligned tiles; an EXR's
+  georeference, nodata and EPSG code from tinfit's header attributes (``tinfit.io.exr``);
 - TIFF/GeoTIFF georeference and GDAL_NODATA through tifffile;
 - SRTM ``.hgt`` (big-endian int16, size from the file length, −32768 = nodata), memory-mapped;
 - ESRI ASCII grid ``.asc`` (header with NODATA_value), rows of a window parsed alone;
@@ -30,8 +31,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from tinfit.errors import TinfitError, TinfitFileError
+from tinfit.io import exr
 from tinfit.io.nodata import valid_mask
 from tinfit.io.transform import Transform
+from tinfit.io.transform import check_grid as _check_grid
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -205,27 +208,6 @@ def _check_shape(path, h: int, w: int) -> None:
     """Before anything is allocated: the 2×2 samples a fit needs at least."""
     if h < 2 or w < 2:
         raise TinfitError(f"{path}: expected a raster of at least 2×2 samples, got {h}×{w}")
-
-
-def _check_grid(path, tf: "Transform", shape, what: str) -> None:
-    """A georeference every sample of an H×W raster can use: finite origin, positive finite
-    spacing, finite far corner, and neighbouring samples at distinct float64 coordinates.
-    ``what`` names where the numbers came from (the tags, the header keys)."""
-    h, w = shape
-    for name, v in (("origin x", tf.x0), ("origin y", tf.y0)):
-        if not math.isfinite(v):
-            raise TinfitError(f"{path}: {what}: {name} {v!r} is not finite")
-    for name, v in (("pixel width", tf.dx), ("pixel height", tf.dy)):
-        if not (math.isfinite(v) and v > 0):
-            raise TinfitError(f"{path}: {what}: {name} {v!r} is not a positive size")
-    # Python floats: an overflow is an inf to test, not a numpy warning.
-    x1, y1 = tf.x0 + (w - 1) * tf.dx, tf.y0 - (h - 1) * tf.dy
-    if not (math.isfinite(x1) and math.isfinite(y1)):
-        raise TinfitError(f"{path}: {what}: the far corner of {h}×{w} samples lies at infinity")
-    for name, step, ends in (("pixel width", tf.dx, (tf.x0, x1)), ("pixel height", tf.dy, (tf.y0, y1))):
-        # Two ulps apart at the largest coordinate: consecutive samples never round together.
-        if step < 2 * math.ulp(max(abs(e) for e in ends)):
-            raise TinfitError(f"{path}: {what}: {name} {step!r} is below the float64 resolution of coordinates near {max(abs(e) for e in ends):g}")
 
 
 def _finish(path, z, full_shape, win, transform, nodata):
@@ -553,6 +535,36 @@ def _read_exr(path, window, channel):
     return _read_oiio(path, window, channel, codec="exr")
 
 
+def _exr_header(path) -> tuple[Transform | None, float | None, int | None]:
+    """(Transform, nodata, EPSG code) from an EXR's header attributes, each None if absent."""
+    oiio = _oiio()
+    _regular_file_size(path)
+    with _CapturedStderr() as printed:
+        inp = oiio.ImageInput.open(path)
+        if inp is None:
+            why = _oiio_error(oiio)
+        else:
+            try:
+                spec = inp.spec()
+                _check_shape(path, spec.height, spec.width)
+                return exr.georeference(path, _exr_tinfit_attributes(path, spec), (spec.height, spec.width))
+            finally:
+                inp.close()
+    raise TinfitError(f"{path}: cannot read (corrupt data: {why or printed.text or 'no reason given'})")
+
+
+def _exr_tinfit_attributes(path, spec) -> dict:
+    """{name: (OpenImageIO type name, value)} of tinfit's EXR header attributes (``tinfit.io.exr``)."""
+    found = {}
+    for attribute in spec.extra_attribs:
+        if attribute.name in exr.ATTRIBUTES:
+            try:
+                found[attribute.name] = (str(attribute.type), attribute.value)
+            except Exception:  # noqa: BLE001 — the binding on a type it cannot convert: any type
+                raise TinfitError(f"{path}: EXR attribute {attribute.name}: unreadable value of type {attribute.type}") from None
+    return found
+
+
 def _read_png(path, window, channel):
     return _read_oiio(path, window, channel, codec="deflate")
 
@@ -564,11 +576,13 @@ def _read_oiio(path, window, channel, transform=None, nodata=None, *, codec=None
     size = _regular_file_size(path)
     with _CapturedStderr() as printed:
         try:
-            z, full, win = _oiio_pixels(oiio, path, window, channel, size, codec)
+            z, full, win, georef = _oiio_pixels(oiio, path, window, channel, size, codec)
         except _OiioFailure as failure:
             z, where, why = None, failure.where, failure.why
     if z is None:
         raise TinfitError(f"{path}: cannot read{where} (corrupt data: {why or printed.text or 'no reason given'})")
+    if georef is not None:  # an EXR's own georeference and nodata, checked before the pixels were read
+        transform, nodata, _ = georef
     return _finish(path, z, full, win, transform, nodata)
 
 
@@ -610,6 +624,8 @@ def _oiio_pixels(oiio, path, window, channel, size, codec):
                 codec = _EXR_CODECS.get(named, named or "unknown")
             _check_decoded_size(path, f"{h}×{w}×{nch} samples", h * w * nch * _BYTES.get(str(fmt), 8), size, codec)
         full = (h, w)
+        # An EXR's georeference and nodata (tinfit's header attributes), checked before decoding.
+        georef = exr.georeference(path, _exr_tinfit_attributes(path, spec), full) if inp.format_name() == "openexr" else None
         win = _window(full, window)
         r0, r1, c0, c1 = win
         ch = _pick_channel(path, list(spec.channelnames), channel)
@@ -635,7 +651,7 @@ def _oiio_pixels(oiio, path, window, channel, size, codec):
         err = _oiio_error(oiio, inp)
         if err:
             raise _OiioFailure(err, where)
-        return z, full, win
+        return z, full, win, georef
     finally:
         inp.close()
 
@@ -969,12 +985,18 @@ _MODEL_TYPES = {1: "projected", 2: "geographic", 3: "geocentric"}
 
 def coordinate_system(path: str | os.PathLike[str]) -> CoordinateSystem:
     """The coordinate system of a heightfield file: GeoTIFF GeoKeys (GTModelTypeGeoKey,
-    GeographicTypeGeoKey, ProjectedCSTypeGeoKey, GeogAngularUnitsGeoKey), or WGS84 longitude and
-    latitude for an SRTM ``.hgt`` file named after its corner (N37W122.hgt)."""
+    GeographicTypeGeoKey, ProjectedCSTypeGeoKey, GeogAngularUnitsGeoKey), WGS84 longitude and
+    latitude for an SRTM ``.hgt`` file named after its corner (N37W122.hgt), or an EXR's
+    ``tinfit:epsg`` attribute (its kind known only for EPSG:4326)."""
     path = os.fspath(path)
     kind = detect_format(path)
     if kind == "hgt":
         return CoordinateSystem("geographic", 4326, 9102) if _hgt_corner(path) else CoordinateSystem(None)
+    if kind == "exr":
+        # An EXR names only an EPSG code (tinfit:epsg); whether it is geographic needs a CRS
+        # database, except for the one code everyone knows.
+        _, _, epsg = _exr_header(path)
+        return CoordinateSystem("geographic", 4326, 9102) if epsg == 4326 else CoordinateSystem(None, epsg)
     if kind != "tiff":
         return CoordinateSystem(None)
     try:

@@ -1,7 +1,8 @@
 """Where samples lie in the world: the ``Transform`` of a raster or window, the one the fit uses
 (``world_transform``: the file's georeference, or DESIGN §2's default, with a pixel size and an
-origin applied), the grid separate rasters share (``common_grid``), and the check that world
-coordinates stay finite (``check_world_range``).
+origin applied), the grid separate rasters share (``common_grid``), the check that world
+coordinates stay finite (``check_world_range``), and the check of a file's georeference
+(``check_grid``).
 """
 
 from __future__ import annotations
@@ -196,3 +197,24 @@ def check_world_range(tf: Transform, z: np.ndarray, valid: np.ndarray, z_scale: 
         if not (math.isfinite(a) and math.isfinite(b) and abs(a) < WORLD_LIMIT and abs(b) < WORLD_LIMIT):
             what = "heights × z-scale" if axis == "Z" else f"world {axis}"
             raise TinfitError(f"{name}: {what} from {a:.6g} to {b:.6g} overflow (beyond ±{WORLD_LIMIT:g})")
+
+
+def check_grid(path, tf: Transform, shape, what: str) -> None:
+    """A georeference every sample of an H×W raster can use: finite origin, positive finite
+    spacing, finite far corner, and neighbouring samples at distinct float64 coordinates.
+    ``what`` names where the numbers came from (the tags, the header keys)."""
+    h, w = shape
+    for name, v in (("origin x", tf.x0), ("origin y", tf.y0)):
+        if not math.isfinite(v):
+            raise TinfitError(f"{path}: {what}: {name} {v!r} is not finite")
+    for name, v in (("pixel width", tf.dx), ("pixel height", tf.dy)):
+        if not (math.isfinite(v) and v > 0):
+            raise TinfitError(f"{path}: {what}: {name} {v!r} is not a positive size")
+    # Python floats: an overflow is an inf to test, not a numpy warning.
+    x1, y1 = tf.x0 + (w - 1) * tf.dx, tf.y0 - (h - 1) * tf.dy
+    if not (math.isfinite(x1) and math.isfinite(y1)):
+        raise TinfitError(f"{path}: {what}: the far corner of {h}×{w} samples lies at infinity")
+    for name, step, ends in (("pixel width", tf.dx, (tf.x0, x1)), ("pixel height", tf.dy, (tf.y0, y1))):
+        # Two ulps apart at the largest coordinate: consecutive samples never round together.
+        if step < 2 * math.ulp(max(abs(e) for e in ends)):
+            raise TinfitError(f"{path}: {what}: {name} {step!r} is below the float64 resolution of coordinates near {max(abs(e) for e in ends):g}")
