@@ -133,3 +133,22 @@ def test_write_exr_refuses_bad_values(tmp_path):
     with pytest.raises(tinfit.TinfitError, match=r"transform: expected finite \(x0, y0, dx, dy\) with dx, dy > 0"):
         write_exr(tmp_path / "a.exr", Z, transform=(0.0, 0.0, -1.0, 1.0))
     assert not list(tmp_path.iterdir())  # nothing half-written
+
+
+def test_residual_raster_of_a_fit_round_trips_as_exr(tmp_path):
+    from tinfit.display.preview import write_residuals
+
+    src = tmp_path / "dem.exr"
+    write_exr(src, Z, transform=(551000.5, 4183000.5, 2.0, 2.0))
+    raster = tinfit.read(src)
+    tin = tinfit.fit(raster, tol=3.0, z_scale=2.0)
+    out = tmp_path / "res.exr"
+    assert write_residuals(tin, raster, out) == str(out)
+    res = tinfit.read(out)
+    assert res.transform == raster.transform
+    assert np.nanmax(np.abs(res.z)) <= 3.0 and np.isfinite(res.z).all()
+    vr = np.rint((4183000.5 - tin.vertices[:, 1]) / 2.0).astype(int)
+    vc = np.rint((tin.vertices[:, 0] - 551000.5) / 2.0).astype(int)
+    assert not res.z[vr, vc].any()  # a vertex is a sample: no residual there
+    with pytest.raises(tinfit.TinfitError, match="does not cover"):
+        write_residuals(tin, tinfit.read(src, window=(0, 10, 0, 10)), tmp_path / "x.exr")

@@ -8,7 +8,8 @@ Three panels, drawn with matplotlib's Agg canvas (no pyplot, no display needed):
 3. the histogram of the triangles' angles beside Miles' Poisson–Delaunay density.
 
 The part of the DEM under the mesh is read by window, so a tile is previewed against the whole
-raster it came from. TIN heights come from ``Tin.sample`` (the core's point location).
+raster it came from. TIN heights come from ``Tin.sample`` (the core's point location). The
+signed residuals z − TIN can also be written as a georeferenced EXR (``write_residuals``).
 """
 
 from __future__ import annotations
@@ -24,9 +25,10 @@ from tinfit.display.texture import hillshade, pad_halo
 from tinfit.errors import TinfitError
 from tinfit.fitting.tin import Tin
 from tinfit.io.atomic import atomic_write
+from tinfit.io.exr import write_exr
 from tinfit.io.mesh.read import read_mesh
 from tinfit.io.nodata import fill_nodata, valid_mask
-from tinfit.io.raster import read
+from tinfit.io.raster import Raster, read
 from tinfit.io.transform import Transform
 
 FIGSIZE = (18.0, 6.0)  # inches
@@ -62,7 +64,14 @@ def dem_window(vertices: np.ndarray, transform, full_shape, mesh_name: str, dem_
 
 def error_map(vertices, triangles, z, valid, transform, z_scale: float) -> np.ndarray:
     """|z − TIN/z_scale| at every sample of ``z`` (the window ``transform`` places); NaN where
-    the sample is nodata or the mesh does not cover it.
+    the sample is nodata or the mesh does not cover it (``residuals``, unsigned)."""
+    return np.abs(residuals(vertices, triangles, z, valid, transform, z_scale))
+
+
+def residuals(vertices, triangles, z, valid, transform, z_scale: float) -> np.ndarray:
+    """z − TIN/z_scale at every sample of ``z`` (the window ``transform`` places), in the
+    heights' units: positive where the terrain lies above the mesh; NaN where the sample is
+    nodata or the mesh does not cover it.
 
     The TIN is evaluated in sample coordinates (vertices within 1e-6 of a sample snapped to
     it, which undoes a float32 file's rounding of x and y), so the only rounding left is that
@@ -76,9 +85,25 @@ def error_map(vertices, triangles, z, valid, transform, z_scale: float) -> np.nd
     plane = np.column_stack([cr[:, 0], -cr[:, 1], v[:, 2] / z_scale])
     tin = Tin(plane, np.asarray(triangles, dtype=np.uint32), None, None, None)
     cols, rows = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-    err = np.abs(np.asarray(z, dtype=np.float64) - tin.sample(cols, -rows))
-    err[~valid] = np.nan
-    return err
+    res = np.asarray(z, dtype=np.float64) - tin.sample(cols, -rows)
+    res[~valid] = np.nan
+    return res
+
+
+def write_residuals(tin: Tin, raster: Raster, path: str | os.PathLike[str]) -> str:
+    """Writes the residual raster of a fit, z − TIN at every sample of ``raster`` (the raster,
+    or window, ``tin`` was fitted to; NaN over nodata), as a float32 EXR georeferenced as the
+    TIN is (``tinfit.io.exr``'s attributes): ``tinfit.read`` or a GIS places it under the mesh.
+    Atomic. Returns the path."""
+    z = np.asarray(raster.z)
+    tf = tin.transform
+    h, w = z.shape
+    v = np.asarray(tin.vertices, dtype=np.float64)
+    c, r = tf.column(v[:, 0]), tf.row(v[:, 1])
+    if len(v) == 0 or c.min() < -1e-6 or r.min() < -1e-6 or c.max() > w - 1 + 1e-6 or r.max() > h - 1 + 1e-6:
+        raise TinfitError(f"{os.fspath(path)}: the TIN does not cover the {h}×{w} raster given: pass the raster (or window) it was fitted to")
+    res = residuals(tin.vertices, tin.triangles, z, raster.valid, tf, tin.z_scale)
+    return write_exr(path, res.astype(np.float32), transform=tf)
 
 
 EVAL_ROUNDING = 1e-12  # relative to the largest height: float64 interpolation is well within it
