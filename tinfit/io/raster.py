@@ -854,9 +854,18 @@ def _tiff_check_image(path, values, size) -> _TiffLayout:
 def _geotiff(path, layout: _TiffLayout):
     """(Transform or None, nodata or None, GeoKeys {name: value}) of a checked TIFF. The
     GeoKeys come from tifffile's GeoTIFF parsing (keys inline or in GeoDoubleParams and
-    GeoAsciiParams), each checked where used; the model tags from the checked IFD, since
-    tifffile reads them only beside a GeoKeyDirectoryTag (a pixel scale and a tiepoint alone
-    are a georeference too)."""
+    GeoAsciiParams), each checked where used. The model tags and GDAL_NODATA do not, on
+    purpose: they come from the checked IFD.
+
+    - tifffile's ``geotiff_tags`` (and ``geotiff_metadata``) is None unless a
+      GeoKeyDirectoryTag is present, so a pixel scale and a tiepoint alone — a georeference
+      GDAL writes and reads, and every GEO fixture of tests/test_io.py — would be lost. Tried
+      (tifffile 2026.3): 14 tests of test_io.py and test_coordinates.py fail so; where the
+      directory is present, its ModelPixelScale/ModelTiepoint/ModelTransformation equal the IFD's
+      on all 443 reads of those tests. It does not interpret them either (raster type, the
+      first tiepoint, north-up), which stays here whichever source the numbers come from.
+    - tifffile's ``TiffPage.nodata`` is 0 when GDAL_NODATA is absent (indistinguishable from a
+      sentinel of 0) and is reset to 0 when the value does not fit the samples' dtype."""
     v = layout.values
     keys = {}
     if 34735 in v:
