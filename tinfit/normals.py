@@ -8,6 +8,9 @@ Across tiles, a vertex on a shared border has faces in every tile that holds it.
 publishes the partial sums of its own faces at its border vertices (``vertex_normal_sums``
 restricted to them); ``shared_sums`` adds the partial sums of all tiles holding a vertex in one
 agreed order, so every tile writes the bit-identical normal — the normal of the merged mesh.
+The one engine of both seamed runs: ``tinfit.tiles.seams`` (tiles and batch files, keyed by
+grid or world coordinates) and ``tinfit.cesium.pyramid`` (globe tiles, ECEF, keyed by their
+zoom's global sample).
 """
 
 from __future__ import annotations
@@ -37,11 +40,15 @@ def accumulate(n_vertices: int, triangles: np.ndarray, cross: np.ndarray) -> np.
     return out
 
 
-def normalize(sums: np.ndarray) -> np.ndarray:
-    """Unit vectors along `sums`; a vertex with no area around it gets +Z."""
+def normalize(sums: np.ndarray, up: np.ndarray | None = None) -> np.ndarray:
+    """Unit vectors along `sums`; a vertex with no area around it gets its row of ``up``
+    ((N, 3) unit vectors: the local vertical of a globe's vertices, say), by default +Z."""
     length = np.linalg.norm(sums, axis=1)
-    out = np.zeros_like(sums)
-    out[:, 2] = 1.0
+    if up is None:
+        out = np.zeros_like(sums)
+        out[:, 2] = 1.0
+    else:
+        out = np.array(up, dtype=np.float64)
     ok = length > 0
     out[ok] = sums[ok] / length[ok, None]
     return out

@@ -21,7 +21,8 @@ uses the tolerance less that depth (coarse zooms thus keep enough vertices to st
 With normals, a border vertex's normal sums the ECEF face normals of the tile *and* of its
 neighbours at that zoom (every tile is fitted once for its border sums, then again — the fit is
 deterministic — to be written), in the same order from every side: shared vertices get
-identical normals, and no lighting seam shows.
+identical normals, and no lighting seam shows. The sums are added by the engine
+``tinfit.tiles`` uses (``tinfit.normals.shared_sums``).
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from tinfit.fitting.fit import fit
 from tinfit.io.atomic import atomic_write
 from tinfit.io.nodata import valid_mask
 from tinfit.io.raster import coordinate_system, read
-from tinfit.normals import vertex_normal_sums
+from tinfit.normals import normalize, shared_sums, vertex_normal_sums
 from tinfit.tiles.manifest import UNOPTIMIZED, completed, optimize_option, sha256
 from tinfit.tiles.runner import run_tasks
 from tinfit.validate import positive
@@ -368,7 +369,8 @@ def _geometry(task: dict, mesh: TileMesh):
     lon, lat = columns[c], rows[r]
     gx, gy = x * n + c, (y + 1) * n - r
     metres = mesh.heights * task.get("z_scale", 1.0)
-    return lon, lat, metres, geodesy.ecef(lon, lat, metres), (gx << 31) + gy
+    keys = np.column_stack([gx, gy]).astype(np.float64)  # exact: below 2^53 at every zoom
+    return lon, lat, metres, geodesy.ecef(lon, lat, metres), keys
 
 
 def _on_border(mesh: TileMesh, n: int) -> np.ndarray:
@@ -390,47 +392,17 @@ def border_sums(task: dict) -> dict:
     return out
 
 
-def combine_border_sums(results: list[dict]) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray]]:
-    """For each tile, (keys, totals) of its border vertices: the sums of every tile of its zoom
-    that has the vertex, added in the same (x, y) order whichever tile asks."""
-    by_zoom: dict[int, list[dict]] = {}
-    for r in results:
-        by_zoom.setdefault(r["zoom"], []).append(r)
-    out = {}
-    for zoom, rs in by_zoom.items():
-        rs.sort(key=lambda r: (r["x"], r["y"]))
-        keys = np.concatenate([r["keys"] for r in rs])
-        sums = np.vstack([r["sums"] for r in rs])
-        rank = np.concatenate([np.full(len(r["keys"]), i) for i, r in enumerate(rs)])
-        order = np.lexsort((rank, keys))
-        keys, sums = keys[order], sums[order]
-        unique, start, count = np.unique(keys, return_index=True, return_counts=True)
-        totals = np.zeros((len(unique), 3))
-        for k in range(int(count.max())):  # at most 4 tiles share a vertex (a corner)
-            has = count > k
-            totals[has] += sums[start[has] + k]
-        for r in rs:
-            at = np.searchsorted(unique, r["keys"])
-            out[(zoom, r["x"], r["y"])] = (r["keys"], totals[at])
-    return out
-
-
 def seamless_normals(task: dict, mesh: TileMesh, lon, lat, points, keys) -> np.ndarray:
-    """Unit ECEF normals: own faces inside, the whole zoom's faces on the border."""
+    """Unit ECEF normals: own faces inside; on the border, the partial sums of the tile and its
+    neighbours (``task["border_parts"]``, in (x, y) order, the tile's own among them) added by
+    ``tinfit.normals.shared_sums``, as ``tinfit.tiles`` does."""
     sums = vertex_normal_sums(points, mesh.triangles)
     border = _on_border(mesh, task["n"])
-    border_keys, border_totals = task["border_keys"], task["border_totals"]
-    order = np.argsort(border_keys)
-    at = np.searchsorted(border_keys, keys[border], sorter=order)
-    found = order[np.minimum(at, len(order) - 1)]
-    if len(order) == 0 or not np.array_equal(border_keys[found], keys[border]):
+    own = task["border_own"]
+    if not np.array_equal(task["border_parts"][own][0], keys[border]):
         raise TinfitError(f"tile {task['file']}: its border vertices differ from phase 1's (internal)")
-    sums[border] = border_totals[found]
-    length = np.linalg.norm(sums, axis=1)
-    normals = geodesy.up(lon, lat)  # a vertex without area around it (a pole) points up
-    ok = length > 0
-    normals[ok] = sums[ok] / length[ok, None]
-    return normals
+    sums[border] = shared_sums(keys[border], task["border_parts"])
+    return normalize(sums, geodesy.up(lon, lat))  # a vertex without area around it (a pole) points up
 
 
 def write_tile(task: dict) -> dict:
@@ -579,15 +551,18 @@ def run_pyramid(
         by_key = {(t["zoom"], t["x"], t["y"]): t for t in tasks}
         todo = [t for t in tasks if t["file"] not in done]
         needed = sorted({k for t in todo for k in _neighbours(t) if k in by_key})
-        results = list(make_executor().map_unordered(border_sums, [by_key[k] for k in needed]))
-        failed = {(r["zoom"], r["x"], r["y"]): r["error"] for r in results if r["status"] != "ok"}
-        totals = combine_border_sums([r for r in results if r["status"] == "ok"])
+        results = {(r["zoom"], r["x"], r["y"]): r for r in make_executor().map_unordered(border_sums, [by_key[k] for k in needed])}
+        failed = {k: r["error"] for k, r in results.items() if r["status"] != "ok"}
         for t in todo:
             bad = [failed[k] for k in _neighbours(t) if k in failed]
             if bad:
                 t["error"] = bad[0] if (t["zoom"], t["x"], t["y"]) in failed else f"a neighbouring tile failed: {bad[0]}"
             else:
-                t["border_keys"], t["border_totals"] = totals[(t["zoom"], t["x"], t["y"])]
+                # The tile's and its neighbours' border sums, in (x, y) order (as _neighbours
+                # lists them), for shared_sums to add in the same order from every side.
+                around = [k for k in _neighbours(t) if k in results]
+                t["border_parts"] = [(results[k]["keys"], results[k]["sums"]) for k in around]
+                t["border_own"] = around.index((t["zoom"], t["x"], t["y"]))
     entries = run_tasks(tasks, options, outdir, make_executor(), write_tile, progress)
     if all(e.get("status") == "ok" for e in entries):
         doc = layer_json(src, zooms, normals, os.path.splitext(os.path.basename(src.path))[0])
