@@ -7,7 +7,8 @@ suffix:
 - OpenEXR (half or float; channel Z, Y, R, … or ``channel=``) and PNG (8/16-bit), and TIFF
   pixels, through OpenImageIO — windows are read as scanline ranges or aligned tiles; an EXR's
   georeference, nodata and EPSG code from tinfit's header attributes (``tinfit.io.exr``);
-- TIFF/GeoTIFF georeference and GDAL_NODATA through tifffile;
+- TIFF/GeoTIFF: GeoKeys through tifffile; the model tags (pixel scale, tiepoint,
+  transformation) and GDAL_NODATA from the checked IFD (``_geotiff`` says why);
 - SRTM ``.hgt`` (big-endian int16, size from the file length, −32768 = nodata), memory-mapped;
 - ESRI ASCII grid ``.asc`` (header with NODATA_value), rows of a window parsed alone;
 - ``.npy``, memory-mapped.
@@ -859,7 +860,7 @@ def _geotiff(path, layout: _TiffLayout):
 
     - tifffile's ``geotiff_tags`` (and ``geotiff_metadata``) is None unless a
       GeoKeyDirectoryTag is present, so a pixel scale and a tiepoint alone — a georeference
-      GDAL writes and reads, and every GEO fixture of tests/test_io.py — would be lost. Tried
+      GDAL reads, and every GEO fixture of tests/test_io.py — would be lost. Tried
       (tifffile 2026.3): 14 tests of test_io.py and test_coordinates.py fail so; where the
       directory is present, its ModelPixelScale/ModelTiepoint/ModelTransformation equal the IFD's
       on all 443 reads of those tests. It does not interpret them either (raster type, the
