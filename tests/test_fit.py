@@ -256,3 +256,21 @@ def test_report_max_and_rms_match_the_oracle(name, frac):
     assert tin.report.valid_samples == int(valid.sum())
     assert tin.report.max_error == pytest.approx(float(e.max()), rel=1e-12, abs=1e-12)
     assert tin.report.rms_error == pytest.approx(float(np.sqrt(np.mean(e * e))), rel=1e-9, abs=1e-12)
+
+
+def test_progress_reports_the_stage_and_the_removals_live():
+    """The core tells a progress display where a fit is (greedy → optimize → measure, never
+    back) and how many removals the optimizer has kept, as it keeps them."""
+    from tinfit import _core
+
+    z = np.ascontiguousarray(hf.fbm(129, seed=3), np.float32)
+    handle = _core.FitProgress()
+    assert handle.stage() == ("greedy", 0)
+    out = _core.refine_grid(z, tol=5.0, optimize="remove", progress=handle)
+    stage, removed = handle.stage()
+    assert stage == "measure" and removed == out["report"]["removed"] > 0
+    vertices, _ = handle.read()
+    assert vertices >= 4
+    handle = _core.FitProgress()
+    _core.refine_grid(z, tol=5.0, optimize="none", progress=handle)
+    assert handle.stage() == ("measure", 0)

@@ -21,7 +21,10 @@ class FitProgress:
 
     def __init__(self) -> None: ...
     def read(self) -> tuple[int, float]:
-        """(vertices so far, current worst error; NaN before the first report)."""
+        """(vertices inserted so far, never decreasing; current worst error, NaN before the first report)."""
+    def stage(self) -> tuple[str, int]:
+        """("greedy", "optimize" or "measure": the furthest stage any of the fit's loops has
+        reached; removals the optimizer has kept so far)."""
     def cancel(self) -> None:
         """Asks the running fit to stop: it raises KeyboardInterrupt within one refinement step."""
 

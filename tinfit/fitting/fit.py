@@ -197,6 +197,11 @@ def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None
 
     def poll():
         vertices, worst = handle.read()
+        stage, removed = handle.stage()
+        if stage == "optimize":
+            return vertices, f"optimize {optimize}: {removed:,} removed"
+        if stage == "measure":
+            return vertices, "measuring" + (f" ({removed:,} removed)" if removed else "")
         if blocks > 1 or not np.isfinite(worst):
             return vertices, (then[2:] or None)
         return vertices, f"max error {worst:.4g}{then}"

@@ -16,8 +16,8 @@ use crate::error::{Error, Result};
 use crate::insert::{Inserter, Location};
 use crate::measure::finish;
 use crate::mesh::{triangle, Mesh, GHOST};
-use crate::optimize::{compact, optimize, Moves, Optimize};
-use crate::params::{Fit, Params, Phases, Progress, Stop};
+use crate::optimize::{compact, optimize, Live, Moves, Optimize};
+use crate::params::{Fit, Params, Phases, Progress, Stage, Stop};
 use crate::predicates::{IntKernel, Kernel};
 use crate::queue::Queue;
 use crate::raster::{extent, for_each_sample, scan, scan_rows, Height, Raster, Sides, Test, Worst};
@@ -306,7 +306,12 @@ impl<'r, Z: Height> Refiner<'r, Z> {
         }
         // A budget stop keeps the error it achieved: the optimizer works to that, not to tol.
         let test = Test { tol: achieved.max(params.tol), ..self.test() };
-        let moves = optimize(self.raster, &mut self.ins, keep, test, level, candidates, params.progress.as_deref().map(|p| &p.cancel))?;
+        let progress = params.progress.as_deref();
+        if let Some(p) = progress {
+            p.reach(Stage::Optimize);
+        }
+        let live = Live { cancel: progress.map(|p| &p.cancel), removals: progress.map(|p| &p.removed) };
+        let moves = optimize(self.raster, &mut self.ins, keep, test, level, candidates, live)?;
         if candidates.is_none() {
             // (A few moves leave a few dead slots, which the final measurement skips.)
             compact(&mut self.ins);
@@ -329,6 +334,9 @@ impl<'r, Z: Height> Refiner<'r, Z> {
     ) -> Result<Fit> {
         if params.progress.as_deref().is_some_and(Progress::cancelled) {
             return Err(Error::Cancelled);
+        }
+        if let Some(p) = params.progress.as_deref() {
+            p.reach(Stage::Measure);
         }
         if params.strict {
             // (The checker wants no dead slots: a pass over a few candidates leaves some.)

@@ -75,6 +75,15 @@ pub const MAX_ROUNDS: usize = 8;
 /// reach every failing triangle costs one in-circle test per triangle, not a transaction).
 const RELOCATE_CANDIDATES: usize = 4;
 
+/// What other threads see of a running optimizer: `cancel`, set by one of them to stop it
+/// (checked once per vertex tried; [`Error::Cancelled`]), and `removals`, which it increments
+/// at every kept removal (a live display).
+#[derive(Clone, Copy, Default)]
+pub struct Live<'a> {
+    pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
+    pub removals: Option<&'a std::sync::atomic::AtomicU64>,
+}
+
 /// What the optimizer did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Moves {
@@ -101,20 +110,22 @@ struct Optimizer<'a, 'r, Z: Height> {
     queued: Vec<bool>,
     moves: Moves,
     cancel: Option<&'a std::sync::atomic::AtomicBool>,
+    /// Counts the kept removals as they happen (a progress display reads it), if given.
+    removals: Option<&'a std::sync::atomic::AtomicU64>,
 }
 
 /// Optimizes the triangulation `ins` of `raster` in place: every move keeps every valid sample
 /// within `test.tol`. `keep[v]`: vertex v never moves (vertices beyond `keep` may).
 /// `candidates[v]`: the vertices tried first (all when `None`; the moves then spread from them).
-/// `cancel`: set by another thread to stop (checked once per vertex tried; [`Error::Cancelled`]).
-pub fn optimize<Z: Height>(
+/// `live`: the other threads' view (see [`Live`]).
+pub fn optimize<'a, Z: Height>(
     raster: &Raster<Z>,
     ins: &mut Inserter<IntKernel>,
     keep: Vec<bool>,
     test: Test,
     level: Optimize,
     candidates: Option<&[bool]>,
-    cancel: Option<&std::sync::atomic::AtomicBool>,
+    live: Live<'a>,
 ) -> Result<Moves> {
     if level == Optimize::None {
         return Ok(Moves::default());
@@ -139,7 +150,8 @@ pub fn optimize<Z: Height>(
         queue: VecDeque::new(),
         queued: vec![false; n],
         moves: Moves::default(),
-        cancel,
+        cancel: live.cancel,
+        removals: live.removals,
     };
     o.keep.resize(n, false);
     for v in o.in_raster_order(|o, v| o.dirty[v as usize]) {
@@ -264,6 +276,9 @@ impl<Z: Height> Optimizer<'_, '_, Z> {
     fn fill_hole(&mut self) -> Result<()> {
         self.ins.fill(&self.hole)?;
         self.moves.removed += 1;
+        if let Some(c) = self.removals {
+            c.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
         for i in 0..self.hole.polygon.len() {
             let p = self.hole.polygon[i];
             self.touch(p);

@@ -36,6 +36,24 @@ pub struct Progress {
     pub vertices: std::sync::atomic::AtomicU64,
     pub worst_error_bits: std::sync::atomic::AtomicU64,
     pub cancel: std::sync::atomic::AtomicBool,
+    /// The furthest stage any loop has reached: [`Stage`] as a number.
+    pub stage: std::sync::atomic::AtomicU8,
+    /// Removals the optimizer has kept so far (all blocks together).
+    pub removed: std::sync::atomic::AtomicU64,
+}
+
+/// What a fit is doing, as its progress shows it (blocks overlap: the furthest stage counts).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Stage {
+    Greedy = 0,
+    Optimize = 1,
+    Measure = 2,
+}
+
+impl Stage {
+    pub fn name(stage: u8) -> &'static str {
+        ["greedy", "optimize", "measure"].get(stage as usize).copied().unwrap_or("measure")
+    }
 }
 
 impl Progress {
@@ -45,6 +63,11 @@ impl Progress {
 
     pub fn cancelled(&self) -> bool {
         self.cancel.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// Records that a loop reached `stage` (the display never goes back a stage).
+    pub fn reach(&self, stage: Stage) {
+        self.stage.fetch_max(stage as u8, std::sync::atomic::Ordering::Relaxed);
     }
 }
 

@@ -11,7 +11,7 @@ use crate::optimize::Optimize;
 use crate::predicates::Kernel;
 use crate::raster::{Height, Raster, Sides};
 
-pub use crate::params::{Fit, Params, Phases, Progress, Report, Stop};
+pub use crate::params::{Fit, Params, Phases, Progress, Report, Stage, Stop};
 
 /// Fits a TIN to `raster` within `params.tol`.
 pub fn refine<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {

@@ -86,6 +86,11 @@ impl FitProgress {
         let v = self.inner.vertices.load(Relaxed);
         (v, if self.inner.worst_error_bits.load(Relaxed) == 0 { f64::NAN } else { self.inner.worst_error() })
     }
+    /// (stage, removals kept so far): "greedy", "optimize" or "measure" — the furthest any of
+    /// the fit's loops has reached (a big fit's blocks overlap) — and the optimizer's count.
+    fn stage(&self) -> (&'static str, u64) {
+        (tinfit_core::refine::Stage::name(self.inner.stage.load(Relaxed)), self.inner.removed.load(Relaxed))
+    }
     /// Asks the running fit to stop: it raises KeyboardInterrupt within one refinement step.
     fn cancel(&self) {
         self.inner.cancel.store(true, Relaxed);
