@@ -270,7 +270,7 @@ def test_progress_reports_the_stage_and_the_removals_live():
     stage, removed = handle.stage()
     assert stage == "measure" and removed == out["report"]["removed"] > 0
     vertices, _ = handle.read()
-    assert vertices >= 4
+    assert vertices == out["report"]["greedy_vertices"]  # one loop: the count ends exact
     handle = _core.FitProgress()
     _core.refine_grid(z, tol=5.0, optimize="none", progress=handle)
     assert handle.stage() == ("measure", 0)

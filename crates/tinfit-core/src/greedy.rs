@@ -246,21 +246,21 @@ impl<'r, Z: Height> Refiner<'r, Z> {
         let width = self.raster.width;
         let mut round = 0u32;
         let cancelled = || params.progress.as_deref().is_some_and(Progress::cancelled);
-        loop {
+        let stopped = loop {
             if cancelled() {
                 return Err(Error::Cancelled);
             }
-            let Some((t, key, sample)) = self.queue.peek() else { return Ok((Stop::Tolerance, params.tol)) };
+            let Some((t, key, sample)) = self.queue.peek() else { break (Stop::Tolerance, params.tol) };
             if key <= params.tol {
-                return Ok((Stop::Tolerance, params.tol));
+                break (Stop::Tolerance, params.tol);
             }
             let vertices = self.ins.kernel.len();
             if params.max_vertices.is_some_and(|m| vertices >= m) {
-                return Ok((Stop::MaxVertices, key));
+                break (Stop::MaxVertices, key);
             }
             let triangles = 2 * vertices - 2 - self.hull;
             if params.max_triangles.is_some_and(|m| triangles + 2 > m) {
-                return Ok((Stop::MaxTriangles, key));
+                break (Stop::MaxTriangles, key);
             }
             let s = sample as usize;
             let (x, y) = ((s % width) as i64, (s / width) as i64);
@@ -275,7 +275,12 @@ impl<'r, Z: Height> Refiner<'r, Z> {
                 p.vertices.fetch_add(PROGRESS_STEP as u64, Relaxed);
                 p.worst_error_bits.store(key.to_bits(), Relaxed);
             }
+        };
+        // The insertions since the counter's last step, so that it ends exact.
+        if let Some(p) = params.progress.as_deref() {
+            p.vertices.fetch_add((round % PROGRESS_STEP) as u64, std::sync::atomic::Ordering::Relaxed);
         }
+        Ok(stopped)
     }
 
     /// The optimizer after the greedy loop at `params.optimize` (nothing for `Optimize::None`).
