@@ -105,14 +105,14 @@ def main(argv=None) -> int:
         n = args.compare
         z = value_fbm_window(0, n, 0, n)
         t0 = time.perf_counter()
-        tin = tinfit.fit(z, tol=args.tol)
+        tin = tinfit.fit(z, tol=args.tol, threads=1)  # one core, as pydelatin (the default: all)
         t_tinfit = time.perf_counter() - t0
         from pydelatin import Delatin
 
         t0 = time.perf_counter()
         d = Delatin(z, height=n, width=n, max_error=args.tol)
         t_delatin = time.perf_counter() - t0
-        print(f"\nwhole {n}² raster, tol {args.tol}, one core:")
+        print(f"\nwhole {n}² raster, tol {args.tol}, one core each (tinfit threads=1, optimize {tin.report.optimize}):")
         print(f"  tinfit    {t_tinfit:7.2f} s  {n * n / t_tinfit / 1e6:6.2f} M samples/s  {len(tin.vertices):,} vertices")
         print(f"  pydelatin {t_delatin:7.2f} s  {n * n / t_delatin / 1e6:6.2f} M samples/s  {len(d.vertices):,} vertices")
         print(f"  tiled run above: {samples / seconds / 1e6:.2f} M samples/s on {args.workers} workers "
