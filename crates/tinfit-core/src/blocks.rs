@@ -31,7 +31,9 @@ use crate::predicates::{IntKernel, Kernel};
 use crate::raster::{Height, Raster, Sides};
 
 /// The side of a block, in samples (blocks are as near this as the raster's size allows).
-/// Measured (benchmarks/fit.py, fBm 1025² and jacksboro): see the README.
+/// Measured on 2 cores (medians of 7): 160 instead of 256 cuts jacksboro into 6 blocks rather
+/// than 2 and costs it 1.2–1.5× the time (the seams' work), and fBm 1025² (36 blocks rather
+/// than 16) 1.0–1.1×.
 pub const BLOCK: usize = 256;
 
 /// The block grid: the first and last column of each block column (`xs[i] ..= xs[i + 1]`,
