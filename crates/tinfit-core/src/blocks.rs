@@ -118,7 +118,7 @@ pub fn refine_blocks<Z: Height>(raster: &Raster<Z>, params: &Params, zmax: f64, 
     let blocks = map(parallel, &cells, |&(i, j)| fit_block(raster, plan, i, j, &seam_points, params, zmax))?;
     let blocks_seconds = blocks_started.elapsed().as_secs_f64();
 
-    let (ins, hull, seam_edges, duplicates) = stitch(raster, &blocks)?;
+    let (ins, hull, seam_edges, duplicates) = stitch(raster, &blocks, parallel)?;
     let mut r = Refiner::from_mesh(raster, ins, zmax, params.tol, Sides::NONE, parallel, hull);
     lawson(&mut r.ins, seam_edges)?;
     // Every triangle the swaps left alone lies in one block and passed its test there (the
@@ -262,9 +262,8 @@ fn fit_block<Z: Height>(raster: &Raster<Z>, plan: &Plan, i: usize, j: usize, sea
 /// boundaries are merged, each seam edge's two halves linked, and the rectangle's boundary
 /// closed by ghost triangles. Returns the inserter, the hull's vertex count, one half-edge of
 /// each seam edge, and how many block vertices were merged into another.
-fn stitch<Z: Height>(raster: &Raster<Z>, blocks: &[Block]) -> Result<(Inserter<IntKernel>, usize, Vec<u32>, usize)> {
+fn stitch<Z: Height>(raster: &Raster<Z>, blocks: &[Block], parallel: bool) -> Result<(Inserter<IntKernel>, usize, Vec<u32>, usize)> {
     let (w1, h1) = (raster.width as i64 - 1, raster.height as i64 - 1);
-    let real: usize = blocks.iter().map(|b| (0..b.verts.len() / 3).filter(|&t| !b.verts[3 * t..3 * t + 3].contains(&GHOST)).count()).sum();
     let points: usize = blocks.iter().map(|b| b.points.len()).sum();
     let mut kernel = IntKernel::with_capacity(points);
     // Vertices on a block's boundary may be another block's too: found by position. The
@@ -274,71 +273,88 @@ fn stitch<Z: Height>(raster: &Raster<Z>, blocks: &[Block]) -> Result<(Inserter<I
         shared.insert(p, kernel.push(p[0], p[1]));
     }
     let mut duplicates = 0usize;
-    let mut verts: Vec<u32> = Vec::with_capacity(3 * real + 64);
-    let mut twins: Vec<u32> = Vec::with_capacity(3 * real + 64);
-    // Half-edges on block boundaries, by (from, to), waiting for their other half.
-    let mut open: HashMap<(u32, u32), u32> = HashMap::new();
-    let mut seam_edges = Vec::new();
-    for b in blocks {
-        let (bx0, by0) = (b.points[0][0], b.points[0][1]);
-        let (bx1, by1) = (b.points[2][0], b.points[2][1]);
-        let vertex: Vec<u32> = b
-            .points
-            .iter()
-            .map(|&p| {
-                if p[0] == bx0 || p[0] == bx1 || p[1] == by0 || p[1] == by1 {
-                    match shared.entry(p) {
-                        std::collections::hash_map::Entry::Occupied(e) => {
-                            duplicates += 1;
-                            *e.get()
+    let vertex: Vec<Vec<u32>> = blocks
+        .iter()
+        .map(|b| {
+            let (bx0, by0) = (b.points[0][0], b.points[0][1]);
+            let (bx1, by1) = (b.points[2][0], b.points[2][1]);
+            b.points
+                .iter()
+                .map(|&p| {
+                    if p[0] == bx0 || p[0] == bx1 || p[1] == by0 || p[1] == by1 {
+                        match shared.entry(p) {
+                            std::collections::hash_map::Entry::Occupied(e) => {
+                                duplicates += 1;
+                                *e.get()
+                            }
+                            std::collections::hash_map::Entry::Vacant(e) => *e.insert(kernel.push(p[0], p[1])),
                         }
-                        std::collections::hash_map::Entry::Vacant(e) => *e.insert(kernel.push(p[0], p[1])),
+                    } else {
+                        kernel.push(p[0], p[1])
                     }
-                } else {
-                    kernel.push(p[0], p[1])
-                }
-            })
-            .collect();
-        // The block's real triangles, renumbered in order.
+                })
+                .collect()
+        })
+        .collect();
+    // Each block's real triangles, renumbered in order, land in their own slice of the arrays:
+    // filled on all threads (the same arrays either way).
+    let real: Vec<usize> = blocks.iter().map(|b| (0..b.verts.len() / 3).filter(|&t| !b.verts[3 * t..3 * t + 3].contains(&GHOST)).count()).collect();
+    let total: usize = real.iter().sum();
+    let mut verts: Vec<u32> = vec![0; 3 * total];
+    let mut twins: Vec<u32> = vec![u32::MAX; 3 * total];
+    let mut jobs = Vec::with_capacity(blocks.len());
+    let (mut vs, mut ts, mut base) = (&mut verts[..], &mut twins[..], 0u32);
+    for (k, b) in blocks.iter().enumerate() {
+        let (v, vrest) = std::mem::take(&mut vs).split_at_mut(3 * real[k]);
+        let (t, trest) = std::mem::take(&mut ts).split_at_mut(3 * real[k]);
+        jobs.push((b, &vertex[k], base, v, t));
+        (vs, ts) = (vrest, trest);
+        base += real[k] as u32;
+    }
+    let fill = |(b, vertex, base, verts, twins): (&Block, &Vec<u32>, u32, &mut [u32], &mut [u32])| -> Vec<u32> {
         let mut index = vec![u32::MAX; b.verts.len() / 3];
-        let base = verts.len() as u32 / 3;
-        let mut k = base;
+        let mut k = 0u32;
         for (t, slot) in index.iter_mut().enumerate() {
             if !b.verts[3 * t..3 * t + 3].contains(&GHOST) {
                 *slot = k;
                 k += 1;
             }
         }
+        // Half-edges on the block's boundary (their twin a ghost), to be paired across seams.
+        let mut open = Vec::new();
         for (t, &g) in index.iter().enumerate() {
             if g == u32::MAX {
                 continue;
             }
             for c in 0..3 {
-                let e = 3 * t + c;
-                verts.push(vertex[b.verts[e] as usize]);
+                let (e, out) = (3 * t + c, 3 * g as usize + c);
+                verts[out] = vertex[b.verts[e] as usize];
                 let twin = b.twins[e];
-                let tt = index[triangle(twin) as usize];
-                twins.push(if tt == u32::MAX { u32::MAX } else { 3 * tt + twin % 3 });
+                match index[triangle(twin) as usize] {
+                    u32::MAX => open.push(3 * (base + g) + c as u32),
+                    tt => twins[out] = 3 * (base + tt) + twin % 3,
+                }
             }
         }
-        for &g in &index {
-            if g == u32::MAX {
-                continue;
-            }
-            for c in 0..3 {
-                let e = 3 * g + c;
-                if twins[e as usize] != u32::MAX {
-                    continue;
-                }
-                let (a, bb) = (verts[e as usize], verts[next(e) as usize]);
-                if let Some(o) = open.remove(&(bb, a)) {
-                    twins[e as usize] = o;
-                    twins[o as usize] = e;
-                    seam_edges.push(e);
-                } else {
-                    open.insert((a, bb), e);
-                }
-            }
+        open
+    };
+    let open_edges: Vec<Vec<u32>> = if parallel {
+        use rayon::prelude::*;
+        jobs.into_par_iter().map(fill).collect()
+    } else {
+        jobs.into_iter().map(fill).collect()
+    };
+    // Pair the boundary half-edges by (from, to), in block order.
+    let mut open: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut seam_edges = Vec::new();
+    for e in open_edges.into_iter().flatten() {
+        let (a, b) = (verts[e as usize], verts[next(e) as usize]);
+        if let Some(o) = open.remove(&(b, a)) {
+            twins[e as usize] = o;
+            twins[o as usize] = e;
+            seam_edges.push(e);
+        } else {
+            open.insert((a, b), e);
         }
     }
     // What stays open is the rectangle's boundary: close it with ghosts (b, a, GHOST).
