@@ -361,3 +361,13 @@ def test_the_tiles_progress_never_moves_backwards(tmp_path):
     assert set(seen) >= {"fitting", "writing"}, seen  # the two phases of a seamed run
     for label, counts in seen.items():
         assert counts == sorted(counts) and len(counts) >= 2, (label, counts)
+
+
+def test_the_wall_time_leaves_out_what_a_shell_did_before_exec(dem, tmp_path):
+    """A shell's last command runs in the shell's own process (exec, no fork), whose start is
+    the shell's: 3 s of sleep before it must not count as the command's time."""
+    cmd = f"sleep 3; exec {sys.executable} -m tinfit.cli fit {dem} --tol {TOL} -o {tmp_path / 'm.obj'}"
+    r = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=120, env={**os.environ, "PYTHONPATH": os.getcwd()})
+    m = re.search(r"([\d.]+) s in all$", r.stderr.strip())
+    assert r.returncode == 0 and m, r.stderr
+    assert float(m.group(1)) < 2.9, r.stderr

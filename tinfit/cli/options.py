@@ -23,6 +23,9 @@ INTERNAL_ERROR = 1
 # When the command started, on the perf_counter clock (``main`` sets it): the wall time it
 # prints at the end.
 STARTED = time.perf_counter()
+# When this module loaded (the imports before it take well under this many seconds).
+LOADED = STARTED
+PLAUSIBLE_STARTUP = 2.0
 
 
 def elapsed() -> float:
@@ -32,15 +35,19 @@ def elapsed() -> float:
 
 def process_start() -> float:
     """When this process started, on the perf_counter clock: the interpreter's start and the
-    imports count in a command's time (Linux's /proc, to 10 ms; elsewhere: now)."""
+    imports count in a command's time (Linux's /proc, to 10 ms; elsewhere: now). A shell runs
+    its last command in its own process (``bash -c 'pip install . && tinfit …'`` execs tinfit
+    without a fork), whose start is then the shell's: a start more than PLAUSIBLE_STARTUP
+    seconds before this module loaded is taken for that, and the load time used instead."""
     try:
         with open("/proc/self/stat") as f:
             ticks = int(f.read().rsplit(")", 1)[1].split()[19])  # field 22, starttime
         with open("/proc/uptime") as f:
             uptime = float(f.read().split()[0])
-        return time.perf_counter() - max(0.0, uptime - ticks / os.sysconf("SC_CLK_TCK"))
+        start = time.perf_counter() - max(0.0, uptime - ticks / os.sysconf("SC_CLK_TCK"))
     except (OSError, ValueError, IndexError):
         return time.perf_counter()
+    return start if LOADED - start <= PLAUSIBLE_STARTUP else LOADED
 
 
 @contextlib.contextmanager
