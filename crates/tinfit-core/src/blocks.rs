@@ -28,7 +28,7 @@ use crate::mesh::{next, triangle, Mesh, GHOST};
 use crate::optimize::{Moves, Optimize};
 use crate::params::{Fit, Params};
 use crate::predicates::{IntKernel, Kernel};
-use crate::raster::{Height, Raster, Sides};
+use crate::raster::{bbox, Height, Raster, Sides};
 
 /// The side of a block, in samples (blocks are as near this as the raster's size allows).
 /// Measured on 2 cores (medians of 7): 160 instead of 256 cuts jacksboro into 6 blocks rather
@@ -443,9 +443,7 @@ fn near_seams(ins: &Inserter<IntKernel>, plan: &Plan) -> Vec<bool> {
         if c.contains(&GHOST) {
             continue;
         }
-        let p = c.map(|v| ins.kernel.get(v));
-        let (x0, x1) = (p[0][0].min(p[1][0]).min(p[2][0]), p[0][0].max(p[1][0]).max(p[2][0]));
-        let (y0, y1) = (p[0][1].min(p[1][1]).min(p[2][1]), p[0][1].max(p[1][1]).max(p[2][1]));
+        let [x0, x1, y0, y1] = bbox(c.map(|v| ins.kernel.get(v)));
         let touches = xs.iter().any(|&x| (x0..=x1).contains(&(x as i64))) || ys.iter().any(|&y| (y0..=y1).contains(&(y as i64)));
         if touches {
             c.iter().for_each(|&v| near[v as usize] = true);

@@ -101,9 +101,14 @@ pub fn for_each_sample<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], visit: impl F
 /// Whether triangle `p`'s bounding box is more than [`TALL`] times taller than wide.
 #[inline(always)]
 fn is_tall(p: [[i64; 2]; 3]) -> bool {
-    let (xmin, xmax) = (p[0][0].min(p[1][0]).min(p[2][0]), p[0][0].max(p[1][0]).max(p[2][0]));
-    let (ymin, ymax) = (p[0][1].min(p[1][1]).min(p[2][1]), p[0][1].max(p[1][1]).max(p[2][1]));
+    let [xmin, xmax, ymin, ymax] = bbox(p);
     ymax - ymin > TALL * (xmax - xmin + 1)
+}
+
+/// The bounding box of triangle `p`: [xmin, xmax, ymin, ymax].
+#[inline(always)]
+pub fn bbox(p: [[i64; 2]; 3]) -> [i64; 4] {
+    [p[0][0].min(p[1][0]).min(p[2][0]), p[0][0].max(p[1][0]).max(p[2][0]), p[0][1].min(p[1][1]).min(p[2][1]), p[0][1].max(p[1][1]).max(p[2][1])]
 }
 
 /// The heights at the three corners of `p`.
@@ -112,20 +117,83 @@ pub fn corner_heights<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3]) -> [f64; 3] {
     [r.at(p[0][0], p[0][1]), r.at(p[1][0], p[1][1]), r.at(p[2][0], p[2][1])]
 }
 
-/// Edge function of the edge opposite corner i of `p`: w_i(x, y) = a_i·x + b_i·y + c_i, twice
-/// the area of the sub-triangle facing corner i; and d = w_0 + w_1 + w_2 (twice the area).
-#[inline(always)]
-fn edge_functions(p: [[i64; 2]; 3]) -> ([i64; 3], [i64; 3], [i64; 3], i64) {
-    let mut a = [0i64; 3];
-    let mut b = [0i64; 3];
-    let mut c = [0i64; 3];
-    for i in 0..3 {
-        let (s, t) = (p[(i + 1) % 3], p[(i + 2) % 3]);
-        a[i] = s[1] - t[1];
-        b[i] = t[0] - s[0];
-        c[i] = s[0] * t[1] - s[1] * t[0];
+/// The walks' view of a CCW lattice triangle: the edge function of the edge opposite corner i,
+/// w_i(x, y) = a_i·x + b_i·y + c_i (twice the area of the sub-triangle facing corner i), 1/d
+/// for d = w_0 + w_1 + w_2 (twice the area), and the bounding box.
+#[derive(Clone, Copy)]
+struct Edges {
+    a: [i64; 3],
+    b: [i64; 3],
+    c: [i64; 3],
+    inv_d: f64,
+    bbox: [i64; 4],
+}
+
+impl Edges {
+    /// `None` for a degenerate or clockwise triangle: it covers nothing.
+    #[inline(always)]
+    fn of(p: [[i64; 2]; 3]) -> Option<Edges> {
+        let (mut a, mut b, mut c) = ([0i64; 3], [0i64; 3], [0i64; 3]);
+        for i in 0..3 {
+            let (s, t) = (p[(i + 1) % 3], p[(i + 2) % 3]);
+            a[i] = s[1] - t[1];
+            b[i] = t[0] - s[0];
+            c[i] = s[0] * t[1] - s[1] * t[0];
+        }
+        let d = a[0] * p[0][0] + b[0] * p[0][1] + c[0];
+        (d > 0).then(|| Edges { a, b, c, inv_d: 1.0 / d as f64, bbox: bbox(p) })
     }
-    (a, b, c, a[0] * p[0][0] + b[0] * p[0][1] + c[0])
+
+    /// The exact weights at grid point (x, y) (integers below 2^53: exact in f64, and so is
+    /// every step of them by a or b).
+    #[inline(always)]
+    fn at(&self, x: i64, y: i64) -> [f64; 3] {
+        let (a, b, c) = (self.a, self.b, self.c);
+        [(a[0] * x + b[0] * y + c[0]) as f64, (a[1] * x + b[1] * y + c[1]) as f64, (a[2] * x + b[2] * y + c[2]) as f64]
+    }
+
+    /// The interpolated height for weights `w` (or its change for a step of the weights).
+    #[inline(always)]
+    fn height(&self, w: [f64; 3], zc: [f64; 3]) -> f64 {
+        (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * self.inv_d
+    }
+
+    /// The steps of the weights along a row (x + 1) and down a column (y + 1).
+    #[inline(always)]
+    fn steps(&self) -> ([f64; 3], [f64; 3]) {
+        (self.a.map(|v| v as f64), self.b.map(|v| v as f64))
+    }
+
+    /// The exact interval of x on row y where all three weights are ≥ 0 (`None`: empty).
+    #[inline(always)]
+    fn row_span(&self, y: i64) -> Option<(i64, i64)> {
+        span(self.a, self.b, self.c, self.bbox[0], self.bbox[1], y)
+    }
+
+    /// The exact interval of y on column x where all three weights are ≥ 0 (`None`: empty).
+    #[inline(always)]
+    fn column_span(&self, x: i64) -> Option<(i64, i64)> {
+        span(self.b, self.a, self.c, self.bbox[2], self.bbox[3], x)
+    }
+}
+
+/// The exact interval of u in [lo, hi] where every u_i·u + v_i·v + c_i ≥ 0, at fixed v.
+#[inline(always)]
+fn span(u: [i64; 3], v: [i64; 3], c: [i64; 3], lo: i64, hi: i64, at: i64) -> Option<(i64, i64)> {
+    let (mut lo, mut hi) = (lo, hi);
+    for i in 0..3 {
+        let k = v[i] * at + c[i];
+        match u[i].signum() {
+            1 => lo = lo.max(div_ceil(-k, u[i])),
+            -1 => hi = hi.min(div_floor(k, -u[i])),
+            _ => {
+                if k < 0 {
+                    return None;
+                }
+            }
+        }
+    }
+    (lo <= hi).then_some((lo, hi))
 }
 
 /// [`for_each_sample`] restricted to the rows `rows.0 ..= rows.1`, with the corner heights `zc`
@@ -142,31 +210,21 @@ fn for_each_sample_in_rows<Z: Height>(
     rows: (i64, i64),
     mut visit: impl FnMut(usize, i64, i64, f64, f64, [f64; 3]),
 ) {
-    let (a, b, c, d) = edge_functions(p);
-    if d <= 0 {
-        return; // degenerate or clockwise: covers nothing
-    }
-    let inv_d = 1.0 / d as f64;
-    let (xmin, xmax) = (p[0][0].min(p[1][0]).min(p[2][0]), p[0][0].max(p[1][0]).max(p[2][0]));
-    let (ymin, ymax) = (p[0][1].min(p[1][1]).min(p[2][1]), p[0][1].max(p[1][1]).max(p[2][1]));
+    let Some(t) = Edges::of(p) else { return };
+    let [xmin, xmax, ymin, ymax] = t.bbox;
     let (y0, y1) = (ymin.max(rows.0), ymax.min(rows.1));
-    if y0 > y1 {
-        return;
-    }
-    // The weights are integers below 2^53, so stepping them in f64 is exact.
-    let step = [a[0] as f64, a[1] as f64, a[2] as f64];
+    let (step, _) = t.steps();
     let narrow = xmax - xmin < NARROW;
     for y in y0..y1 + 1 {
         let row = y as usize * r.width;
         if narrow {
             // A small triangle: test each sample of the bounding-box row (no divisions).
-            let mut w = [(a[0] * xmin + b[0] * y + c[0]) as f64, (a[1] * xmin + b[1] * y + c[1]) as f64, (a[2] * xmin + b[2] * y + c[2]) as f64];
+            let mut w = t.at(xmin, y);
             // One bounds check per row: the heights come from the row's slice.
             let heights = &r.z[row + xmin as usize..=row + xmax as usize];
             for (x, z) in (xmin..xmax + 1).zip(heights) {
                 if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
-                    let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
-                    visit(row + x as usize, x, y, v, z.to_f64(), w);
+                    visit(row + x as usize, x, y, t.height(w, zc), z.to_f64(), w);
                 }
                 w[0] += step[0];
                 w[1] += step[1];
@@ -175,36 +233,16 @@ fn for_each_sample_in_rows<Z: Height>(
             continue;
         }
         // A wide one: on this row each w_i(x) = a_i·x + k_i ≥ 0 is an exact interval of x.
-        let Some((lo, hi)) = row_span(a, b, c, xmin, xmax, y) else { continue };
-        let mut w = [(a[0] * lo + b[0] * y + c[0]) as f64, (a[1] * lo + b[1] * y + c[1]) as f64, (a[2] * lo + b[2] * y + c[2]) as f64];
+        let Some((lo, hi)) = t.row_span(y) else { continue };
+        let mut w = t.at(lo, y);
         let heights = &r.z[row + lo as usize..=row + hi as usize];
         for (x, z) in (lo..hi + 1).zip(heights) {
-            let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
-            visit(row + x as usize, x, y, v, z.to_f64(), w);
+            visit(row + x as usize, x, y, t.height(w, zc), z.to_f64(), w);
             w[0] += step[0];
             w[1] += step[1];
             w[2] += step[2];
         }
     }
-}
-
-/// The exact interval of x on row y where all three edge functions are ≥ 0 (None: empty).
-#[inline(always)]
-fn row_span(a: [i64; 3], b: [i64; 3], c: [i64; 3], xmin: i64, xmax: i64, y: i64) -> Option<(i64, i64)> {
-    let (mut lo, mut hi) = (xmin, xmax);
-    for i in 0..3 {
-        let k = b[i] * y + c[i];
-        match a[i].signum() {
-            1 => lo = lo.max(div_ceil(-k, a[i])),
-            -1 => hi = hi.min(div_floor(k, -a[i])),
-            _ => {
-                if k < 0 {
-                    return None;
-                }
-            }
-        }
-    }
-    (lo <= hi).then_some((lo, hi))
 }
 
 /// The scan's walk of a tall triangle: column by column, each column's covered rows an exact
@@ -222,48 +260,29 @@ fn for_each_sample_in_columns<Z: Height, const STEPPED: bool>(
     rows: (i64, i64),
     mut visit: impl FnMut(usize, i64, i64, f64, f64, [f64; 3]),
 ) {
-    let (a, b, c, d) = edge_functions(p);
-    if d <= 0 {
-        return;
-    }
-    let inv_d = 1.0 / d as f64;
-    let (xmin, xmax) = (p[0][0].min(p[1][0]).min(p[2][0]), p[0][0].max(p[1][0]).max(p[2][0]));
-    let (ymin, ymax) = (p[0][1].min(p[1][1]).min(p[2][1]), p[0][1].max(p[1][1]).max(p[2][1]));
-    let dv = (b[0] as f64 * zc[0] + b[1] as f64 * zc[1] + b[2] as f64 * zc[2]) * inv_d;
+    let Some(t) = Edges::of(p) else { return };
+    let [xmin, xmax, _, _] = t.bbox;
+    let (_, step) = t.steps();
+    let dv = t.height(step, zc);
     for x in xmin..xmax + 1 {
-        let (mut lo, mut hi) = (ymin, ymax);
-        for i in 0..3 {
-            let k = a[i] * x + c[i];
-            match b[i].signum() {
-                1 => lo = lo.max(div_ceil(-k, b[i])),
-                -1 => hi = hi.min(div_floor(k, -b[i])),
-                _ => {
-                    if k < 0 {
-                        hi = lo - 1;
-                    }
-                }
-            }
-        }
+        let Some((lo, hi)) = t.column_span(x) else { continue };
         let (y0, y1) = (lo.max(rows.0), hi.min(rows.1));
         if y0 > y1 {
             continue;
         }
         let mut i = y0 as usize * r.width + x as usize;
         if STEPPED {
-            let w = [(a[0] * x + b[0] * lo + c[0]) as f64, (a[1] * x + b[1] * lo + c[1]) as f64, (a[2] * x + b[2] * lo + c[2]) as f64];
-            let v0 = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
+            let v0 = t.height(t.at(x, lo), zc);
             for y in y0..y1 + 1 {
                 visit(i, x, y, v0 + (y - lo) as f64 * dv, r.z[i].to_f64(), [0.0; 3]); // (weights unused by the scan)
                 i += r.width;
             }
             continue;
         }
-        // Exact weights (integers below 2^53 step exactly in f64), heights as a row walk computes them.
-        let mut w = [(a[0] * x + b[0] * y0 + c[0]) as f64, (a[1] * x + b[1] * y0 + c[1]) as f64, (a[2] * x + b[2] * y0 + c[2]) as f64];
-        let step = [b[0] as f64, b[1] as f64, b[2] as f64];
+        // Exact weights, heights as a row walk computes them.
+        let mut w = t.at(x, y0);
         for y in y0..y1 + 1 {
-            let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
-            visit(i, x, y, v, r.z[i].to_f64(), w);
+            visit(i, x, y, t.height(w, zc), r.z[i].to_f64(), w);
             w[0] += step[0];
             w[1] += step[1];
             w[2] += step[2];
@@ -355,8 +374,7 @@ pub fn scan<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test) -> Worst {
 
 /// The rows of a triangle's bounding box, and its sample count bound (bounding-box area).
 pub fn extent(p: [[i64; 2]; 3]) -> (i64, i64, i64) {
-    let (y0, y1) = (p[0][1].min(p[1][1]).min(p[2][1]), p[0][1].max(p[1][1]).max(p[2][1]));
-    let (x0, x1) = (p[0][0].min(p[1][0]).min(p[2][0]), p[0][0].max(p[1][0]).max(p[2][0]));
+    let [x0, x1, y0, y1] = bbox(p);
     (y0, y1, (y1 - y0 + 1) * (x1 - x0 + 1))
 }
 
@@ -468,75 +486,61 @@ fn candidates_in_rows<Z: Height>(
     bar: &mut f64,
     mut accept: impl FnMut(usize, i64, i64, f64) -> bool,
 ) {
-    let (a, b, c, d) = edge_functions(p);
-    if d <= 0 {
-        return;
-    }
-    let inv_d = 1.0 / d as f64;
-    let (xmin, xmax) = (p[0][0].min(p[1][0]).min(p[2][0]), p[0][0].max(p[1][0]).max(p[2][0]));
-    let (ymin, ymax) = (p[0][1].min(p[1][1]).min(p[2][1]), p[0][1].max(p[1][1]).max(p[2][1]));
+    let Some(t) = Edges::of(p) else { return };
+    let [xmin, xmax, ymin, ymax] = t.bbox;
     let (y0, y1) = (ymin.max(rows.0), ymax.min(rows.1));
-    if y0 > y1 {
-        return;
-    }
-    let step = [a[0] as f64, a[1] as f64, a[2] as f64];
+    let (step, _) = t.steps();
+    let dv = t.height(step, zc);
     let narrow = xmax - xmin < NARROW;
+    // A chunk's errors against the bar; if one is above it, the chunk sample by sample.
+    let mut look = |e: &[f64; LANES], n: usize, x0: i64, y: i64, row: usize, bar: &mut f64| {
+        if any_above(e, *bar) {
+            for (lane, &err) in e.iter().enumerate().take(n) {
+                let x = x0 + lane as i64;
+                if err > *bar && accept(row + x as usize, x, y, err) {
+                    *bar = err;
+                }
+            }
+        }
+    };
     for y in y0..y1 + 1 {
         let row = y as usize * r.width;
         if narrow {
             // A small triangle: every sample of the bounding-box row, a sample outside with a
             // NaN height (its error fails every compare), no branch on coverage.
-            let mut w = [(a[0] * xmin + b[0] * y + c[0]) as f64, (a[1] * xmin + b[1] * y + c[1]) as f64, (a[2] * xmin + b[2] * y + c[2]) as f64];
+            let mut w = t.at(xmin, y);
             let heights = &r.z[row + xmin as usize..=row + xmax as usize];
             for (k, chunk) in heights.chunks(LANES).enumerate() {
                 let mut e = [f64::NAN; LANES];
                 for (lane, z) in chunk.iter().enumerate() {
                     let inside = (w[0] >= 0.0) & (w[1] >= 0.0) & (w[2] >= 0.0);
-                    let v = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
-                    e[lane] = (z.to_f64() - if inside { v } else { f64::NAN }).abs();
+                    e[lane] = (z.to_f64() - if inside { t.height(w, zc) } else { f64::NAN }).abs();
                     w[0] += step[0];
                     w[1] += step[1];
                     w[2] += step[2];
                 }
-                if any_above(&e, *bar) {
-                    for (lane, &err) in e.iter().enumerate().take(chunk.len()) {
-                        let x = xmin + (k * LANES + lane) as i64;
-                        if err > *bar && accept(row + x as usize, x, y, err) {
-                            *bar = err;
-                        }
-                    }
-                }
+                look(&e, chunk.len(), xmin + (k * LANES) as i64, y, row, bar);
             }
             continue;
         }
-        // A wide one: on this row each w_i(x) = a_i·x + k_i ≥ 0 is an exact interval of x.
-        let Some((lo, hi)) = row_span(a, b, c, xmin, xmax, y) else { continue };
-        let w = [(a[0] * lo + b[0] * y + c[0]) as f64, (a[1] * lo + b[1] * y + c[1]) as f64, (a[2] * lo + b[2] * y + c[2]) as f64];
+        // A wide one: the exact span, heights stepped from its first sample.
+        let Some((lo, hi)) = t.row_span(y) else { continue };
         let heights = &r.z[row + lo as usize..=row + hi as usize];
-        let v0 = (w[0] * zc[0] + w[1] * zc[1] + w[2] * zc[2]) * inv_d;
-        let dv = (step[0] * zc[0] + step[1] * zc[1] + step[2] * zc[2]) * inv_d;
+        let v0 = t.height(t.at(lo, y), zc);
+        let error = |k: usize, z: &Z| (z.to_f64() - (v0 + k as f64 * dv)).abs();
         let mut chunks = heights.chunks_exact(LANES);
         let mut k0 = 0usize;
         for chunk in &mut chunks {
-            let e: [f64; LANES] = std::array::from_fn(|lane| (chunk[lane].to_f64() - (v0 + (k0 + lane) as f64 * dv)).abs());
-            if any_above(&e, *bar) {
-                for (lane, &err) in e.iter().enumerate() {
-                    let x = lo + (k0 + lane) as i64;
-                    if err > *bar && accept(row + x as usize, x, y, err) {
-                        *bar = err;
-                    }
-                }
-            }
+            let e: [f64; LANES] = std::array::from_fn(|lane| error(k0 + lane, &chunk[lane]));
+            look(&e, LANES, lo + k0 as i64, y, row, bar);
             k0 += LANES;
         }
-        for (lane, z) in chunks.remainder().iter().enumerate() {
-            let k = k0 + lane;
-            let err = (z.to_f64() - (v0 + k as f64 * dv)).abs();
-            let x = lo + k as i64;
-            if err > *bar && accept(row + x as usize, x, y, err) {
-                *bar = err;
-            }
+        let rest = chunks.remainder();
+        let mut e = [f64::NAN; LANES];
+        for (lane, z) in rest.iter().enumerate() {
+            e[lane] = error(k0 + lane, z);
         }
+        look(&e, rest.len(), lo + k0 as i64, y, row, bar);
     }
 }
 
