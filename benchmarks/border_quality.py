@@ -17,6 +17,7 @@ import numpy as np
 
 import tinfit
 from data_synth import heightfields as hf
+from tinfit.display.stats import triangle_angles
 from tinfit.fitting.border import BORDER_BAND as BAND
 
 
@@ -29,13 +30,8 @@ def jacksboro():
 
 
 def smallest_angles(xy, triangles):
-    p = xy[triangles]
-    angles = []
-    for i in range(3):
-        u, v = p[:, (i + 1) % 3] - p[:, i], p[:, (i + 2) % 3] - p[:, i]
-        cos = (u * v).sum(1) / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1))
-        angles.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
-    return np.min(angles, axis=0)
+    """Each triangle's smallest angle, in degrees (the display statistics' own measure)."""
+    return np.degrees(triangle_angles(xy, triangles).min(axis=1))
 
 
 def tiled(z, size, tol, band):

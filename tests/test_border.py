@@ -7,6 +7,7 @@ import pytest
 import tinfit
 from data_synth import heightfields as hf
 from error_oracle import grid_coords, max_error
+from tinfit.display.stats import triangle_angles
 from tinfit.fitting.border import BORDER_BAND as BAND
 
 
@@ -32,14 +33,10 @@ def global_vertices(tin, window):
 
 
 def smallest_angles(tin):
+    """Each triangle's smallest angle in degrees, on the sample grid (``display.stats``'s own
+    angle measure, tested in test_display)."""
     xy = grid_coords(tin).astype(np.float64)
-    p = xy[np.asarray(tin.triangles, dtype=np.int64)]
-    out = []
-    for i in range(3):
-        u, v = p[:, (i + 1) % 3] - p[:, i], p[:, (i + 2) % 3] - p[:, i]
-        cos = (u * v).sum(1) / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1))
-        out.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
-    return np.min(out, axis=0)
+    return np.degrees(triangle_angles(xy, tin.triangles).min(axis=1))
 
 
 def border_and_interior_angles(z, size, tol, **kw):
