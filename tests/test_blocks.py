@@ -9,12 +9,15 @@ planes, flats, spikes on a seam and thin strips; and the vertex count against th
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 import tinfit
 from data_synth import heightfields as hf
-from error_oracle import max_error
+from error_oracle import grid_coords, max_error
+from test_feature_fit import chain_breaks
 from test_optimize import OPTIMIZE_LEVELS, check_delaunay_tin, non_delaunay_edges, tol_for
 from tinfit import _core
 
@@ -108,3 +111,108 @@ def test_blocks_cost_at_most_a_fraction_of_a_percent_of_vertices(level):
         blocks = len(tinfit.fit(z, tol=tol, optimize=level).vertices)
         one = _one_loop(z, tol, level)
         assert blocks <= one * 1.005 + 8, (level, frac, blocks, one)
+
+
+# Section 4.4's seeds and segments go through the blocks too: seeds into every block that holds
+# them, segments into the block that holds both ends, segments across seams into the stitched
+# mesh. The plan of a 520×519 raster: seam column 259, seam row 259.
+SEAM = 259
+
+
+class _GridTin:
+    """The core's raw output seen as the oracles see a TIN (DESIGN §2's default transform)."""
+
+    def __init__(self, out, z):
+        h = z.shape[0]
+        g = np.asarray(out["points"], dtype=np.float64)
+        self.grid = out["points"]
+        self.vertices = np.column_stack([g[:, 0], (h - 1) - g[:, 1], z[out["points"][:, 1], out["points"][:, 0]]])
+        self.triangles = out["triangles"]
+        self.constrained = out["constrained"]
+        self.transform = SimpleNamespace(x0=0.0, y0=float(h - 1), dx=1.0, dy=1.0)
+        self.z_scale = 1.0
+
+
+def _fit_seeded(z, tol, seeds, segments, level, threads):
+    seeds = np.ascontiguousarray(seeds, dtype=np.uint32).reshape(-1, 2)
+    segments = np.ascontiguousarray(segments, dtype=np.uint32).reshape(-1, 2)
+    out = _core.refine_grid(np.ascontiguousarray(z, np.float32), tol=tol, seeds=seeds, segments=segments, optimize=level, threads=threads, strict=True)
+    assert out["report"]["blocks"] == 4, "the case must be fitted by blocks"
+    return _GridTin(out, np.asarray(z, np.float32))
+
+
+def _check_seeded(z, tol, seeds, segments, level):
+    tins = [_fit_seeded(z, tol, seeds, segments, level, n) for n in (1, 2, 4)]
+    for other in tins[1:]:
+        np.testing.assert_array_equal(tins[0].grid, other.grid)
+        np.testing.assert_array_equal(tins[0].triangles, other.triangles)
+        np.testing.assert_array_equal(tins[0].constrained, other.constrained)
+    tin = tins[0]
+    assert max_error(tin, np.asarray(z, np.float32)) <= tol
+    verts = {tuple(p) for p in grid_coords(tin).tolist()}
+    assert all(tuple(p) in verts for p in np.asarray(seeds).tolist()), "a seed is not a vertex"
+    pairs = [(seeds[i], seeds[j]) for i, j in np.asarray(segments).tolist()]
+    assert chain_breaks(tin, pairs) == []
+    assert non_delaunay_edges(tin, skip=tin.constrained.tolist()) == []
+    return tin
+
+
+def _crosses_a_seam(a, b):
+    return (min(a[0], b[0]) < SEAM < max(a[0], b[0])) or (min(a[1], b[1]) < SEAM < max(a[1], b[1]))
+
+
+@pytest.mark.parametrize("level", OPTIMIZE_LEVELS)
+def test_ridge_features_by_blocks_keep_chains_cdt_guarantee_and_bytes(level):
+    from tinfit.landforms.extract import extract
+    from tinfit.landforms.seeds import section44
+
+    z = hf.ridged(520, seed=3)[:, :519].astype(np.float32)
+    assert _core.fit_blocks(*z.shape) == 4
+    tol = tol_for(z, np.isfinite(z), 0.02)
+    seeds, segments = section44(extract(z))
+    assert len(segments) > 20
+    assert any(_crosses_a_seam(seeds[i], seeds[j]) for i, j in segments.tolist()), "no segment crosses a seam"
+    _check_seeded(z, tol, seeds, segments, level)
+    # Through the API as well (by blocks: the report says so): the blocks' TIN, the same for any thread count.
+    tins = [tinfit.fit(z, tol=tol, features="ridges", optimize=level, threads=n) for n in (1, 2)]
+    assert tins[0].report.blocks == 4
+    np.testing.assert_array_equal(tins[0].triangles, tins[1].triangles)
+    np.testing.assert_array_equal(tins[0].extras["constrained"], tins[1].extras["constrained"])
+
+
+def _awkward_features():
+    """Seeds on seams, on the block corner, duplicated, on the outer borders; segments along a
+    seam row and a seam column (meeting at the block corner, a seed), along the outer border,
+    across both seams away from their crossing, through the crossing exactly, and across a
+    seam column between two of its samples. No two segments cross but at a seed."""
+    seeds = [
+        (100, SEAM), (380, SEAM),  # 0, 1: along the seam row, through the block corner
+        (SEAM, SEAM),  # 2: the block corner
+        (0, 30), (0, 480),  # 3, 4: along the outer border (west)
+        (200, 20), (480, 300),  # 5, 6: across both seams, away from their crossing
+        (240, 240), (280, 280),  # 7, 8: through the block corner exactly
+        (250, 100), (270, 103),  # 9, 10: across the seam column between two samples
+        (250, 100),  # 11: a duplicate of 9
+        (SEAM, 150), (SEAM, 450),  # 12, 13: along the seam column, through the block corner
+        (518, 10), (10, 519),  # 14, 15: on the raster's far borders
+    ]
+    segments = [(0, 1), (3, 4), (5, 6), (7, 8), (9, 10), (11, 10), (12, 13), (2, 15)]
+    return np.array(seeds), np.array(segments)
+
+
+@pytest.mark.parametrize("name", ["fbm", "ties", "nodata-free-plane"])
+@pytest.mark.parametrize("level", OPTIMIZE_LEVELS)
+def test_awkward_seeds_and_segments_on_seams_and_borders(name, level):
+    z = {"fbm": lambda: hf.fbm(520, seed=7)[:, :519], "ties": lambda: _ties((520, 519), 3), "nodata-free-plane": lambda: hf.plane(520)[:, :519]}[name]()
+    seeds, segments = _awkward_features()
+    tol = tol_for(z, np.isfinite(z), 0.03)
+    tin = _check_seeded(z, tol, seeds, segments, level)
+    assert len(tin.constrained) >= len(segments) - 1  # (the duplicate seeds' segments coincide)
+
+
+def test_seeds_and_segments_are_checked_as_one_loop_checks_them():
+    z = hf.fbm(520, seed=7)[:, :519].astype(np.float32)
+    with pytest.raises(tinfit.TinfitError, match="outside"):
+        _core.refine_grid(z, tol=1.0, seeds=np.array([[519, 3]], np.uint32))
+    with pytest.raises(tinfit.TinfitError, match="indices below 2"):
+        _core.refine_grid(z, tol=1.0, seeds=np.array([[1, 3], [5, 5]], np.uint32), segments=np.array([[0, 2]], np.uint32))

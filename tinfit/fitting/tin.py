@@ -38,6 +38,8 @@ class Report:
     removed: int = 0
     relocated: int = 0
     optimize_rounds: int = 0
+    # The blocks the core fitted the raster by, on all threads (1: one greedy loop).
+    blocks: int = 1
     phase_seconds: dict[str, float] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:

@@ -13,10 +13,17 @@
 //! above tol (a handful of samples). Last, the optimizer revisits the vertices near the seams:
 //! a seam vertex that the stitched mesh no longer needs goes.
 //!
+//! Seeds (Section 4.4's feature vertices) go into every block that holds them (a seed on a seam
+//! into both neighbours, where it joins the seam's vertices), segments into the block that
+//! holds both ends; a segment that crosses a seam is forced into the stitched mesh, after the
+//! swaps, by the same swaps as in one loop ([`crate::constrain`]). Constraint flags are carried
+//! through the stitch, so the result is the constrained Delaunay triangulation of the same
+//! seeds and segments.
+//!
 //! What it costs: the seam vertices (the band rule keeps a few more than the greedy fit would),
-//! most of which the optimizer takes out again. Rasters with seeds, segments, locked borders or
-//! a vertex or triangle budget (which is global by nature) are refined by one loop, as are
-//! rasters too small for two blocks.
+//! most of which the optimizer takes out again. Rasters with locked borders or a vertex or
+//! triangle budget (which is global by nature) are refined by one loop, as are rasters too
+//! small for two blocks.
 
 use std::collections::HashMap;
 
@@ -61,8 +68,7 @@ impl Plan {
 
 /// The block plan for a fit, or `None` when one loop refines the raster.
 pub fn plan<Z: Height>(raster: &Raster<Z>, params: &Params) -> Option<Plan> {
-    let global = !params.seeds.is_empty() || !params.segments.is_empty() || params.lock_border;
-    if global || params.max_vertices.is_some() || params.max_triangles.is_some() {
+    if params.lock_border || params.max_vertices.is_some() || params.max_triangles.is_some() {
         return None;
     }
     let plan = Plan::for_size(raster.width, raster.height);
@@ -75,6 +81,8 @@ struct Block {
     points: Vec<[i64; 2]>,
     verts: Vec<u32>,
     twins: Vec<u32>,
+    /// Per half-edge of `verts`: whether it is constrained (empty without segments).
+    fixed: Vec<bool>,
     moves: Moves,
     greedy_vertices: usize,
     greedy_seconds: f64,
@@ -96,6 +104,7 @@ struct Seam {
 pub fn refine_blocks<Z: Height>(raster: &Raster<Z>, params: &Params, zmax: f64, valid_samples: usize, plan: &Plan, started: std::time::Instant) -> Result<Fit> {
     let parallel = params.threads != Some(1);
     let (nx, ny) = (plan.xs.len() - 1, plan.ys.len() - 1);
+    let features = Features::new(raster, plan, params)?;
     let mut seams = Vec::new();
     for i in 1..nx {
         for j in 0..ny {
@@ -115,12 +124,18 @@ pub fn refine_blocks<Z: Height>(raster: &Raster<Z>, params: &Params, zmax: f64, 
     }
     let cells: Vec<(usize, usize)> = (0..ny).flat_map(|j| (0..nx).map(move |i| (i, j))).collect();
     let blocks_started = std::time::Instant::now();
-    let blocks = map(parallel, &cells, |&(i, j)| fit_block(raster, plan, i, j, &seam_points, params, zmax))?;
+    let blocks = map(parallel, &cells, |&(i, j)| fit_block(raster, plan, i, j, &seam_points, &features, params, zmax))?;
     let blocks_seconds = blocks_started.elapsed().as_secs_f64();
 
     let (ins, hull, seam_edges, duplicates) = stitch(raster, &blocks, parallel)?;
     let mut r = Refiner::from_mesh(raster, ins, zmax, params.tol, Sides::NONE, parallel, hull);
     lawson(&mut r.ins, seam_edges)?;
+    // The seeds' vertices in the stitched mesh, and the segments no block could hold.
+    let seed_vertex = features.vertices(&r.ins)?;
+    for &k in &features.crossing {
+        let [a, b] = params.segments[k];
+        r.ins.insert_segment(seed_vertex[a as usize], seed_vertex[b as usize])?;
+    }
     // Every triangle the swaps left alone lies in one block and passed its test there (the
     // same test: the raster's own height bound), except on the seams, whose samples the
     // blocks skipped: rescan the triangles with a corner on a seam, and those swapped.
@@ -154,11 +169,12 @@ pub fn refine_blocks<Z: Height>(raster: &Raster<Z>, params: &Params, zmax: f64, 
         // The greedy TIN's only extra vertices are the seams': those it no longer needs go
         // (removals of seam vertices alone; every other vertex stays).
         let on_seam = on_seams(&r.ins, plan);
-        let others: Vec<u32> = (0..on_seam.len() as u32).filter(|&v| !on_seam[v as usize]).collect();
-        r.optimize_at(Optimize::Remove, params, achieved, &others, Some(&on_seam))?
+        let mut kept: Vec<u32> = (0..on_seam.len() as u32).filter(|&v| !on_seam[v as usize]).collect();
+        kept.extend_from_slice(&seed_vertex);
+        r.optimize_at(Optimize::Remove, params, achieved, &kept, Some(&on_seam))?
     } else {
         let near = near_seams(&r.ins, plan);
-        r.optimize(params, achieved, &[], Some(&near))?
+        r.optimize(params, achieved, &seed_vertex, Some(&near))?
     };
     if params.optimize != Optimize::None {
         // (The greedy TIN's seam clean-up is part of the greedy fit: `none` reports no moves.)
@@ -166,7 +182,87 @@ pub fn refine_blocks<Z: Height>(raster: &Raster<Z>, params: &Params, zmax: f64, 
         moves.relocated += seam_moves.relocated;
     }
     let optimize_seconds = blocks_seconds * (1.0 - greedy_share) + seam_started.elapsed().as_secs_f64();
-    r.conclude(params, stop, valid_samples, greedy_vertices, moves, started, greedy_seconds, optimize_seconds)
+    let mut fit = r.conclude(params, stop, valid_samples, greedy_vertices, moves, started, greedy_seconds, optimize_seconds)?;
+    fit.report.blocks = plan.blocks();
+    Ok(fit)
+}
+
+/// The seeds and segments of a fit, sorted out for the blocks.
+struct Features<'p> {
+    seeds: &'p [[u32; 2]],
+    segments: &'p [[u32; 2]],
+    /// The segments that no block holds both ends of (indices into `segments`).
+    crossing: Vec<usize>,
+}
+
+impl<'p> Features<'p> {
+    /// Checks the seeds and segments as one loop would, and finds the crossing segments.
+    fn new<Z: Height>(raster: &Raster<Z>, plan: &Plan, params: &'p Params) -> Result<Self> {
+        for &[x, y] in &params.seeds {
+            if x as usize >= raster.width || y as usize >= raster.height {
+                return Err(Error::Parameter(format!("seed vertex ({x}, {y}) lies outside the {}×{} raster", raster.height, raster.width)));
+            }
+        }
+        let n = params.seeds.len();
+        let mut crossing = Vec::new();
+        for (k, &[i, j]) in params.segments.iter().enumerate() {
+            if i as usize >= n || j as usize >= n {
+                return Err(Error::Parameter(format!("segment ({i}, {j}): expected indices below {n} (the seeds)")));
+            }
+            let ([ax, ay], [bx, by]) = (params.seeds[i as usize], params.seeds[j as usize]);
+            let shared = |cuts: &[usize], a: u32, b: u32| {
+                let (lo, hi) = (a.min(b) as usize, a.max(b) as usize);
+                cuts.windows(2).any(|c| c[0] <= lo && hi <= c[1])
+            };
+            if !(shared(&plan.xs, ax, bx) && shared(&plan.ys, ay, by)) {
+                crossing.push(k);
+            }
+        }
+        Ok(Features { seeds: &params.seeds, segments: &params.segments, crossing })
+    }
+
+    /// The seeds in the block `[x0, x1] × [y0, y1]` (in order, block coordinates) and the
+    /// segments with both ends among them (renumbered).
+    fn in_block(&self, x0: usize, x1: usize, y0: usize, y1: usize, first: u32) -> (Vec<[u32; 2]>, Vec<[u32; 2]>) {
+        let inside = |[x, y]: [u32; 2]| (x0..=x1).contains(&(x as usize)) && (y0..=y1).contains(&(y as usize));
+        let mut local = vec![u32::MAX; self.seeds.len()];
+        let mut seeds = Vec::new();
+        for (k, &p) in self.seeds.iter().enumerate() {
+            if inside(p) {
+                local[k] = first + seeds.len() as u32;
+                seeds.push([p[0] - x0 as u32, p[1] - y0 as u32]);
+            }
+        }
+        let segments = self
+            .segments
+            .iter()
+            .filter_map(|&[i, j]| {
+                let (a, b) = (local[i as usize], local[j as usize]);
+                (a != u32::MAX && b != u32::MAX).then_some([a, b])
+            })
+            .collect();
+        (seeds, segments)
+    }
+
+    /// Each seed's vertex in the stitched mesh (found by position).
+    fn vertices(&self, ins: &Inserter<IntKernel>) -> Result<Vec<u32>> {
+        if self.seeds.is_empty() {
+            return Ok(Vec::new());
+        }
+        let mut at: HashMap<[i64; 2], u32> = self.seeds.iter().map(|&[x, y]| ([x as i64, y as i64], u32::MAX)).collect();
+        for v in 0..ins.kernel.len() as u32 {
+            if let Some(slot) = at.get_mut(&ins.kernel.get(v)) {
+                *slot = (*slot).min(v);
+            }
+        }
+        self.seeds
+            .iter()
+            .map(|&[x, y]| match at[&[x as i64, y as i64]] {
+                u32::MAX => Err(Error::Internal { function: "refine_blocks", detail: format!("seed ({x}, {y}) is in no block") }),
+                v => Ok(v),
+            })
+            .collect()
+    }
 }
 
 /// `f` over `items`, on rayon's threads when `parallel` (results in order either way); the
@@ -215,7 +311,17 @@ fn seam_vertices<Z: Height>(raster: &Raster<Z>, s: Seam, tol: f64) -> Result<Vec
 
 /// Fits block (i, j): greedy refinement with its seams locked and their vertices seeded, then
 /// the optimizer (seam vertices kept).
-fn fit_block<Z: Height>(raster: &Raster<Z>, plan: &Plan, i: usize, j: usize, seam_points: &[[i64; 2]], params: &Params, zmax: f64) -> Result<Block> {
+#[allow(clippy::too_many_arguments)]
+fn fit_block<Z: Height>(
+    raster: &Raster<Z>,
+    plan: &Plan,
+    i: usize,
+    j: usize,
+    seam_points: &[[i64; 2]],
+    features: &Features,
+    params: &Params,
+    zmax: f64,
+) -> Result<Block> {
     let started = std::time::Instant::now();
     let (x0, x1, y0, y1) = (plan.xs[i], plan.xs[i + 1], plan.ys[j], plan.ys[j + 1]);
     let (w, h) = (x1 - x0 + 1, y1 - y0 + 1);
@@ -231,10 +337,12 @@ fn fit_block<Z: Height>(raster: &Raster<Z>, plan: &Plan, i: usize, j: usize, sea
     let block = Raster::new(&z, valid.as_deref(), w, h)?;
     let locked = Sides { left: i > 0, right: i + 1 < plan.xs.len() - 1, top: j > 0, bottom: j + 1 < plan.ys.len() - 1 };
     let (xr, yr) = (x0 as i64..=x1 as i64, y0 as i64..=y1 as i64);
-    let seeds: Vec<[u32; 2]> =
+    let mut seeds: Vec<[u32; 2]> =
         seam_points.iter().filter(|p| xr.contains(&p[0]) && yr.contains(&p[1])).map(|p| [(p[0] - x0 as i64) as u32, (p[1] - y0 as i64) as u32]).collect();
+    let (feature_seeds, segments) = features.in_block(x0, x1, y0, y1, seeds.len() as u32);
+    seeds.extend_from_slice(&feature_seeds);
     let mut r = Refiner::new(&block, zmax, params.tol, locked, params.threads != Some(1));
-    let fixed = r.seed(&seeds, &[])?;
+    let fixed = r.seed(&seeds, &segments)?;
     r.rescan_all();
     let (_, achieved) = r.greedy(params)?;
     let greedy_vertices = r.ins.kernel.len();
@@ -253,9 +361,10 @@ fn fit_block<Z: Height>(raster: &Raster<Z>, plan: &Plan, i: usize, j: usize, sea
             points.push([x + x0 as i64, y + y0 as i64]);
         }
     }
+    let fixed = if ins.fixed.is_empty() { Vec::new() } else { (0..ins.mesh.verts.len() as u32).map(|e| ins.is_fixed(e)).collect() };
     let Mesh { mut verts, twins, .. } = ins.mesh;
     verts.iter_mut().filter(|v| **v != GHOST).for_each(|v| *v = index[*v as usize]);
-    Ok(Block { points, verts, twins, moves, greedy_vertices, greedy_seconds, optimize_seconds })
+    Ok(Block { points, verts, twins, fixed, moves, greedy_vertices, greedy_seconds, optimize_seconds })
 }
 
 /// Stitches the blocks' triangulations into one of the whole rectangle: the vertices on block
@@ -300,18 +409,21 @@ fn stitch<Z: Height>(raster: &Raster<Z>, blocks: &[Block], parallel: bool) -> Re
     // filled on all threads (the same arrays either way).
     let real: Vec<usize> = blocks.iter().map(|b| (0..b.verts.len() / 3).filter(|&t| !b.verts[3 * t..3 * t + 3].contains(&GHOST)).count()).collect();
     let total: usize = real.iter().sum();
+    let constrained = blocks.iter().any(|b| !b.fixed.is_empty());
     let mut verts: Vec<u32> = vec![0; 3 * total];
     let mut twins: Vec<u32> = vec![u32::MAX; 3 * total];
+    let mut fixed: Vec<bool> = vec![false; if constrained { 3 * total } else { 0 }];
     let mut jobs = Vec::with_capacity(blocks.len());
-    let (mut vs, mut ts, mut base) = (&mut verts[..], &mut twins[..], 0u32);
+    let (mut vs, mut ts, mut fs, mut base) = (&mut verts[..], &mut twins[..], &mut fixed[..], 0u32);
     for (k, b) in blocks.iter().enumerate() {
         let (v, vrest) = std::mem::take(&mut vs).split_at_mut(3 * real[k]);
         let (t, trest) = std::mem::take(&mut ts).split_at_mut(3 * real[k]);
-        jobs.push((b, &vertex[k], base, v, t));
-        (vs, ts) = (vrest, trest);
+        let (f, frest) = std::mem::take(&mut fs).split_at_mut(if constrained { 3 * real[k] } else { 0 });
+        jobs.push(Slice { block: b, vertex: &vertex[k], base, verts: v, twins: t, fixed: f });
+        (vs, ts, fs) = (vrest, trest, frest);
         base += real[k] as u32;
     }
-    let fill = |(b, vertex, base, verts, twins): (&Block, &Vec<u32>, u32, &mut [u32], &mut [u32])| -> Vec<u32> {
+    let fill = |Slice { block: b, vertex, base, verts, twins, fixed }: Slice| -> Vec<u32> {
         let mut index = vec![u32::MAX; b.verts.len() / 3];
         let mut k = 0u32;
         for (t, slot) in index.iter_mut().enumerate() {
@@ -329,6 +441,9 @@ fn stitch<Z: Height>(raster: &Raster<Z>, blocks: &[Block], parallel: bool) -> Re
             for c in 0..3 {
                 let (e, out) = (3 * t + c, 3 * g as usize + c);
                 verts[out] = vertex[b.verts[e] as usize];
+                if !fixed.is_empty() {
+                    fixed[out] = b.fixed.get(e).copied().unwrap_or(false);
+                }
                 let twin = b.twins[e];
                 match index[triangle(twin) as usize] {
                     u32::MAX => open.push(3 * (base + g) + c as u32),
@@ -380,8 +495,30 @@ fn stitch<Z: Height>(raster: &Raster<Z>, blocks: &[Block], parallel: bool) -> Re
     if mesh.twins.contains(&u32::MAX) {
         return Err(Error::Internal { function: "stitch", detail: "a half-edge has no twin".into() });
     }
+    let mut ins = Inserter::new(kernel, mesh);
+    if constrained {
+        // Both halves of a constrained edge carry its flag: those on the rectangle's boundary
+        // (whose twins are the new ghosts) and those on seams (each block flagged its own).
+        ins.enable_constraints();
+        for e in 0..fixed.len() as u32 {
+            if fixed[e as usize] {
+                ins.fixed[e as usize] = true;
+                ins.fixed[ins.mesh.twin(e) as usize] = true;
+            }
+        }
+    }
     // (Each of the rectangle's corners, registered first, was met once in its block.)
-    Ok((Inserter::new(kernel, mesh), hull.len(), seam_edges, duplicates - 4))
+    Ok((ins, hull.len(), seam_edges, duplicates - 4))
+}
+
+/// One block's share of the stitched arrays.
+struct Slice<'a> {
+    block: &'a Block,
+    vertex: &'a [u32],
+    base: u32,
+    verts: &'a mut [u32],
+    twins: &'a mut [u32],
+    fixed: &'a mut [bool],
 }
 
 /// Lawson's swaps from the seam edges until every edge is locally Delaunay (exact in-circle

@@ -148,6 +148,7 @@ pub(crate) fn finish<Z: Height>(
         stop,
         swaps,
         greedy_vertices: 0,
+        blocks: 1,
         moves: Moves::default(),
         seconds: Phases::default(),
     };

@@ -120,6 +120,8 @@ pub struct Report {
     /// Vertices of the greedy TIN, before the optimizer.
     pub greedy_vertices: usize,
     pub moves: Moves,
+    /// The blocks the raster was fitted by (1: one loop; see [`crate::blocks`]).
+    pub blocks: usize,
     /// Seconds of each phase: the greedy refinement, the optimizer, the final measurement.
     pub seconds: Phases,
 }

@@ -218,6 +218,7 @@ fn refine_grid<'py>(
     report.set_item("stop_reason", r.stop.as_str())?;
     report.set_item("swaps", r.swaps)?;
     report.set_item("greedy_vertices", r.greedy_vertices)?;
+    report.set_item("blocks", r.blocks)?;
     report.set_item("removed", r.moves.removed)?;
     report.set_item("relocated", r.moves.relocated)?;
     report.set_item("optimize_rounds", r.moves.rounds)?;
@@ -312,7 +313,7 @@ fn band_border<'py>(
 }
 
 /// How many blocks a fit of a `height × width` raster cuts it into (1: one refinement loop;
-/// a fit with seeds, segments, a locked border or a budget always uses one).
+/// a fit with a locked border or a budget always uses one).
 #[pyfunction]
 fn fit_blocks(height: usize, width: usize) -> PyResult<usize> {
     if height < 2 || width < 2 {
