@@ -19,9 +19,10 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
-from tqdm import tqdm
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 # How often the line is redrawn (and the fit's counters read).
 INTERVAL = 0.1
@@ -30,7 +31,7 @@ INTERVAL = 0.1
 class Phase:
     """One phase's line: a monotone count (of ``total``, when known), elapsed time, a note."""
 
-    def __init__(self, bar: tqdm | None, name: str) -> None:
+    def __init__(self, bar: "tqdm | None", name: str) -> None:
         self.name = name
         self.count = 0
         self.started = time.perf_counter()
@@ -88,6 +89,9 @@ class Progress:
         """A phase's line while the block runs; its seconds are then in ``self.seconds[name]``."""
         bar = None
         if self.enabled:
+            # (Imported here: tqdm costs a tenth of the CLI's start-up, and only a terminal draws.)
+            from tqdm import tqdm
+
             size = shutil.get_terminal_size()
             bar = tqdm(
                 total=total,

@@ -492,14 +492,13 @@ fn candidates_in_rows<Z: Height>(
     let (step, _) = t.steps();
     let dv = t.height(step, zc);
     let narrow = xmax - xmin < NARROW;
-    // A chunk's errors against the bar; if one is above it, the chunk sample by sample.
+    // A chunk with an error above the bar, sample by sample (the compare that selects it is
+    // written at each call, so the common case, nothing above, costs no call).
     let mut look = |e: &[f64; LANES], n: usize, x0: i64, y: i64, row: usize, bar: &mut f64| {
-        if any_above(e, *bar) {
-            for (lane, &err) in e.iter().enumerate().take(n) {
-                let x = x0 + lane as i64;
-                if err > *bar && accept(row + x as usize, x, y, err) {
-                    *bar = err;
-                }
+        for (lane, &err) in e.iter().enumerate().take(n) {
+            let x = x0 + lane as i64;
+            if err > *bar && accept(row + x as usize, x, y, err) {
+                *bar = err;
             }
         }
     };
@@ -519,7 +518,9 @@ fn candidates_in_rows<Z: Height>(
                     w[1] += step[1];
                     w[2] += step[2];
                 }
-                look(&e, chunk.len(), xmin + (k * LANES) as i64, y, row, bar);
+                if any_above(&e, *bar) {
+                    look(&e, chunk.len(), xmin + (k * LANES) as i64, y, row, bar);
+                }
             }
             continue;
         }
@@ -532,7 +533,9 @@ fn candidates_in_rows<Z: Height>(
         let mut k0 = 0usize;
         for chunk in &mut chunks {
             let e: [f64; LANES] = std::array::from_fn(|lane| error(k0 + lane, &chunk[lane]));
-            look(&e, LANES, lo + k0 as i64, y, row, bar);
+            if any_above(&e, *bar) {
+                look(&e, LANES, lo + k0 as i64, y, row, bar);
+            }
             k0 += LANES;
         }
         let rest = chunks.remainder();
@@ -540,7 +543,9 @@ fn candidates_in_rows<Z: Height>(
         for (lane, z) in rest.iter().enumerate() {
             e[lane] = error(k0 + lane, z);
         }
-        look(&e, rest.len(), lo + k0 as i64, y, row, bar);
+        if any_above(&e, *bar) {
+            look(&e, rest.len(), lo + k0 as i64, y, row, bar);
+        }
     }
 }
 
