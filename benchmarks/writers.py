@@ -71,7 +71,8 @@ def writer_import_costs() -> None:
 
 
 def obj_alternatives(vertices: np.ndarray) -> None:
-    """The vertex lines of obj.py formatted three ways; only exact round trips are candidates."""
+    """The vertex lines of obj.py formatted four ways (the extension's is what obj.py uses);
+    only exact round trips are candidates."""
     block = 1 << 16
 
     def per_row_fstrings():
@@ -84,17 +85,25 @@ def obj_alternatives(vertices: np.ndarray) -> None:
             parts.append(("v %r %r %r\n" * len(b)) % tuple(b.ravel().tolist()))
         return "".join(parts)
 
+    def extension_rows():
+        from tinfit import _core
+
+        return "".join(_core.obj_float_rows("v", vertices[s : s + block]).decode("ascii") for s in range(0, len(vertices), block))
+
     def savetxt_17g():
         f = io.StringIO()
         np.savetxt(f, vertices, fmt="v %.17g %.17g %.17g")
         return f.getvalue()
 
     print(f"OBJ vertex lines, {len(vertices)} vertices (exact: every float64 parses back to its bits)")
-    for fn in (per_row_fstrings, percent_blocks, savetxt_17g):
+    for fn in (per_row_fstrings, percent_blocks, extension_rows, savetxt_17g):
         wall, cpu, text = timed(fn)
         back = np.array(text.replace("v ", "").split(), dtype=np.float64).reshape(-1, 3)
         exact = back.view(np.uint64).tobytes() == vertices.view(np.uint64).tobytes()
-        row(fn.__name__, wall, cpu, f"{len(text) / 1e6:.1f} MB, exact: {exact}")
+        same = "" if fn is per_row_fstrings else f", the same text as repr: {text == reference}"
+        if fn is per_row_fstrings:
+            reference = text
+        row(fn.__name__, wall, cpu, f"{len(text) / 1e6:.1f} MB, exact: {exact}{same}")
 
 
 def main(argv=None) -> int:

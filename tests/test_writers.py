@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import tinfit
+from data_synth import heightfields as hf
 from tinfit.io.mesh import obj, ply, stl
 
 # Awkward float64 values: the extremes of the exponent range, a subnormal, negative zero (a
@@ -72,13 +73,29 @@ def test_obj_reads_back_to_the_same_float64_bits(normals, uv):
     assert rows["f"] == expected
 
 
-def test_obj_text_is_repr_per_value_whatever_the_block_size(monkeypatch):
-    """The text is each value's repr (the shortest form that round-trips), so the bytes do not
-    depend on how the writer cuts the rows into blocks."""
+def _significant_digits(token: str) -> str:
+    mantissa = token.lstrip("-").split("e")[0].replace(".", "")
+    return mantissa.strip("0") or "0"
+
+
+def test_obj_text_is_shortest_round_trip_per_value_whatever_the_block_size(monkeypatch):
+    """Each value is written in a shortest form that reads back to its bits (as many
+    significant digits as repr's), spelt as repr spells it, so the bytes do not depend on how
+    the writer cuts the rows into blocks."""
     mesh = awkward_mesh(normals=True, uv=True)
     reference = obj_bytes(mesh, material="m.mtl")
     lines = reference.decode("ascii").splitlines()
     assert lines[: len(mesh.vertices) + 2][2:] == [f"v {x!r} {y!r} {z!r}" for x, y, z in mesh.vertices.tolist()]
+    # A fit's float32 heights: ties between two shortest forms (…3125) are common there.
+    tin = tinfit.fit(hf.fbm(129, seed=0), tol=2.0)
+    text = obj_bytes(tin).decode("ascii").splitlines()
+    tokens = [t for line in text if line.startswith("v ") for t in line.split()[1:]]
+    values = tin.vertices.ravel().tolist()
+    assert len(tokens) == len(values)
+    for token, value in zip(tokens, values):
+        assert np.float64(token).tobytes() == np.float64(value).tobytes(), (token, value)
+        assert len(_significant_digits(token)) == len(_significant_digits(repr(value))), (token, value)
+        assert ("e" in token) == ("e" in repr(value)), (token, value)
     assert lines[1] == "mtllib m.mtl" and "usemtl terrain" in lines
     for rows_per_block in (1, 7, len(mesh.vertices), len(mesh.triangles) + 1):
         monkeypatch.setattr(obj, "ROWS_PER_BLOCK", rows_per_block)

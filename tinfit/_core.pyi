@@ -33,7 +33,13 @@ def build_profile() -> str:
 
 def fit_blocks(height: int, width: int) -> int:
     """How many blocks a fit of a height × width raster is cut into (1: one refinement loop; a
-    fit with seeds, segments, a locked border or a budget always uses one)."""
+    fit with a locked border or a budget always uses one)."""
+
+def obj_float_rows(tag: str, values: npt.NDArray[np.float64]) -> bytes:
+    """``tag v0 v1 …`` lines of an (N, K) float64 array, shortest round-trip floats."""
+
+def obj_face_rows(triangles: npt.NDArray[np.uint32], corner: str) -> bytes:
+    """``f …`` lines of (M, 3) 0-based triangles, each corner ``corner`` with ``#`` → its 1-based index."""
 
 def delaunay(
     points: npt.NDArray[np.float64],  # (N, 2)

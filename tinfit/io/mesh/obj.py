@@ -1,40 +1,38 @@
 """Wavefront OBJ, written directly: coordinates, normals and UVs in shortest round-trip form
-(repr), so the file reads back to the very same float64 values.
+(spelt as repr spells it), so the file reads back to the very same float64 values.
 
 Vertex k has normal k and texture coordinate k (``f a/a/a``), so readers keep the vertex order.
 ``vt`` follows the OBJ convention: v = 0 on the image's bottom row. A textured mesh names its
 material file (``mtllib STEM.mtl``), which names its image (``map_Kd STEM.png``).
 
-Lines are formatted a block of rows at a time by one ``%`` over a repeated row pattern: ``%r``
-of a float is its repr, so the text is that of a per-row f-string, about four times as fast
-(measured in ``benchmarks/writers.py``), and a block bounds the memory of the text.
+The rows are formatted by the extension on all cores (``_core.obj_float_rows`` and
+``obj_face_rows``), a block of rows at a time so that a block bounds the memory of the text:
+several times faster than Python's own formatting (``benchmarks/writers.py``).
 """
 
 import numpy as np
 
+from tinfit import _core
+
 MATERIAL = "terrain"
-ROWS_PER_BLOCK = 1 << 16
+ROWS_PER_BLOCK = 1 << 18
 
 
-def _face_pattern(tin) -> tuple[str, int]:
-    """The face row and how many times it repeats each corner's index (vertex/uv/normal)."""
+def _corner_pattern(tin) -> str:
+    """How a face writes each corner (``#``: its 1-based index): vertex/uv/normal."""
     uv, normals = getattr(tin, "uv", None) is not None, getattr(tin, "normals", None) is not None
     if uv and normals:
-        return "f %d/%d/%d %d/%d/%d %d/%d/%d\n", 3
+        return "#/#/#"
     if uv:
-        return "f %d/%d %d/%d %d/%d\n", 2
+        return "#/#"
     if normals:
-        return "f %d//%d %d//%d %d//%d\n", 2
-    return "f %d %d %d\n", 1
+        return "#//#"
+    return "#"
 
 
-def _write_rows(f, row: str, values: np.ndarray, repeat: int = 1) -> None:
-    """Writes ``row`` % (the values of one row, each repeated ``repeat`` times) for every row."""
+def _write_floats(f, tag: str, values: np.ndarray) -> None:
     for start in range(0, len(values), ROWS_PER_BLOCK):
-        block = values[start : start + ROWS_PER_BLOCK]
-        if repeat > 1:
-            block = np.repeat(block, repeat, axis=1)
-        f.write(((row * len(block)) % tuple(block.ravel().tolist())).encode("ascii"))
+        f.write(_core.obj_float_rows(tag, values[start : start + ROWS_PER_BLOCK]))
 
 
 def write_obj(tin, f, material: str | None = None) -> None:
@@ -46,15 +44,17 @@ def write_obj(tin, f, material: str | None = None) -> None:
     if material:
         head.append(f"mtllib {material}\n")
     f.write("".join(head).encode("ascii"))
-    _write_rows(f, "v %r %r %r\n", np.asarray(tin.vertices, dtype=np.float64))
+    _write_floats(f, "v", np.asarray(tin.vertices, dtype=np.float64))
     if getattr(tin, "uv", None) is not None:
-        _write_rows(f, "vt %r %r\n", np.asarray(tin.uv, dtype=np.float64))
+        _write_floats(f, "vt", np.asarray(tin.uv, dtype=np.float64))
     if getattr(tin, "normals", None) is not None:
-        _write_rows(f, "vn %r %r %r\n", np.asarray(tin.normals, dtype=np.float64))
+        _write_floats(f, "vn", np.asarray(tin.normals, dtype=np.float64))
     if material:
         f.write(f"usemtl {MATERIAL}\n".encode("ascii"))
-    row, repeat = _face_pattern(tin)
-    _write_rows(f, row, np.asarray(tin.triangles, dtype=np.int64) + 1, repeat)
+    corner = _corner_pattern(tin)
+    triangles = np.asarray(tin.triangles, dtype=np.uint32)
+    for start in range(0, len(triangles), ROWS_PER_BLOCK):
+        f.write(_core.obj_face_rows(triangles[start : start + ROWS_PER_BLOCK], corner))
 
 
 def write_mtl(f, image: str) -> None:
