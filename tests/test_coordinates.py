@@ -100,7 +100,8 @@ def test_preview_maps_a_georeferenced_tile_back_to_its_window(geotiff_tiles):
     manifest = json.loads((out / "manifest.json").read_text())
     entry = next(e for e in manifest["tiles"] if (e["row"], e["col"]) == (3, 4))
     shown = preview(str(out / entry["file"]), str(src), str(out.parent / "p.png"))
-    assert shown["window"] == entry["window"] == [48, 64, 64, 80]
+    assert shown["window"].first_last() == entry["window"] == [48, 64, 64, 80]  # rows 48–64, columns 64–80
+    assert shown["window"] == tinfit.Window.from_first_last(entry["window"]) == tinfit.Window(48, 65, 64, 81)
 
 
 def test_a_window_fitted_alone_gets_the_whole_rasters_coordinates(tmp_path):

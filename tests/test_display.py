@@ -345,7 +345,7 @@ def test_two_obj_tiles_in_one_folder_have_their_own_material_and_image(dem65, tm
         assert f"map_Kd {s}.png" in (out / f"{s}.mtl").read_text()
         m = trimesh.load(out / f"{s}.obj", process=False, maintain_order=True)
         t = next(t for t in plan(65, 65, 33) if s == f"tile_r{t.row:04d}_c{t.col:04d}")
-        assert m.visual.material.image.size == (t.c1 - t.c0 + 1, t.r1 - t.r0 + 1)  # its window, a pixel per sample
+        assert m.visual.material.image.size == t.window.shape[::-1]  # its window, a pixel per sample
         # A tile's texture UVs span its own image: its window's corners are 0 and 1.
         assert m.visual.uv.min() == 0 and m.visual.uv.max() == 1
         pngs.add((out / f"{s}.png").read_bytes())
@@ -385,7 +385,7 @@ def test_elevation_tiles_share_one_colour_range(dem65, tmp_path):
         images[n] = np.asarray(img.convert("RGB"))
     full = elevation_colors(z, float(z.min()), float(z.max()))  # one range: the whole raster's
     for t in plan(65, 65, 33):
-        np.testing.assert_array_equal(images[f"tile_r{t.row:04d}_c{t.col:04d}.glb"], full[t.r0 : t.r1 + 1, t.c0 : t.c1 + 1])
+        np.testing.assert_array_equal(images[f"tile_r{t.row:04d}_c{t.col:04d}.glb"], full[t.window.slices])
 
 
 def test_a_users_png_is_copied_whole_and_cropped_per_tile(dem65, tmp_path):
@@ -527,7 +527,7 @@ def test_preview_draws_a_png_of_the_documented_size(tmp_path):
     # A tile is previewed against its whole raster (tol read from the tile's file).
     assert cli("tiles", tmp_path / "dem.npy", "--tol", 5, "--tile-size", 48, "-o", tmp_path / "t", "--workers", 1).returncode == 0
     shown = preview(str(tmp_path / "t" / "tile_r0001_c0000.obj"), str(tmp_path / "dem.npy"), str(tmp_path / "tile.png"))
-    assert shown == {"tol": 5.0, "window": [48, 96, 0, 48]}
+    assert shown == {"tol": 5.0, "window": tinfit.Window(48, 97, 0, 49)}
 
 
 def test_preview_error_map_agrees_with_the_oracle_and_finds_no_overshoot():

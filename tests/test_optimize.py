@@ -379,8 +379,8 @@ def check_tiles(out, z, size, tol, level):
     for t, e in zip(plan(h, w, size), manifest["tiles"]):
         assert e["status"] == "ok" and e["max_error"] <= tol
         v, f = per_tile[e["file"]]
-        win, ok = z[t.r0 : t.r1 + 1, t.c0 : t.c1 + 1], valid[t.r0 : t.r1 + 1, t.c0 : t.c1 + 1]
-        tin = tinfit.Tin(v, f, None, None, tinfit.Transform(float(t.c0), float(h - 1 - t.r0), 1.0, 1.0))
+        win, ok = z[t.window.slices], valid[t.window.slices]
+        tin = tinfit.Tin(v, f, None, None, tinfit.Transform(float(t.window.col0), float(h - 1 - t.window.row0), 1.0, 1.0))
         assert_within_tol(tin, win, ok, tol)
     whole = tinfit.Tin(verts, faces, None, None, tinfit.Transform.default(h))
     assert_within_tol(whole, z, valid, tol)

@@ -166,7 +166,7 @@ def test_neighbours_edge_vertices_are_identical(pyramid):
         assert np.abs(ta["heights"][ia] - tb["heights"][ib]).max() <= slack, (a, b)
     # The unquantised heights, straight from the fits, are equal exactly.
     src = terrain.open_source(pyramid.src)
-    zooms = [terrain.Zoom(**{**zm, "x_range": tuple(zm["x_range"]), "y_range": tuple(zm["y_range"])}) for zm in pyramid.zooms.values()]
+    zooms = [terrain.Zoom.from_dict(zm) for zm in pyramid.zooms.values()]
     tasks, _ = terrain.pyramid_tasks(src, zooms, str(pyramid.out), normals=False)
     by_key = {(t["zoom"], t["x"], t["y"]): t for t in tasks}
     for axis, a, b in found:

@@ -70,8 +70,9 @@ def test_tiles_are_watertight_and_within_tol(tmp_path, h, w, size):
     for t, e in zip(tiles, manifest["tiles"]):
         assert (e["row"], e["col"]) == (t.row, t.col) and e["status"] == "ok"
         v, f = per_tile[e["file"]]
-        win = z[t.r0 : t.r1 + 1, t.c0 : t.c1 + 1]
-        tf = tinfit.Transform(float(t.c0), float(h - 1 - t.r0), 1.0, 1.0)
+        assert e["window"] == t.window.first_last()  # the manifest's record: first and last row and column
+        win = z[t.window.slices]
+        tf = tinfit.Transform(float(t.window.col0), float(h - 1 - t.window.row0), 1.0, 1.0)
         tin = tinfit.Tin(v, f, None, None, tf)
         assert max_error(tin, win) <= tol
         assert e["max_error"] <= tol
@@ -82,8 +83,8 @@ def test_tiles_are_watertight_and_within_tol(tmp_path, h, w, size):
 
 def test_plan_shares_rows_and_handles_thin_last_tiles():
     tiles = plan(66, 10, 32)
-    assert [(t.r0, t.r1) for t in tiles] == [(0, 32), (32, 64), (64, 65)]
-    assert all(t.c0 == 0 and t.c1 == 9 for t in tiles)
+    assert [(t.window.row0, t.window.row1) for t in tiles] == [(0, 33), (32, 65), (64, 66)]  # half-open, one row shared
+    assert all((t.window.col0, t.window.col1) == (0, 10) for t in tiles)
     with pytest.raises(tinfit.TinfitError, match="at least 2"):
         plan(10, 10, 1)
 

@@ -1,7 +1,7 @@
 """tinfit: terrain TINs with a guaranteed vertical error, on an exact Delaunay core.
 
-The public API is this module: ``read`` a heightfield, ``fit`` a TIN to it, ``write`` the TIN
-(or ``Tin.write``); ``features`` and ``section44`` for Section 4.4's landforms; ``delaunay``
+The public API is this module: ``read`` a heightfield (or a ``Window`` of it), ``fit`` a TIN to
+it, ``write`` the TIN (or ``Tin.write``); ``features`` and ``section44`` for Section 4.4's landforms; ``delaunay``
 and ``voronoi`` for point sets. Every error is a ``TinfitError`` (a ``ValueError``); a file
 that cannot be read at all is a ``TinfitFileError``, also an ``OSError``.
 
@@ -14,7 +14,8 @@ module imports this facade):
     validate        checks of user values, messages naming the keyword
     triangulation   delaunay, voronoi: exact triangulations of point sets
     normals         area-weighted vertex normals, seam-exact partial sums
-    io/             files in and out: transform, nodata, raster (readers), exr (an EXR's
+    io/             files in and out: window (a rectangle of samples, half-open, the one
+                    convention), transform, nodata, raster (readers), exr (an EXR's
                     georeference attributes, an EXR writer), heights (the input contract of
                     fit and features), mesh/ (writers by suffix, a reader back), atomic
                     (temporary file, rename; run locks)
@@ -38,6 +39,7 @@ from tinfit.fitting.tin import Report, Tin
 from tinfit.io.mesh import export as write
 from tinfit.io.raster import Raster, read
 from tinfit.io.transform import Transform
+from tinfit.io.window import Window
 from tinfit.landforms.extract import Features
 from tinfit.landforms.extract import extract as features
 from tinfit.landforms.seeds import section44
@@ -63,4 +65,5 @@ __all__ = [
     "write",
     "Raster",
     "Transform",
+    "Window",
 ]

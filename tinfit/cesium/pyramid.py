@@ -42,6 +42,7 @@ from tinfit.fitting.fit import fit
 from tinfit.io.atomic import atomic_write
 from tinfit.io.nodata import valid_mask
 from tinfit.io.raster import coordinate_system, read
+from tinfit.io.window import Window
 from tinfit.normals import normalize, shared_sums, vertex_normal_sums
 from tinfit.tiles.manifest import UNOPTIMIZED, completed, optimize_option, sha256
 from tinfit.tiles.runner import run_tasks
@@ -83,7 +84,7 @@ def open_source(path, *, channel=None, nodata=None) -> Source:
     """The raster's header, if it is in longitude and latitude degrees; otherwise a one-line
     TinfitError saying why not."""
     path = os.fspath(path)
-    head = read(path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
+    head = read(path, window=Window(0, 2, 0, 2), channel=channel, nodata=nodata)
     crs = coordinate_system(path)
     if crs.kind is None:
         raise TinfitError(f"{path}: terrain tiles need longitude/latitude rasters; this file has no coordinate system (a GeoTIFF with a geographic GeoKey, or an SRTM .hgt)")
@@ -137,26 +138,34 @@ class Zoom:
     tol: float  # the zoom's tolerance
     fit_tol: float  # the tolerance of each block's fit: tol less the chord depth
     chord: float  # the chord depth bound, height units
-    x_range: tuple[int, int]  # inclusive
-    y_range: tuple[int, int]
+    xs: range  # the tiles' x (west to east) and y (south to north, TMS)
+    ys: range
 
     @property
     def tiles(self) -> list[tuple[int, int]]:
-        return [(x, y) for x in range(self.x_range[0], self.x_range[1] + 1) for y in range(self.y_range[0], self.y_range[1] + 1)]
+        return [(x, y) for x in self.xs for y in self.ys]
 
     @property
     def count(self) -> int:
-        return (self.x_range[1] - self.x_range[0] + 1) * (self.y_range[1] - self.y_range[0] + 1)
+        return len(self.xs) * len(self.ys)
 
     @property
     def chord_exceeds_tol(self) -> bool:
         return self.chord > self.tol / 2
 
     def as_dict(self) -> dict:
+        """The zoom as the manifest records it: the tiles' x and y as [first, last]."""
         return {
             "zoom": self.zoom, "n": self.n, "block": self.block, "tol": self.tol, "fit_tol": self.fit_tol,
-            "chord": self.chord, "x_range": list(self.x_range), "y_range": list(self.y_range),
+            "chord": self.chord, "x_range": [self.xs[0], self.xs[-1]], "y_range": [self.ys[0], self.ys[-1]],
         }
+
+    @staticmethod
+    def from_dict(d: dict) -> Zoom:
+        """A zoom from its manifest record (``as_dict``)."""
+        rest = {k: v for k, v in d.items() if k not in ("x_range", "y_range")}
+        (x0, x1), (y0, y1) = d["x_range"], d["y_range"]
+        return Zoom(**rest, xs=range(x0, x1 + 1), ys=range(y0, y1 + 1))
 
 
 def metres_per_sample(zoom: int, n: int) -> float:
@@ -164,10 +173,12 @@ def metres_per_sample(zoom: int, n: int) -> float:
     return geodesy.A * math.radians(180.0 / (1 << zoom) / n)
 
 
-def _covering(lo: float, hi: float, origin: float, size: float, count: int) -> tuple[int, int]:
+def _covering(lo: float, hi: float, origin: float, size: float, count: int) -> range:
+    """The tiles of ``size`` (``count`` of them from ``origin``) that cover lo…hi; one at least."""
     first = math.floor((lo - origin) / size)
-    last = math.ceil((hi - origin) / size) - 1
-    return max(0, min(first, count - 1)), max(0, min(max(last, first), count - 1))
+    stop = math.ceil((hi - origin) / size)
+    first = max(0, min(first, count - 1))
+    return range(first, max(first + 1, min(stop, count)))
 
 
 def plan_zooms(src: Source, *, min_zoom=None, max_zoom=None, tol=None, tol_factor=None, z_scale=1.0) -> list[Zoom]:
@@ -203,7 +214,7 @@ def plan_zooms(src: Source, *, min_zoom=None, max_zoom=None, tol=None, tol_facto
         fit_m = tol_m - chord_m if chord_m <= tol_m / 2 else tol_m / 2
         size = 180.0 / (1 << z)
         if z == 0:  # CesiumJS always loads both root tiles
-            xr, yr = (0, 1), (0, 0)
+            xr, yr = range(2), range(1)
         else:
             xr = _covering(west, east, -180.0, size, 2 << z)
             yr = _covering(south, north, -90.0, size, 1 << z)
@@ -245,23 +256,26 @@ def _axis(pos: np.ndarray, count: int):
 def _read_samples(src: Source, rows: np.ndarray, cols: np.ndarray):
     """Heights and validity of the raster at rows × cols (sorted unique indices), reading one
     window when it is small, else the needed rows in runs (coarse zooms of big rasters)."""
-    c0, c1 = int(cols[0]), int(cols[-1]) + 1
 
-    def window(r0, r1):
-        r = read(src.path, window=(r0, r1, c0, c1), channel=src.channel, nodata=src.nodata)
+    def covering(rs) -> Window:
+        """The window of rows rs[0] … rs[-1] and of every needed column."""
+        return Window(int(rs[0]), int(rs[-1]) + 1, int(cols[0]), int(cols[-1]) + 1)
+
+    def heights(win: Window):
+        r = read(src.path, window=win, channel=src.channel, nodata=src.nodata)
         return r.z, valid_mask(r.z, r.nodata)
 
-    r_lo, r_hi = int(rows[0]), int(rows[-1]) + 1
-    if (r_hi - r_lo) * (c1 - c0) <= READ_LIMIT:
-        z, ok = window(r_lo, r_hi)
-        pick = np.ix_(rows - r_lo, cols - c0)
+    whole = covering(rows)
+    if whole.shape[0] * whole.shape[1] <= READ_LIMIT:
+        z, ok = heights(whole)
+        pick = np.ix_(rows - whole.row0, cols - whole.col0)
         return z[pick].astype(np.float64), ok[pick]
     breaks = np.flatnonzero(np.diff(rows) > 1) + 1
     zs, oks = [], []
     for run in np.split(rows, breaks):
-        z, ok = window(int(run[0]), int(run[-1]) + 1)
-        zs.append(z[:, cols - c0].astype(np.float64))
-        oks.append(ok[:, cols - c0])
+        z, ok = heights(covering(run))
+        zs.append(z[:, cols - whole.col0].astype(np.float64))
+        oks.append(ok[:, cols - whole.col0])
     return np.vstack(zs), np.vstack(oks)
 
 
@@ -336,8 +350,8 @@ def fit_grid(z: np.ndarray, tol: float, block: int, optimize: str | None = None,
     grids, tris, worst, offset = [], [], 0.0, 0
     for i0 in range(0, n, block):
         for j0 in range(0, n, block):
-            r0, c0 = margin + i0, margin + j0
-            piece = z[r0 - k : r0 + block + 1 + k, c0 - k : c0 + block + 1 + k]
+            # block + 1 samples a side (neighbouring pieces share one), and k more around.
+            piece = z[Window.at((margin + i0, margin + j0), (block + 1, block + 1)).grow(k).slices]
             halo = {"halo": (k, k, k, k)} if k else {}
             tin = fit(piece, tol=tol, fixed_border=True, threads=1, **halo, **({} if optimize is None else {"optimize": optimize}))
             grids.append(tin.grid.astype(np.int64) + (j0, i0))

@@ -111,8 +111,7 @@ def run(args) -> int:
     with progress.phase("write") as writing:
         if display.texture is not None:
             halo = None if display.texture_file else pad_halo(filled(raster.z, raster.nodata))
-            whole = (0, h - 1, 0, w - 1)
-            texture, span = make_texture(display, halo, whole, (h, w), transform=tf, z_scale=z_scale, elevation_range=valid_range(raster.z, raster.nodata))
+            texture, span = make_texture(display, halo, raster.window, (h, w), transform=tf, z_scale=z_scale, elevation_range=valid_range(raster.z, raster.nodata))
         tin = dress(tin, display, full_shape=(h, w), span=span)
         check_storable(tin.vertices, args.output)
         for folder in {os.path.dirname(os.path.abspath(p)) for _, p in outputs}:

@@ -47,8 +47,7 @@ def run(args) -> int:
             nodata=args.nodata,
         )
     if not args.quiet:
-        r0, r1, c0, c1 = done["window"]
-        print(f"{args.output}: {args.mesh} over {args.dem} rows {r0}–{r1}, columns {c0}–{c1} (tol {done['tol']:g}); {elapsed():.2f} s", file=sys.stderr)
+        print(f"{args.output}: {args.mesh} over {args.dem} {done['window'].describe()} (tol {done['tol']:g}); {elapsed():.2f} s", file=sys.stderr)
     return 0
 
 

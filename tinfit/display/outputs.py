@@ -25,6 +25,7 @@ from tinfit.errors import TinfitError
 from tinfit.io.mesh import check_carries
 from tinfit.io.nodata import filled
 from tinfit.io.raster import read
+from tinfit.io.window import Window
 
 KINDS = ("hillshade", "elevation")
 
@@ -76,16 +77,14 @@ class Display:
         return out
 
 
-def heights_with_halo(path: str, window, full_shape, *, channel=None, nodata=None, halo: bool = True):
-    """The heights of an inclusive window (r0, r1, c0, c1) with a one-sample halo: read from the
-    file where the raster extends beyond the window (if ``halo``), the edge replicated where it
-    does not; nodata filled from the nearest valid sample (as the fit does). A halo that cannot
-    be read (a corrupt block beyond the window, whose tile fails anyway) is replicated too.
-    Returns (heights, whether the halo is as asked)."""
-    r0, r1, c0, c1 = window
-    H, W = full_shape
-    have = (r0 > 0, r1 < H - 1, c0 > 0, c1 < W - 1) if halo else (False,) * 4
-    with_halo = (r0 - have[0], r1 + 1 + have[1], c0 - have[2], c1 + 1 + have[3])
+def heights_with_halo(path: str, window: Window, full_shape, *, channel=None, nodata=None, halo: bool = True):
+    """The heights of a window with a one-sample halo: read from the file where the raster
+    extends beyond the window (if ``halo``), the edge replicated where it does not; nodata
+    filled from the nearest valid sample (as the fit does). A halo that cannot be read (a
+    corrupt block beyond the window, whose tile fails anyway) is replicated too. Returns
+    (heights, whether the halo is as asked)."""
+    with_halo = window.grow(1, within=full_shape) if halo else window
+    have = tuple(m > 0 for m in with_halo.margins(window))
     try:
         raster = read(path, window=with_halo, channel=channel, nodata=nodata)
         complete = True
@@ -93,15 +92,15 @@ def heights_with_halo(path: str, window, full_shape, *, channel=None, nodata=Non
         if not any(have):
             raise
         have, complete = (False,) * 4, False
-        raster = read(path, window=(r0, r1 + 1, c0, c1 + 1), channel=channel, nodata=nodata)
+        raster = read(path, window=window, channel=channel, nodata=nodata)
     return pad_halo(filled(raster.z, raster.nodata), have), complete
 
 
-def make_texture(display: Display, halo: np.ndarray | None, window, full_shape, *, transform, z_scale=1.0, elevation_range=None):
-    """The texture of an inclusive window and the span of samples its image covers (for
+def make_texture(display: Display, halo: np.ndarray | None, window: Window, full_shape, *, transform, z_scale=1.0, elevation_range=None):
+    """The texture of a window and the span of grid coordinates its image covers (for
     ``Tin.with_uv``). ``halo``: the window's heights with a one-sample halo (hillshade,
     elevation); ``elevation_range``: the (lo, hi) of the whole raster."""
-    span = tuple(float(v) for v in window)
+    span = window.span
     if display.texture == "hillshade":
         return tx.encode(tx.hillshade(halo, dx=transform.dx, dy=transform.dy, z_scale=z_scale)), span
     if display.texture == "elevation":
@@ -116,8 +115,7 @@ def dress(tin, display: Display, *, full_shape, offset=(0, 0), span=None, normal
     if display.normals:
         tin = tin.with_normals(normals)
     if display.uv:
-        H, W = full_shape
-        tin = tin.with_uv(span if span is not None else (0, H - 1, 0, W - 1), offset=offset)
+        tin = tin.with_uv(span if span is not None else Window.whole(full_shape).span, offset=offset)
     return tin
 
 

@@ -30,6 +30,7 @@ from tinfit.io.mesh.read import read_mesh
 from tinfit.io.nodata import fill_nodata, valid_mask
 from tinfit.io.raster import Raster, read
 from tinfit.io.transform import Transform
+from tinfit.io.window import Window
 
 FIGSIZE = (18.0, 6.0)  # inches
 DPI = 100  # so the PNG is 1800×600 pixels
@@ -45,8 +46,8 @@ def _matplotlib():
     return Figure, FigureCanvasAgg
 
 
-def dem_window(vertices: np.ndarray, transform, full_shape, mesh_name: str, dem_name: str):
-    """The inclusive window (r0, r1, c0, c1) of DEM samples under the mesh's bounding box."""
+def dem_window(vertices: np.ndarray, transform, full_shape, mesh_name: str, dem_name: str) -> Window:
+    """The window of DEM samples under the mesh's bounding box (at least 2×2 of them)."""
     H, W = full_shape
     lo, hi = vertices[:, :2].min(axis=0), vertices[:, :2].max(axis=0)
     c = transform.column([lo[0], hi[0]])
@@ -57,9 +58,10 @@ def dem_window(vertices: np.ndarray, transform, full_shape, mesh_name: str, dem_
             f"{mesh_name}: the mesh (x {lo[0]:.6g}..{hi[0]:.6g}, y {lo[1]:.6g}..{hi[1]:.6g}) does not lie over {dem_name}; "
             "give the pixel_size, origin and z_scale the mesh was fitted with"
         )
-    c0, c1 = max(math.floor(c[0] + slack), 0), min(math.ceil(c[1] - slack), W - 1)
-    r0, r1 = max(math.floor(r[0] + slack), 0), min(math.ceil(r[1] - slack), H - 1)
-    return r0, max(r1, r0 + 1), c0, max(c1, c0 + 1)
+    # The first and the last sample under the box on each axis; two at least, inside the raster.
+    first_col, last_col = min(max(math.floor(c[0] + slack), 0), W - 2), min(math.ceil(c[1] - slack), W - 1)
+    first_row, last_row = min(max(math.floor(r[0] + slack), 0), H - 2), min(math.ceil(r[1] - slack), H - 1)
+    return Window(first_row, max(last_row, first_row + 1) + 1, first_col, max(last_col, first_col + 1) + 1)
 
 
 def error_map(vertices, triangles, z, valid, transform, z_scale: float) -> np.ndarray:
@@ -212,21 +214,21 @@ def preview(mesh_path: str, dem_path: str, out_path: str, *, tol=None, make_tran
 
     ``tol``: default, the tolerance the mesh file records. ``make_transform(raster)``: the
     world transform of the whole DEM as the fit used it (default: the file's georeference, or
-    DESIGN §2's default). Returns the tolerance used and the DEM window shown."""
+    DESIGN §2's default). Returns the tolerance used and the DEM ``Window`` shown."""
     if os.path.splitext(out_path)[1].lower() != ".png":
         raise TinfitError(f"{out_path}: the preview is a PNG; name it .png")
     mesh = read_mesh(mesh_path)
     tol = tol if tol is not None else mesh.tol
     if tol is None:
         raise TinfitError(f"{mesh_path}: the file records no tolerance; give tol")
-    head = read(dem_path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
+    head = read(dem_path, window=Window(0, 2, 0, 2), channel=channel, nodata=nodata)
     _matplotlib()
     full = head.shape_full or head.shape
     tf = make_transform(head) if make_transform else (head.transform or Transform.default(full[0]))
-    r0, r1, c0, c1 = dem_window(mesh.vertices, tf, full, mesh_path, dem_path)
-    raster = read(dem_path, window=(r0, r1 + 1, c0, c1 + 1), channel=channel, nodata=nodata)
+    window = dem_window(mesh.vertices, tf, full, mesh_path, dem_path)
+    raster = read(dem_path, window=window, channel=channel, nodata=nodata)
     valid = valid_mask(raster.z, raster.nodata)
-    png = render(mesh, raster.z, valid, tf.window(r0, c0), z_scale=z_scale, tol=float(tol), title=os.path.basename(mesh_path))
+    png = render(mesh, raster.z, valid, tf.window(*window.offset), z_scale=z_scale, tol=float(tol), title=os.path.basename(mesh_path))
     with atomic_write(out_path, "wb") as f:
         f.write(png)
-    return {"tol": float(tol), "window": [r0, r1, c0, c1]}
+    return {"tol": float(tol), "window": window}

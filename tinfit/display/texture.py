@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tinfit.errors import TinfitError, TinfitFileError
+from tinfit.io.window import Window
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -120,19 +121,22 @@ def load_png(path: str) -> Texture:
     return Texture(data, img.width, img.height)
 
 
-def crop_for_window(texture: Texture, window, full_shape) -> tuple[Texture, tuple[float, float, float, float]]:
-    """The part of a whole-raster image that covers a window, and the span of samples it covers.
+def crop_for_window(texture: Texture, window: Window, full_shape) -> tuple[Texture, tuple[float, float, float, float]]:
+    """The part of a whole-raster image that covers a window, and the span of grid coordinates
+    it covers.
 
     The image is taken to cover the raster as the raster UVs do (column c at x = c/(W − 1) of
     its width, row r at y = r/(H − 1) of its height, from the top); the crop is the smallest
-    whole-pixel box around the window, and the returned span (r0, r1, c0, c1), in fractional
-    samples, is what its [0, 1]² covers — so the tile's UVs address the crop exactly. The whole
-    raster's window returns the image untouched.
+    whole-pixel box around the window's samples (grid coordinates ``window.span``), and the
+    returned span (top, bottom, left, right), in fractional grid coordinates, is what its
+    [0, 1]² covers — so the tile's UVs address the crop exactly. The whole raster's window
+    returns the image untouched.
     """
-    r0, r1, c0, c1 = window
+    whole = Window.whole(full_shape)
+    if window == whole:
+        return texture, whole.span
     H, W = full_shape
-    if (r0, r1, c0, c1) == (0, H - 1, 0, W - 1):
-        return texture, (0.0, float(H - 1), 0.0, float(W - 1))
+    r0, r1, c0, c1 = window.span
     wi, hi = texture.width, texture.height
     x0 = min(math.floor(c0 / (W - 1) * wi), wi - 1)
     x1 = max(math.ceil(c1 / (W - 1) * wi), x0 + 1)

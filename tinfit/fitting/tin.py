@@ -15,6 +15,7 @@ from tinfit import _core
 from tinfit.errors import TinfitError
 from tinfit.io.mesh import Image, export
 from tinfit.io.transform import Transform
+from tinfit.io.window import Window
 from tinfit.normals import vertex_normals
 
 
@@ -94,19 +95,22 @@ class Tin:
             raise TinfitError(f"normals: expected shape ({len(self.vertices)}, 3), got {n.shape}")
         return replace(self, normals=n)
 
-    def with_uv(self, span: Sequence[float] | None = None, *, offset: tuple[int, int] = (0, 0)) -> Tin:
+    def with_uv(self, span: Window | Sequence[float] | None = None, *, offset: tuple[int, int] = (0, 0)) -> Tin:
         """This TIN with texture coordinates from its vertices' samples.
 
         A vertex at sample (r, c) of the full raster — its ``grid`` plus ``offset`` (row0, col0),
         the position of the fitted window in the raster — gets u = (c − c0)/(c1 − c0) and
-        v = (r1 − r)/(r1 − r0), where ``span`` = (r0, r1, c0, c1) is the rectangle of samples
-        (inclusive) the [0, 1]² square covers: by default the whole raster fitted,
-        (0, H − 1, 0, W − 1), so u = c/(W − 1) and v = 1 − r/(H − 1).
+        v = (r1 − r)/(r1 − r0), where ``span`` = (r0, r1, c0, c1) is the rectangle of grid
+        coordinates [r0, r1] × [c0, c1] (numbers, fractional if need be) that the [0, 1]² square
+        covers, or a ``Window``, whose samples' rectangle that is (``Window.span``): by default
+        the whole raster fitted, [0, H − 1] × [0, W − 1], so u = c/(W − 1) and v = 1 − r/(H − 1).
         """
         if span is None:
             if self.shape is None:
-                raise TinfitError("uv: this TIN does not know its raster's shape; give span=(r0, r1, c0, c1)")
-            span = (0, self.shape[0] - 1, 0, self.shape[1] - 1)
+                raise TinfitError("uv: this TIN does not know its raster's shape; give span (a Window, or grid coordinates r0, r1, c0, c1)")
+            span = Window.whole(self.shape)
+        if isinstance(span, Window):
+            span = span.span
         if self.grid is None:
             raise TinfitError("uv: this TIN has no sample grid (Tin.grid) to take texture coordinates from")
         r0, r1, c0, c1 = (float(v) for v in span)

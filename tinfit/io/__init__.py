@@ -1,5 +1,6 @@
 """Files in and out: what tinfit reads and writes, and nothing it computes.
 
+- ``window``: a rectangle of samples (``Window``, half-open), the one way every module names one;
 - ``transform``: where samples lie in the world (``Transform``, ``world_transform``);
 - ``nodata``: valid samples and stand-in heights for the others;
 - ``raster``: heightfield readers (``read``, ``Raster``), whole or by window;

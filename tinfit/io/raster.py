@@ -13,7 +13,8 @@ suffix:
 - ESRI ASCII grid ``.asc`` (header with NODATA_value), rows of a window parsed alone;
 - ``.npy``, memory-mapped.
 
-A window is ``(row0, row1, col0, col1)``, half-open, in samples.
+A window is a ``tinfit.io.window.Window`` (rows row0 … row1 − 1, columns col0 … col1 − 1), or the
+same four numbers as a plain half-open tuple ``(row0, row1, col0, col1)``.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from tinfit.io import exr
 from tinfit.io.nodata import valid_mask
 from tinfit.io.transform import Transform
 from tinfit.io.transform import check_grid as _check_grid
+from tinfit.io.window import Window
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -50,6 +52,11 @@ class Raster:
     path: str | None = None
     shape_full: tuple[int, int] | None = None  # the whole file's (H, W) when z is a window
     offset: tuple[int, int] = (0, 0)  # (row0, col0) of the window in the whole file
+
+    @property
+    def window(self) -> Window:
+        """The samples ``z`` holds, as a window of the whole file."""
+        return Window.at(self.offset, self.shape)
 
     def __repr__(self) -> str:
         h, w = self.shape
@@ -142,12 +149,17 @@ def detect_format(path: str) -> str:
 
 
 def read(
-    path: str | os.PathLike[str], *, window: Sequence[int] | None = None, channel: str | None = None, nodata: float | None = None
+    path: str | os.PathLike[str], *, window: Window | Sequence[int] | None = None, channel: str | None = None, nodata: float | None = None
 ) -> Raster:
-    """Reads a heightfield (or a window of it) with its georeference and nodata value. Whatever
-    is wrong with the file is a one-line ``TinfitError`` naming it; the libraries underneath
-    print nothing (their messages, if any, end up in that one line)."""
+    """Reads a heightfield (or a window of it) with its georeference and nodata value.
+
+    ``window``: a ``Window``, or a half-open ``(row0, row1, col0, col1)`` (rows row0 … row1 − 1,
+    columns col0 … col1 − 1); the Raster then holds those samples, and knows where they lie in
+    the file (``Raster.window``, ``Raster.shape_full``). Whatever is wrong with the file is a
+    one-line ``TinfitError`` naming it; the libraries underneath print nothing (their messages,
+    if any, end up in that one line)."""
     path = os.fspath(path)
+    window = None if window is None else Window.of(window)
     if nodata is not None:
         try:
             nodata = float(nodata)
@@ -178,7 +190,7 @@ def probe(path: str | os.PathLike[str], *, channel: str | None = None, nodata: f
     samples of its first and last corners (a truncated file usually fails on its last block).
     Returns its top-left 2×2 window, whose ``shape_full`` is the whole raster's (H, W)."""
     try:
-        head = read(path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
+        head = read(path, window=Window(0, 2, 0, 2), channel=channel, nodata=nodata)
     except TinfitError as exc:
         if str(exc).startswith(os.fspath(path)):
             raise
@@ -187,7 +199,7 @@ def probe(path: str | os.PathLike[str], *, channel: str | None = None, nodata: f
         read(path, channel=channel, nodata=nodata)
         raise TinfitError(f"{path}: {exc}") from None
     h, w = head.shape_full
-    read(path, window=(h - 2, h, w - 2, w), channel=channel, nodata=nodata)
+    read(path, window=Window(h - 2, h, w - 2, w), channel=channel, nodata=nodata)
     return head
 
 
@@ -195,14 +207,14 @@ def _one_line(exc) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
-def _window(shape, window):
-    h, w = shape
+def _window(path, shape, window: Window | None) -> Window:
+    """The window to read of an (H, W) file: all of it by default; one outside is an error."""
     if window is None:
-        return 0, h, 0, w
-    r0, r1, c0, c1 = (int(v) for v in window)
-    if not (0 <= r0 < r1 <= h and 0 <= c0 < c1 <= w):
-        raise TinfitError(f"window {window} lies outside the {h}×{w} raster")
-    return r0, r1, c0, c1
+        return Window.whole(shape)
+    if not window.fits(shape):
+        h, w = shape
+        raise TinfitError(f"{path}: window {window.describe()} lies outside its {h}×{w} samples")
+    return window
 
 
 def _check_shape(path, h: int, w: int) -> None:
@@ -211,13 +223,12 @@ def _check_shape(path, h: int, w: int) -> None:
         raise TinfitError(f"{path}: expected a raster of at least 2×2 samples, got {h}×{w}")
 
 
-def _finish(path, z, full_shape, win, transform, nodata):
-    r0, _, c0, _ = win
-    tf = transform.window(r0, c0) if transform is not None else None
+def _finish(path, z, full_shape, win: Window, transform, nodata):
+    tf = transform.window(*win.offset) if transform is not None else None
     z = np.ascontiguousarray(z)
     if not z.dtype.isnative:
         z = z.astype(z.dtype.newbyteorder("="))
-    return Raster(z, tf, nodata, path, full_shape, (r0, c0))
+    return Raster(z, tf, nodata, path, full_shape, win.offset)
 
 
 def _check_heights_dtype(path, dtype: np.dtype) -> None:
@@ -259,10 +270,9 @@ def _read_npy(path, window, channel):
     nbytes = h * w * dtype.itemsize
     if offset + nbytes > size:
         raise TinfitError(f"{path}: truncated: a {h}×{w} {dtype} array needs {nbytes:,} bytes after its header, the file holds {size - offset:,}")
-    win = _window((h, w), window)
-    r0, r1, c0, c1 = win
+    win = _window(path, (h, w), window)
     a = np.memmap(path, dtype=dtype, mode="r", offset=offset, shape=(h, w), order="F" if fortran else "C")
-    return _finish(path, np.array(a[r0:r1, c0:c1]), (h, w), win, None, None)
+    return _finish(path, np.array(a[win.slices]), (h, w), win, None, None)
 
 
 def _npy_header(path, raw: bytes, encoding: str):
@@ -323,8 +333,7 @@ def _read_hgt(path, window, channel):
     if n < 2 or 2 * n * n != size:
         raise TinfitError(f"{path}: an .hgt file holds n×n big-endian int16 samples; {size} bytes is not that")
     corner = _hgt_corner(path)
-    win = _window((n, n), window)
-    r0, r1, c0, c1 = win
+    win = _window(path, (n, n), window)
     tf = None
     if corner is not None:
         lon, lat = corner
@@ -332,7 +341,7 @@ def _read_hgt(path, window, channel):
         tf = Transform(float(lon), float(lat + 1), step, step)
         _check_grid(path, tf, (n, n), "the file name and size")
     a = np.memmap(path, dtype=">i2", mode="r", shape=(n, n))
-    z = np.asarray(a[r0:r1, c0:c1]).astype(np.int16)
+    z = np.asarray(a[win.slices]).astype(np.int16)
     return _finish(path, z, (n, n), win, tf, -32768.0)
 
 
@@ -365,21 +374,20 @@ def _read_asc(path, window, channel):
         if 2 * h * w - 1 > size - f.tell():
             raise TinfitError(f"{path}: truncated: {h}×{w} values cannot fit in the {size - f.tell():,} bytes after the header")
         tf, nodata = _asc_georeference(path, header, h, w)
-        win = _window((h, w), window)
-        r0, r1, c0, c1 = win
+        win = _window(path, (h, w), window)
         rows = []
         for i, line in enumerate(f):
-            if i >= r1:
+            if i >= win.row1:
                 break
-            if i >= r0:
+            if i >= win.row0:
                 try:
                     vals = np.array(line.split(), dtype=np.float64)
                 except ValueError:
                     raise TinfitError(f"{path}: row {i} holds a value that is not a number") from None
                 if vals.size != w:
                     raise TinfitError(f"{path}: row {i} has {vals.size} values, expected {w}")
-                rows.append(vals[c0:c1])
-    if len(rows) != r1 - r0:
+                rows.append(vals[win.slices[1]])
+    if len(rows) != win.shape[0]:
         raise TinfitError(f"{path}: truncated: expected {h} rows")
     return _finish(path, np.vstack(rows), (h, w), win, tf, nodata)
 
@@ -627,8 +635,8 @@ def _oiio_pixels(oiio, path, window, channel, size, codec):
         full = (h, w)
         # An EXR's georeference and nodata (tinfit's header attributes), checked before decoding.
         georef = exr.georeference(path, _exr_tinfit_attributes(path, spec), full) if inp.format_name() == "openexr" else None
-        win = _window(full, window)
-        r0, r1, c0, c1 = win
+        win = _window(path, full, window)
+        r0, r1, c0, c1 = win.row0, win.row1, win.col0, win.col1
         ch = _pick_channel(path, list(spec.channelnames), channel)
         if spec.tile_width > 0:
             tw, th = spec.tile_width, max(spec.tile_height, 1)
@@ -639,14 +647,14 @@ def _oiio_pixels(oiio, path, window, channel, size, codec):
         else:
             a = inp.read_scanlines(0, 0, spec.y + r0, spec.y + r1, 0, ch, ch + 1, fmt)
             off = (0, c0)
-        where = f" rows {r0}–{r1 - 1}, columns {c0}–{c1 - 1}"
+        where = f" {win.describe()}"
         if a is None or not hasattr(a, "shape") or a.size == 0:
             raise _OiioFailure(_oiio_error(oiio, inp), where)
         a = np.asarray(a)
         a = a.reshape(a.shape[0], a.shape[1], -1)[..., 0]
-        z = a[off[0] : off[0] + (r1 - r0), off[1] : off[1] + (c1 - c0)]
-        if z.shape != (r1 - r0, c1 - c0):
-            raise TinfitError(f"{path}: truncated: read {z.shape}, expected {(r1 - r0, c1 - c0)}")
+        z = a[Window.at(off, win.shape).slices]
+        if z.shape != win.shape:
+            raise TinfitError(f"{path}: truncated: read {z.shape}, expected {win.shape}")
         if z.dtype == np.float16:
             z = z.astype(np.float32)
         err = _oiio_error(oiio, inp)
@@ -973,9 +981,8 @@ def _read_tifffile(path, window, channel, layout: _TiffLayout, tf, nodata):
     ch = _pick_channel(path, names, channel)
     z = a[ch] if planar else a[..., ch]
     full = (layout.height, layout.width)
-    win = _window(full, window)
-    r0, r1, c0, c1 = win
-    return _finish(path, np.array(z[r0:r1, c0:c1]), full, win, tf, nodata)
+    win = _window(path, full, window)
+    return _finish(path, np.array(z[win.slices]), full, win, tf, nodata)
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,16 @@ def sha256(path: str) -> str:
     return h.hexdigest()
 
 
+def task_entry(task: dict, keys=ENTRY_KEYS) -> dict:
+    """The start of a task's manifest entry: what it copies from the task (``keys``), a tile's
+    ``Window`` as the manifest has always recorded it, [first row, last row, first column, last
+    column] (``Window.first_last``); a batch file's window is null (the whole file)."""
+    entry = {k: task[k] for k in keys if k in task}
+    if entry.get("window") is not None:
+        entry["window"] = entry["window"].first_last()
+    return entry
+
+
 def finished_entry(entry: dict, tin, paths: list[str]) -> dict:
     """The manifest entry of a written tile: bounds, counts, errors, and size and SHA-256 of
     the mesh and of each sidecar."""

@@ -1,26 +1,20 @@
-"""The tiles of a raster: tile (i, j) of tile size S covers rows [i·S, min((i+1)·S, H−1)] and
-columns [j·S, min((j+1)·S, W−1)], inclusive, so neighbours share one row or column of samples."""
+"""The tiles of a raster: tile (i, j) of tile size S covers rows i·S … min((i+1)·S, H−1) and
+columns j·S … min((j+1)·S, W−1), both ends included (DESIGN §5), so neighbours share one row or
+column of samples: as a half-open ``Window``, rows i·S up to min((i+1)·S, H−1) + 1."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from tinfit.errors import TinfitError
+from tinfit.io.window import Window
 
 
 @dataclass(frozen=True)
 class Tile:
     row: int
     col: int
-    r0: int  # first row, inclusive
-    r1: int  # last row, inclusive
-    c0: int
-    c1: int
-
-    @property
-    def window(self) -> tuple[int, int, int, int]:
-        """Half-open (row0, row1, col0, col1), as ``tinfit.read`` takes it."""
-        return (self.r0, self.r1 + 1, self.c0, self.c1 + 1)
+    window: Window  # its samples in the raster (half-open; one row/column shared with each neighbour)
 
 
 def plan(height: int, width: int, size: int) -> list[Tile]:
@@ -31,7 +25,7 @@ def plan(height: int, width: int, size: int) -> list[Tile]:
         raise TinfitError(f"expected a raster of at least 2×2 samples, got {height}×{width}")
     n_rows, n_cols = -(-(height - 1) // size), -(-(width - 1) // size)
     return [
-        Tile(i, j, i * size, min((i + 1) * size, height - 1), j * size, min((j + 1) * size, width - 1))
+        Tile(i, j, Window(i * size, min((i + 1) * size + 1, height), j * size, min((j + 1) * size + 1, width)))
         for i in range(n_rows)
         for j in range(n_cols)
     ]

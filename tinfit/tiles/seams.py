@@ -35,8 +35,9 @@ from tinfit.fitting.tin import Report, Tin
 from tinfit.io.atomic import atomic_write
 from tinfit.io.nodata import valid_range
 from tinfit.io.transform import Transform
+from tinfit.io.window import Window
 from tinfit.normals import normalize, shared_sums, vertex_normal_sums
-from tinfit.tiles.manifest import ENTRY_KEYS, ManifestWriter, completed, finished_entry, load_manifest
+from tinfit.tiles.manifest import ManifestWriter, completed, finished_entry, load_manifest, task_entry
 from tinfit.tiles.work import fit_window, write_display
 
 WORK_DIR = ".fitted"
@@ -71,21 +72,22 @@ def _load(outdir: str, file: str, fp: str, names=None) -> dict | None:
         return None
 
 
-def border_keys(tin, window, by_world: bool):
-    """Indices of the TIN's vertices on its window's border, and their exact keys."""
-    h, w = window[1] - window[0] + 1, window[3] - window[2] + 1
+def border_keys(tin, window: Window, by_world: bool):
+    """Indices of the TIN's vertices on its window's border, and their exact keys: their world
+    (X, Y), or their (row, column) in the full raster."""
+    h, w = window.shape
     col, row = tin.grid[:, 0].astype(np.int64), tin.grid[:, 1].astype(np.int64)
     idx = np.flatnonzero((col == 0) | (col == w - 1) | (row == 0) | (row == h - 1))
     if by_world:
         keys = tin.vertices[idx, :2]
     else:
-        keys = np.column_stack([row[idx] + window[0], col[idx] + window[2]]).astype(np.float64)
+        keys = np.column_stack([row[idx] + window.row0, col[idx] + window.col0]).astype(np.float64)
     return idx, np.ascontiguousarray(keys)
 
 
 def fit_to_work(task: dict) -> dict:
     """Phase 1: fit a tile and keep it, with its border partial sums, in the work directory."""
-    summary = {k: task[k] for k in ("file", "row", "col", "window") if k in task}
+    summary = task_entry(task, ("file", "row", "col", "window"))
     try:
         raster, tin, window, full = fit_window(task)
         idx, keys = border_keys(tin, window, by_world=task.get("window") is None)
@@ -108,7 +110,6 @@ def fit_to_work(task: dict) -> dict:
                 "z_scale": np.array(tin.z_scale),
                 "shape": np.array(raster.shape),
                 "full_shape": np.array(full),
-                "window": np.array(window),
                 "seam_index": idx,
                 "seam_keys": keys,
                 "seam_sums": sums,
@@ -135,7 +136,7 @@ def _tin(a: dict):
 
 def write_from_work(task: dict) -> dict:
     """Phase 2: write a fitted tile, its border normals summed over the neighbours' faces."""
-    entry = {k: task[k] for k in ENTRY_KEYS if k in task}
+    entry = task_entry(task)
     fp, outdir = task["fingerprint"], task["outdir"]
     try:
         own = _load(outdir, task["file"], fp)
@@ -156,8 +157,8 @@ def write_from_work(task: dict) -> dict:
             context["normals_from"] = used
         if task.get("texture") == "elevation":
             context["elevation_range"] = list(task["elevation_range"])
-        window = tuple(int(v) for v in own["window"])
         full = tuple(int(v) for v in own["full_shape"])
+        window = task["window"] or Window.whole(full)  # a tile's, or a batch file's (all of it)
         paths, notes = write_display(task, tin, window, full, normals=normals, elevation_range=task.get("elevation_range"))
         finished_entry(entry, tin, paths)
         entry.update(context=context, extent=task["extent"], z_range=task["z_range"], **notes)

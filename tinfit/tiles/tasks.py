@@ -25,6 +25,7 @@ from tinfit.fitting.seeding import FEATURE_MODES
 from tinfit.io.mesh.origin import FLOAT32_SUFFIXES, grid_origin
 from tinfit.io.raster import probe
 from tinfit.io.transform import common_grid, world_transform
+from tinfit.io.window import Window
 from tinfit.tiles.manifest import UNOPTIMIZED, optimize_option
 from tinfit.tiles.plan import plan, tile_name
 from tinfit.tiles.runner import run_tasks
@@ -77,7 +78,7 @@ def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **
     options = {"input": os.path.abspath(input_path), "tol": tol, "tile_size": size, "format": fmt, "border_band": BORDER_BAND, **opts}
     if _float32(fmt):
         placed = world_transform(head.transform, h, pixel_size=opts.get("pixel_size"), origin=opts.get("origin"))
-        opts = {**opts, "local_origin": list(grid_origin(placed, (0, h - 1), (0, w - 1)))}
+        opts = {**opts, "local_origin": list(grid_origin(placed, Window.whole((h, w))))}
     tasks = []
     for t in tiles:
         tasks.append(
@@ -87,8 +88,9 @@ def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **
                 "file": tile_name(t, fmt),
                 "row": t.row,
                 "col": t.col,
-                "window": [t.r0, t.r1, t.c0, t.c1],
-                "halo": [min(BORDER_BAND, t.r0), min(BORDER_BAND, h - 1 - t.r1), min(BORDER_BAND, t.c0), min(BORDER_BAND, w - 1 - t.c1)],
+                "window": t.window,
+                # The samples around it that the border rule reads (as far as the raster goes).
+                "halo": list(t.window.grow(BORDER_BAND, within=(h, w)).margins(t.window)),
                 "tol": tol,
                 **opts,
             }
@@ -156,10 +158,14 @@ def _grid_origins(placed: list, shapes: list) -> list:
     for anchor, members in grids.items():
         if len(members) < 2:
             continue
-        rows = (min(placed[i].row0 for i in members), max(placed[i].row0 + shapes[i][0] - 1 for i in members))
-        cols = (min(placed[i].col0 for i in members), max(placed[i].col0 + shapes[i][1] - 1 for i in members))
+        covered = Window(
+            min(placed[i].row0 for i in members),
+            max(placed[i].row0 + shapes[i][0] for i in members),
+            min(placed[i].col0 for i in members),
+            max(placed[i].col0 + shapes[i][1] for i in members),
+        )
         for i in members:
-            out[i] = grid_origin(anchor, rows, cols)
+            out[i] = grid_origin(anchor, covered)
     return out
 
 

@@ -14,20 +14,21 @@ from tinfit.io.mesh import export
 from tinfit.io.mesh.origin import check_storable
 from tinfit.io.raster import read
 from tinfit.io.transform import Transform
-from tinfit.tiles.manifest import ENTRY_KEYS, UNOPTIMIZED, finished_entry
+from tinfit.io.window import Window
+from tinfit.tiles.manifest import UNOPTIMIZED, finished_entry, task_entry
 
 
-def fit_window(task: dict):
+def fit_window(task: dict) -> tuple:
     """Reads a task's window and fits it seam-compatibly: (raster, tin, window, full shape),
-    the window inclusive (r0, r1, c0, c1) in the full raster. World coordinates come from the
-    global sample index (``Transform``): the task's ``transform`` (a batch file placed on the
-    grid it shares with the others), else the file's georeference or DESIGN §2's default for
-    the whole raster, shifted to the window."""
-    win = task.get("window")
+    the ``Window`` of the fitted samples in the full raster (a batch file: all of it). World
+    coordinates come from the global sample index (``Transform``): the task's ``transform`` (a
+    batch file placed on the grid it shares with the others), else the file's georeference or
+    DESIGN §2's default for the whole raster, shifted to the window."""
+    win: Window | None = task.get("window")
     # A tile reads a halo around its window too: the border rule's band (both neighbours read
     # the same samples around their shared border, so their border vertices agree).
     halo = tuple(task.get("halo") or (0, 0, 0, 0))
-    read_window = None if win is None else (win[0] - halo[0], win[1] + 1 + halo[1], win[2] - halo[2], win[3] + 1 + halo[3])
+    read_window = None if win is None else win.grow(*halo)
     raster = read(task["input"], window=read_window, channel=task.get("channel"), nodata=task.get("nodata"))
     full = tuple(raster.shape_full or raster.shape)
     tf = Transform(**task["transform"]) if task.get("transform") else None
@@ -38,15 +39,12 @@ def fit_window(task: dict):
         max_vertices=task.get("max_vertices"), max_triangles=task.get("max_triangles"), strict=bool(task.get("strict", False)),
         pixel_size=task.get("pixel_size"), origin=task.get("origin"),
     )
-    if any(halo):
-        top, bottom, left, right = halo
-        h, w = raster.shape
-        raster = dataclasses.replace(raster, z=raster.z[top : h - bottom, left : w - right], offset=(raster.offset[0] + top, raster.offset[1] + left))
-    window = tuple(win) if win is not None else (0, raster.shape[0] - 1, 0, raster.shape[1] - 1)
-    return raster, tin, window, full
+    if win is not None and read_window != win:
+        raster = dataclasses.replace(raster, z=raster.z[win.relative_to(read_window).slices], offset=win.offset)
+    return raster, tin, raster.window, full
 
 
-def write_display(task: dict, tin, window, full_shape, *, normals=None, elevation_range=None) -> tuple[list[str], dict]:
+def write_display(task: dict, tin, window: Window, full_shape, *, normals=None, elevation_range=None) -> tuple[list[str], dict]:
     """Gives the TIN what the task's display options ask for and writes it (with its texture
     and sidecars); returns the paths written, the mesh first, and what the manifest entry must
     note (a hillshade whose halo had to be replicated, to be redone on resume)."""
@@ -63,7 +61,7 @@ def write_display(task: dict, tin, window, full_shape, *, normals=None, elevatio
         texture, span = make_texture(
             display, halo, window, full_shape, transform=tin.transform, z_scale=task.get("z_scale", 1.0), elevation_range=elevation_range
         )
-    tin = dress(tin, display, full_shape=full_shape, offset=(window[0], window[2]), span=span, normals=normals)
+    tin = dress(tin, display, full_shape=full_shape, offset=window.offset, span=span, normals=normals)
     check_storable(tin.vertices, task["file"], task.get("local_origin"))
     return export(tin, os.path.join(task["outdir"], task["file"]), texture=texture, local_origin=task.get("local_origin")), notes
 
@@ -74,7 +72,7 @@ def fit_to_file(task: dict) -> dict:
     Runs in a worker process (local pool or Dask): everything it needs is in ``task``. A user
     error (a corrupt block, say) comes back as an entry with ``status: "failed"``.
     """
-    entry = {k: task[k] for k in ENTRY_KEYS if k in task}
+    entry = task_entry(task)
     try:
         raster, tin, window, full = fit_window(task)
         paths, notes = write_display(task, tin, window, full)

@@ -12,6 +12,7 @@ import os
 import numpy as np
 
 from tinfit.errors import TinfitError
+from tinfit.io.window import Window
 
 FLOAT32_SUFFIXES = (".ply", ".stl", ".glb")
 
@@ -21,15 +22,17 @@ def local_origin(vertices: np.ndarray) -> np.ndarray:
     return (vertices.min(axis=0) + vertices.max(axis=0)) / 2.0
 
 
-def grid_origin(transform, rows: tuple[int, int], cols: tuple[int, int]) -> tuple[float, float, float]:
-    """The origin shared by the tiles of one run: the middle sample of the run's samples —
-    rows r0…r1 and columns c0…c1 (inclusive) of the grid whose top-left sample ``transform``
-    places — at height 0. Halfway across, the stored offsets are at most half the run's extent;
-    height 0 because no run knows its height range before every tile is fitted."""
+def grid_origin(transform, samples: Window) -> tuple[float, float, float]:
+    """The origin shared by the tiles of one run: the middle sample of the run's samples — the
+    window ``samples`` of the grid whose top-left sample ``transform`` places — at height 0
+    (of an even count, the one before the middle). Halfway across, the stored offsets are at
+    most half the run's extent; height 0 because no run knows its height range before every
+    tile is fitted."""
     from dataclasses import replace
 
     whole = replace(transform, row0=0, col0=0)
-    return (float(whole.x((cols[0] + cols[1]) // 2)), float(whole.y((rows[0] + rows[1]) // 2)), 0.0)
+    middle_row, middle_col = (samples.row0 + samples.row1 - 1) // 2, (samples.col0 + samples.col1 - 1) // 2
+    return (float(whole.x(middle_col)), float(whole.y(middle_row)), 0.0)
 
 
 def checked_origin(origin) -> np.ndarray | None:
