@@ -229,6 +229,95 @@ def test_a_batch_job_file_takes_the_options_as_keys(dem, tmp_path):
     assert (tmp_path / "out" / "dem.obj").read_bytes() == (tmp_path / "flags" / "dem.obj").read_bytes()
 
 
+def test_batch_takes_one_pixel_size_for_every_file_by_flag_toml_and_api(dem, tmp_path):
+    """A folder of heightmaps without a georeference, one --pixel-size for all: each file as
+    fit() with pixel_size (and the seam rule) makes it, the same by flag, config, job file and
+    the library."""
+    from tinfit.tiles.executors import LocalExecutor
+    from tinfit.tiles.tasks import batch_tasks, run_tiles
+
+    other = tmp_path / "other.npy"
+    np.save(other, hf.fbm(40, seed=8))
+    inputs = [dem, other]
+    r = cli("batch", *inputs, "--tol", TOL, "--pixel-size", 2.5, 4, "--workers", 1, "-o", tmp_path / "flag")
+    assert r.returncode == 0, r.stderr
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("pixel_size = [2.5, 4.0]\n")
+    r = cli("batch", *inputs, "--tol", TOL, "--config", cfg, "--workers", 1, "-o", tmp_path / "toml")
+    assert r.returncode == 0, r.stderr
+    job = tmp_path / "job.toml"
+    job.write_text(f'inputs = ["{dem}", "{other}"]\ntol = {TOL}\npixel-size = [2.5, 4]\nworkers = 1\n')
+    r = cli("batch", job, "-o", tmp_path / "job")
+    assert r.returncode == 0, r.stderr
+    (tmp_path / "api").mkdir()
+    tasks, options = batch_tasks([str(p) for p in inputs], str(tmp_path / "api"), TOL, "obj", pixel_size=(2.5, 4.0))
+    assert all(e["status"] == "ok" for e in run_tiles(tasks, options, str(tmp_path / "api"), LocalExecutor(1)))
+    for p in inputs:
+        name = os.path.splitext(os.path.basename(p))[0] + ".obj"
+        alone = tmp_path / f"alone-{name}"
+        tinfit.fit(np.load(p), tol=TOL, pixel_size=(2.5, 4.0), fixed_border=True).write(alone)
+        got = {(tmp_path / d / name).read_bytes() for d in ("flag", "toml", "job", "api")}
+        assert got == {alone.read_bytes()}, name
+    assert json.loads((tmp_path / "flag" / "manifest.json").read_text())["options"]["pixel_size"] == [2.5, 4.0]
+    r = cli("batch", *inputs, "--tol", TOL, "--workers", 1, "-o", tmp_path / "plain")
+    assert (tmp_path / "plain" / "dem.obj").read_bytes() != (tmp_path / "flag" / "dem.obj").read_bytes()
+
+
+def test_batch_pixel_size_keeps_files_on_one_grid_meeting(tmp_path):
+    """Two georeferenced files sharing a column, scaled by one --pixel-size: scaled together
+    about their grid's top-left sample, so the shared column's vertices are still identical (in
+    a float32 format too, where both files store them from one local origin)."""
+    import tifffile
+
+    z = hf.fbm(65, seed=12)
+    for name, part, x0 in (("w.tif", z[:, :33], 500000.0), ("e.tif", z[:, 32:], 500000.0 + 32 * 30.0)):
+        tags = [(33550, "d", 3, (30.0, 30.0, 0.0)), (33922, "d", 6, (0.0, 0.0, 0.0, x0, 4100000.0, 0.0))]
+        tifffile.imwrite(tmp_path / name, part.astype(np.float32), extratags=tags)
+    for fmt in ("obj", "ply"):
+        out = tmp_path / fmt
+        r = cli("batch", tmp_path / "w.tif", tmp_path / "e.tif", "--tol", 2, "--pixel-size", 7.5, "--format", fmt, "--workers", 2, "-o", out)
+        assert r.returncode == 0, r.stderr
+        meshes = [mesh_vertices(out / f"{s}.{fmt}") for s in ("w", "e")]
+        x0 = tinfit.read(tmp_path / "w.tif").transform.x0  # the west file's first sample (a pixel's centre)
+        seam = x0 + 32 * 7.5  # the shared column, scaled about it
+        on = [v[np.abs(v[:, 0] - seam) < 1e-3] for v in meshes]
+        a, b = (m[np.lexsort((m[:, 1],))] for m in on)
+        assert len(a) >= 2 and np.array_equal(a, b), fmt
+        for v in meshes:
+            assert v[:, 0].min() >= x0 - 1e-6 and v[:, 0].max() <= x0 + 64 * 7.5 + 1e-6
+
+
+def mesh_vertices(path):
+    from tinfit.io.mesh.read import read_mesh
+
+    return read_mesh(path).vertices
+
+
+def test_batch_origin_places_one_file_and_is_refused_for_several(dem, tmp_path):
+    """One --origin for one file is fit()'s; for several it would stack every file's top-left
+    sample on one point: refused in one line by flag, config, job file and the library."""
+    from tinfit.tiles.tasks import batch_tasks
+
+    r = cli("batch", dem, "--tol", TOL, "--origin", 1000, 2000, "--workers", 1, "-o", tmp_path / "one")
+    assert r.returncode == 0, r.stderr
+    alone = tmp_path / "alone.obj"
+    tinfit.fit(np.load(dem), tol=TOL, origin=(1000.0, 2000.0), fixed_border=True).write(alone)
+    assert (tmp_path / "one" / "dem.obj").read_bytes() == alone.read_bytes()
+    other = tmp_path / "other.npy"
+    np.save(other, hf.fbm(40, seed=8))
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("origin = [1000.0, 2000.0]\n")
+    job = tmp_path / "job.toml"
+    job.write_text(f'inputs = ["{dem}", "{other}"]\ntol = {TOL}\norigin = [1000, 2000]\n')
+    for args in ([dem, other, "--tol", TOL, "--origin", 1000, 2000], [dem, other, "--tol", TOL, "--config", cfg], [job]):
+        r = cli("batch", *args, "-o", tmp_path / "out")
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert "--origin: one point for 2 files would put the top-left sample of every one there" in r.stderr
+        assert not (tmp_path / "out").exists()
+    with pytest.raises(tinfit.TinfitError, match="^origin: one point for 2 files"):
+        batch_tasks([str(dem), str(other)], str(tmp_path / "out"), TOL, "obj", origin=(1000.0, 2000.0))
+
+
 # --- presets ------------------------------------------------------------------------------------
 
 

@@ -488,3 +488,147 @@ def test_optimized_pyramid_keeps_its_seams_and_tolerance(pyramid, tmp_path):
     from tinfit.fitting.fit import DEFAULT_OPTIMIZE
 
     assert DEFAULT_OPTIMIZE == "relocate" or any(again[f] != optimized[f] for f in again)
+
+
+# --- the fit's knobs in a pyramid: flag, TOML and API, the same bytes -------------------------
+
+
+KNOB_ZOOMS = (7, 8)  # one tile at zoom 7 (fitted in blocks of 31 intervals), four at zoom 8
+
+
+def _files(root):
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def _by_flag_toml_and_api(src, tmp_path, flags, toml, api, what="knob"):
+    """The pyramid of zooms KNOB_ZOOMS with normals, made with the flags, with a TOML config
+    holding the same keys, and with run_pyramid's keywords: the three folders' files."""
+    zooms = ("--min-zoom", KNOB_ZOOMS[0], "--max-zoom", KNOB_ZOOMS[1])
+    a, b, c = tmp_path / f"{what}-flag", tmp_path / f"{what}-toml", tmp_path / f"{what}-api"
+    r = cli("tiles", src, "-o", a, "--format", "terrain", "--normals", *zooms, *flags, "--workers", 2)
+    assert r.returncode == 0, r.stderr
+    cfg = tmp_path / f"{what}.toml"
+    cfg.write_text(f'format = "terrain"\nnormals = true\n{toml}\n')
+    r = cli("tiles", src, "-o", b, "--config", cfg, *zooms, "--workers", 1)
+    assert r.returncode == 0, r.stderr
+    from tinfit.tiles.executors import LocalExecutor
+
+    placing = {k: api[k] for k in ("pixel_size", "origin") if k in api}
+    source = terrain.open_source(src, **placing)
+    c.mkdir()
+    entries = terrain.run_pyramid(
+        source, terrain.plan_zooms(source, min_zoom=KNOB_ZOOMS[0], max_zoom=KNOB_ZOOMS[1]), str(c), normals=True,
+        make_executor=lambda: LocalExecutor(1), **api,
+    )
+    assert all(e["status"] == "ok" for e in entries)
+    files = _files(a)
+    assert files == _files(b) == _files(c), "flag, TOML and API made different pyramids"
+    return a, files
+
+
+@pytest.fixture(scope="module")
+def knob_src(tmp_path_factory):
+    """The 1° raster as a geographic GeoTIFF, and its plain pyramid at zooms KNOB_ZOOMS."""
+    tmp = tmp_path_factory.mktemp("knobs")
+    src = tmp / "alps.tif"
+    write_geotiff(src, dem(), WEST, NORTH, STEP)
+    plain = tmp / "plain"
+    r = cli("tiles", src, "-o", plain, "--format", "terrain", "--normals", "--min-zoom", KNOB_ZOOMS[0], "--max-zoom", KNOB_ZOOMS[1], "--workers", 2)
+    assert r.returncode == 0, r.stderr
+    return src, plain
+
+
+def _check_seams_and_tolerance(out, src):
+    """Neighbours meet with identical edge vertices and normals; each tile is within its zoom's
+    tolerance on its grid, by the independent oracle."""
+    manifest = json.loads((out / "manifest.json").read_text())
+    tiles = {(e["zoom"], e["x"], e["y"]): decode((out / e["file"]).read_bytes()) for e in manifest["tiles"]}
+    found = list(pairs(tiles))
+    assert found, "no neighbours to compare"
+    for axis, a, b in found:
+        ta, tb, ia, ib, along = shared_edge(tiles, axis, a, b)
+        np.testing.assert_array_equal(ta[along][ia], tb[along][ib], err_msg=f"{a} / {b}: edge vertices differ")
+        np.testing.assert_array_equal(ta["oct"][ia], tb["oct"][ib], err_msg=f"{a} / {b}: a lighting seam")
+    zooms = {zm["zoom"]: zm for zm in manifest["options"]["zooms"]}
+    for (z, x, y), t in tiles.items():
+        n, k = zooms[z]["n"], 32767 // zooms[z]["n"]
+        grid = terrain.tile_heights(src, z, x, y, n)
+        c, r = t["u"] // k, n - t["v"] // k
+        tin = types.SimpleNamespace(
+            vertices=np.column_stack([c, -r, grid[r, c]]).astype(float), triangles=t["triangles"],
+            transform=tinfit.Transform(0.0, 0.0, 1.0, 1.0), z_scale=1.0,
+        )
+        err, covered = errors(tin, grid)
+        assert covered.all() and np.nanmax(err) <= zooms[z]["tol"], (z, x, y)
+    return manifest
+
+
+def test_terrain_features_by_flag_toml_and_api(knob_src, tmp_path):
+    """--features reaches every block fit of every tile: other vertices (ridges kept as edges
+    inside the blocks), the same seams, every grid sample within its zoom's tolerance; the
+    manifest records it, so a run without it is not resumed into this one."""
+    src, plain = knob_src
+    out, files = _by_flag_toml_and_api(src, tmp_path, ["--features", "ridges"], 'features = "ridges"', {"features": "ridges"}, "features")
+    manifest = _check_seams_and_tolerance(out, terrain.open_source(src))
+    assert manifest["options"]["features"] == "ridges"
+    assert "features" not in json.loads((plain / "manifest.json").read_text())["options"]
+    changed = [f for f in files if f.endswith(".terrain") and files[f] != (plain / f).read_bytes()]
+    assert changed, "features changed no tile: the case tests nothing"
+
+
+def test_terrain_strict_by_flag_toml_and_api(knob_src, tmp_path):
+    """--strict runs the invariant checker on every block fit: the same tiles, recorded."""
+    src, plain = knob_src
+    out, files = _by_flag_toml_and_api(src, tmp_path, ["--strict"], "strict = true", {"strict": True}, "strict")
+    assert json.loads((out / "manifest.json").read_text())["options"]["strict"] is True
+    assert {f: b for f, b in files.items() if f != "manifest.json"} == {f: b for f, b in _files(plain).items() if f != "manifest.json"}
+
+
+def test_terrain_origin_and_pixel_size_move_a_geographic_raster(knob_src, tmp_path):
+    """In degrees: --origin LON LAT moves the raster's top-left sample, --pixel-size its spacing,
+    as fit() replaces them in a raster's own units; layer.json's bounds follow."""
+    src, _ = knob_src
+    out, files = _by_flag_toml_and_api(src, tmp_path, ["--origin", 11, 47.5], "origin = [11.0, 47.5]", {"origin": (11.0, 47.5)}, "origin")
+    layer = json.loads(files["layer.json"])
+    assert layer["bounds"] == [11.0, 47.5 - (SIZE - 1) * STEP, 11.0 + (SIZE - 1) * STEP, 47.5]
+    assert json.loads(files["manifest.json"])["options"]["origin"] == [11.0, 47.5]
+    _check_seams_and_tolerance(out, terrain.open_source(src, origin=(11.0, 47.5)))
+    out, files = _by_flag_toml_and_api(src, tmp_path, ["--pixel-size", STEP / 2], f"pixel_size = {STEP / 2!r}", {"pixel_size": STEP / 2}, "size")
+    assert json.loads(files["layer.json"])["bounds"] == [WEST, NORTH - (SIZE - 1) * STEP / 2, WEST + (SIZE - 1) * STEP / 2, NORTH]
+
+
+def test_terrain_pixel_size_and_origin_place_a_raster_without_coordinates(knob_src, tmp_path):
+    """A bare .npy (no coordinate system) given --pixel-size and --origin in degrees makes the
+    very pyramid of the GeoTIFF so georeferenced; one of the two alone is refused in one line."""
+    src, plain = knob_src
+    npy = tmp_path / "alps.npy"
+    np.save(npy, tinfit.read(src).z)
+    out, files = _by_flag_toml_and_api(
+        npy, tmp_path, ["--pixel-size", STEP, "--origin", WEST, NORTH], f"pixel_size = {STEP!r}\norigin = [{WEST!r}, {NORTH!r}]",
+        {"pixel_size": STEP, "origin": (WEST, NORTH)}, "placed",
+    )
+    assert {f: b for f, b in files.items() if f.endswith(".terrain")} == {f: b for f, b in _files(plain).items() if f.endswith(".terrain")}
+    for flags in (["--pixel-size", STEP], ["--origin", WEST, NORTH]):
+        r = cli("tiles", npy, "-o", tmp_path / "no", "--format", "terrain", *flags)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert "no coordinate system" in r.stderr and "give --pixel-size and --origin in degrees" in r.stderr
+        assert not (tmp_path / "no").exists()
+    # A projected raster stays refused: its numbers are metres, not degrees.
+    utm = tmp_path / "utm.tif"
+    write_geotiff(utm, hf.fbm(33, seed=3), 500000.0, 5000000.0, 30.0, model=1, crs=32632)
+    r = cli("tiles", utm, "-o", tmp_path / "no", "--format", "terrain", "--pixel-size", STEP, "--origin", WEST, NORTH)
+    assert r.returncode == 2 and "reproject it to EPSG:4326" in r.stderr and r.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize("knob, flags, toml", [("max_vertices", ["--max-vertices", 500], "max_vertices = 500"), ("max_triangles", ["--max-triangles", 900], "max-triangles = 900")])
+def test_terrain_refuses_a_vertex_budget_in_one_line_saying_why(knob_src, tmp_path, knob, flags, toml):
+    src, _ = knob_src
+    cfg = tmp_path / "budget.toml"
+    cfg.write_text(f'format = "terrain"\n{toml}\n')
+    for args in (["--format", "terrain", *flags], ["--config", cfg]):
+        r = cli("tiles", src, "-o", tmp_path / "out", *args)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        flag = "--" + knob.replace("_", "-")
+        assert f"{flag}: not for --format terrain: CesiumJS picks a zoom by the error it was planned with" in r.stderr
+        assert "218×218 vertices" in r.stderr
+        assert not (tmp_path / "out").exists()

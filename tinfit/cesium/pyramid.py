@@ -39,14 +39,16 @@ from tinfit.cesium.quantized_mesh import MAX, encode_tile
 from tinfit.errors import TinfitError
 from tinfit.fitting.border import BORDER_BAND
 from tinfit.fitting.fit import fit
+from tinfit.fitting.seeding import FEATURE_MODES
 from tinfit.io.atomic import atomic_write
 from tinfit.io.nodata import valid_mask
 from tinfit.io.raster import coordinate_system, read
+from tinfit.io.transform import world_transform
 from tinfit.io.window import Window
 from tinfit.normals import normalize, shared_sums, vertex_normal_sums
 from tinfit.tiles.manifest import UNOPTIMIZED, completed, optimize_option, sha256
 from tinfit.tiles.runner import run_tasks
-from tinfit.validate import positive
+from tinfit.validate import choice, positive
 
 MAX_ZOOM = 22  # 180/2^22/217 degrees ≈ 2 cm; keeps the global sample keys within 63 bits
 MAX_TILES = 1_000_000
@@ -80,23 +82,32 @@ class Source:
         return min(self.transform[2], self.transform[3])
 
 
-def open_source(path, *, channel=None, nodata=None) -> Source:
+def open_source(path, *, channel=None, nodata=None, pixel_size=None, origin=None) -> Source:
     """The raster's header, if it is in longitude and latitude degrees; otherwise a one-line
-    TinfitError saying why not."""
+    TinfitError saying why not.
+
+    ``pixel_size`` (DX or (DX, DY)) and ``origin`` ((longitude, latitude) of the top-left
+    sample), in degrees, replace those parts of a geographic raster's georeference, as ``fit``
+    replaces them in a raster's own units. Both given, they place a raster that has no
+    coordinate system at all (a PNG heightmap, a bare .npy) on the globe."""
     path = os.fspath(path)
     head = read(path, window=Window(0, 2, 0, 2), channel=channel, nodata=nodata)
     crs = coordinate_system(path)
-    if crs.kind is None:
-        raise TinfitError(f"{path}: terrain tiles need longitude/latitude rasters; this file has no coordinate system (a GeoTIFF with a geographic GeoKey, or an SRTM .hgt)")
-    if crs.kind != "geographic":
+    placed = pixel_size is not None and origin is not None
+    if crs.kind is None and not placed:
+        raise TinfitError(
+            f"{path}: terrain tiles need longitude/latitude rasters; this file has no coordinate system (a GeoTIFF with a geographic GeoKey, "
+            "or an SRTM .hgt), or give pixel_size and origin in degrees to place it"
+        )
+    if crs.kind not in (None, "geographic"):
         what = f"EPSG:{crs.epsg}" if crs.epsg else "a projected CRS"
         raise TinfitError(f"{path}: terrain tiles need longitude/latitude rasters; this one is {crs.kind} ({what}): reproject it to EPSG:4326")
     if crs.angular_unit not in (None, 9102):
         raise TinfitError(f"{path}: terrain tiles need longitude/latitude in degrees; this file's angular unit is EPSG:{crs.angular_unit}")
-    if head.transform is None:
-        raise TinfitError(f"{path}: a geographic raster without a geotransform (ModelPixelScale and ModelTiepoint)")
+    if head.transform is None and not placed:
+        raise TinfitError(f"{path}: a geographic raster without a geotransform (ModelPixelScale and ModelTiepoint), or give pixel_size and origin in degrees")
     h, w = head.shape_full
-    tf = head.transform
+    tf = world_transform(head.transform, h, pixel_size=pixel_size, origin=origin)
     src = Source(path, h, w, (tf.x0, tf.y0, tf.dx, tf.dy), channel, head.nodata)
     west, south, east, north = src.bounds
     if west < -180.0 or east > 180.0 or south < -90.0 or north > 90.0:
@@ -338,11 +349,15 @@ def full_grid(z: np.ndarray) -> TileMesh:
     return TileMesh(np.column_stack([c, r]), triangles, z.ravel().copy(), 0.0)
 
 
-def fit_grid(z: np.ndarray, tol: float, block: int, optimize: str | None = None, margin: int = 0) -> TileMesh:
+def fit_grid(
+    z: np.ndarray, tol: float, block: int, optimize: str | None = None, margin: int = 0, features: str = "none", strict: bool = False
+) -> TileMesh:
     """Fits an (n+1)² grid in block×block pieces, each seam-compatibly, merged into one mesh;
-    ``optimize``: the optimizer level of every piece (default: the fit's). ``z`` may carry
-    ``margin`` more samples on each side (of the same global lattice): each piece then gets a
-    halo of up to ``BORDER_BAND`` of them, so its border triangles are well shaped."""
+    ``optimize``: the optimizer level of every piece (default: the fit's); ``features``: the
+    Section 4.4 seeding of every piece (``fit``'s: those on a piece's border are left out, so
+    the seams stay the border rule's); ``strict``: the invariant checker on every piece. ``z``
+    may carry ``margin`` more samples on each side (of the same global lattice): each piece then
+    gets a halo of up to ``BORDER_BAND`` of them, so its border triangles are well shaped."""
     n = z.shape[0] - 1 - 2 * margin
     if block == 1:
         return full_grid(z[margin : margin + n + 1, margin : margin + n + 1])
@@ -351,9 +366,15 @@ def fit_grid(z: np.ndarray, tol: float, block: int, optimize: str | None = None,
     for i0 in range(0, n, block):
         for j0 in range(0, n, block):
             # block + 1 samples a side (neighbouring pieces share one), and k more around.
-            piece = z[Window.at((margin + i0, margin + j0), (block + 1, block + 1)).grow(k).slices]
+            core = Window.at((margin + i0, margin + j0), (block + 1, block + 1))
+            piece = z[core.grow(k).slices]
             halo = {"halo": (k, k, k, k)} if k else {}
-            tin = fit(piece, tol=tol, fixed_border=True, threads=1, **halo, **({} if optimize is None else {"optimize": optimize}))
+            # A level piece (the ellipsoid outside the raster, most of a coarse zoom) has no
+            # landforms: its extraction, which costs more than its fit, would find none.
+            seeding = features if features != "none" and np.ptp(z[core.slices]) > 0 else "none"
+            tin = fit(
+                piece, tol=tol, fixed_border=True, threads=1, features=seeding, strict=strict, **halo, **({} if optimize is None else {"optimize": optimize})
+            )
             grids.append(tin.grid.astype(np.int64) + (j0, i0))
             tris.append(tin.triangles.astype(np.int64) + offset)
             offset += len(tin.grid)
@@ -372,7 +393,10 @@ def fit_tile(task: dict) -> TileMesh:
     """The TIN of one tile of a pyramid task (deterministic: the same task, the same mesh)."""
     margin = BORDER_BAND if task["block"] > 1 else 0
     z = tile_heights(_source(task), task["zoom"], task["x"], task["y"], task["n"], margin)
-    return fit_grid(z, task["fit_tol"], task["block"], optimize=task.get("optimize", UNOPTIMIZED), margin=margin)
+    return fit_grid(
+        z, task["fit_tol"], task["block"], optimize=task.get("optimize", UNOPTIMIZED), margin=margin,
+        features=task.get("features", "none"), strict=bool(task.get("strict", False)),
+    )
 
 
 def _geometry(task: dict, mesh: TileMesh):
@@ -512,11 +536,16 @@ def layer_json(src: Source, zooms: list[Zoom], normals: bool, name: str) -> dict
 
 
 def pyramid_tasks(
-    src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z_scale: float = 1.0, optimize: str | None = None
+    src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z_scale: float = 1.0, optimize: str | None = None,
+    features: str | None = None, strict: bool = False, pixel_size=None, origin=None,
 ) -> tuple[list[dict], dict]:
     """One task per tile, and the run's options as the manifest records them. ``optimize``: the
-    optimizer level of every fit (default: the fit's), recorded unless greedy only."""
+    optimizer level of every fit (default: the fit's), recorded unless greedy only;
+    ``features``: the Section 4.4 seeding of every block fit, and ``strict``: its invariant
+    checker, each recorded when asked for; ``pixel_size`` and ``origin``: what placed ``src``
+    (``open_source``), recorded when given, so that a run placed otherwise is not resumed."""
     level = optimize_option(optimize)
+    features = "none" if features is None else choice("features", features, FEATURE_MODES)
     options = {
         "input": os.path.abspath(src.path),
         "format": "terrain",
@@ -538,6 +567,14 @@ def pyramid_tasks(
     }
     if level != UNOPTIMIZED:  # absent: greedy only, as before the optimizer (those runs still resume)
         options["optimize"] = common["optimize"] = level
+    # Absent unless asked for, so that runs made before these knobs still resume.
+    if features != "none":
+        options["features"] = common["features"] = features
+    if strict:
+        options["strict"] = common["strict"] = True
+    for name, value in (("pixel_size", pixel_size), ("origin", origin)):
+        if value is not None:
+            options[name] = [float(v) for v in (value if isinstance(value, (list, tuple)) else [value])]
     tasks = [
         {**common, "file": tile_file(zm.zoom, x, y), "zoom": zm.zoom, "x": x, "y": y, "n": zm.n, "block": zm.block, "tol": zm.tol, "fit_tol": zm.fit_tol}
         for zm in zooms
@@ -552,14 +589,18 @@ def _neighbours(task: dict) -> list[tuple[int, int, int]]:
 
 
 def run_pyramid(
-    src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z_scale: float = 1.0, optimize: str | None = None, make_executor, progress=None
+    src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z_scale: float = 1.0, optimize: str | None = None,
+    features: str | None = None, strict: bool = False, pixel_size=None, origin=None, make_executor, progress=None,
 ) -> list[dict]:
     """Writes the pyramid into ``outdir`` (which must exist): the tiles not already complete in
-    its manifest, then ``layer.json`` once every tile is. Returns the manifest entries.
+    its manifest, then ``layer.json`` once every tile is. Returns the manifest entries. The
+    options are ``pyramid_tasks``'s.
 
     ``make_executor()`` gives a fresh executor per phase (a Dask client closes after its map).
     """
-    tasks, options = pyramid_tasks(src, zooms, outdir, normals=normals, z_scale=z_scale, optimize=optimize)
+    tasks, options = pyramid_tasks(
+        src, zooms, outdir, normals=normals, z_scale=z_scale, optimize=optimize, features=features, strict=strict, pixel_size=pixel_size, origin=origin
+    )
     if normals:
         done = completed(outdir, options)
         by_key = {(t["zoom"], t["x"], t["y"]): t for t in tasks}

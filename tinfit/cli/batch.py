@@ -25,19 +25,29 @@ examples:
   $ tinfit batch N37W122.hgt N37W123.hgt N38W122.hgt --tol 5 -o out/ --format glb
   $ tinfit batch job.toml -o out/                 # job.toml: inputs = ["a.tif", "b.tif"], tol = 5, ...
   $ tinfit batch *.tif --preset flightsim-glb --tol 2 -o out/ --workers 2
+  $ tinfit batch heightmaps/*.png --tol 1 --pixel-size 30 -o out/   # one pixel size for every file
 
 A job file takes inputs = [files] (relative to it) and any of these options as keys; flags
 override the job, the job overrides --config and --preset."""
 
 JOB_KEYS = ("inputs", *BATCH_KEYS)
 
+# Help that differs from the knob's own for a batch.
+PER_FILE = {
+    "max_vertices": "stop refining each file at this many vertices",
+    "max_triangles": "stop refining each file at this many triangles",
+    "pixel_size": "ground size of a sample, DX or DX DY, for every file (as tinfit fit takes it: a georeferenced file's own "
+    "is replaced; files on one grid are scaled together, so they still meet)",
+    "origin": "world position of the top-left sample; one input only (for several it would stack them all at one point)",
+}
+
 
 def add_parser(sub, parents) -> None:
     b = sub.add_parser("batch", help=SUMMARY, description=SUMMARY[0].upper() + SUMMARY[1:] + ".", epilog=EXAMPLES, parents=parents)
     b.add_argument("inputs", nargs="+", help="heightfield files, or one job.toml")
     b.add_argument("-o", "--output", required=True, help="output directory")
-    per_file = {k: v for k, v in PER_TILE.items() if k != "tol"}
-    add_knobs(b, BATCH_KEYS, {**per_file, "max_vertices": "stop refining each file at this many vertices", "max_triangles": "stop refining each file at this many triangles"})
+    per_file = {k: v for k, v in PER_TILE.items() if k not in ("tol", "pixel_size", "origin")}
+    add_knobs(b, BATCH_KEYS, {**per_file, **PER_FILE})
     add_preset_options(b, "configs/flightsim-glb.toml")
     b.set_defaults(run=run)
 

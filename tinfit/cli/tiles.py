@@ -16,6 +16,7 @@ from tinfit.cli.options import (
     add_knobs,
     add_preset_options,
     as_flags,
+    check_placement,
     check_tol,
     elapsed,
     options,
@@ -31,15 +32,20 @@ examples:
   $ tinfit tiles big.tif --preset flightsim-glb --tol 2 --tile-size 1024 -o tiles/
   $ tinfit tiles N46E010.hgt -o terrain/ --preset cesium-terrain --max-zoom 12
   $ tinfit tiles dem.png --tol 1 --tile-size 512 --pixel-size 30 --max-vertices 20000 -o tiles/
+  $ tinfit tiles alps.png --format terrain -o terrain/ --pixel-size 0.00025 --origin 10 46.5 --features ridges
 
 Each tile meets --tol (or its --max-vertices / --max-triangles budget, per tile); shared borders
-are identical in both neighbours. OUTDIR/manifest.json lists the tiles; a re-run resumes."""
+are identical in both neighbours. With --format terrain, --pixel-size and --origin are degrees
+(longitude, latitude); both place a raster without a coordinate system on the globe.
+OUTDIR/manifest.json lists the tiles; a re-run resumes."""
 
 # Help that differs from the knob's own for a tiled run.
 PER_TILE = {
     "tol": "maximum vertical error, in the heights' units (required, except with --format terrain: --tol-factor)",
-    "max_vertices": "stop refining each tile at this many vertices",
-    "max_triangles": "stop refining each tile at this many triangles",
+    "max_vertices": "stop refining each tile at this many vertices (not for --format terrain)",
+    "max_triangles": "stop refining each tile at this many triangles (not for --format terrain)",
+    "pixel_size": "ground size of a sample, DX or DX DY (--format terrain: degrees)",
+    "origin": "world position of the top-left sample (--format terrain: longitude latitude)",
     "features": "Section 4.4 seeding of each tile (features on tile borders are left out): extrema or ridges",
     "strict": "run the invariant checker on each tile",
 }
@@ -155,24 +161,34 @@ def terrain(args, opts: dict) -> int:
     from tinfit.tiles.manifest import optimize_option
     from tinfit.tiles.runner import check_outdir, run_folder
 
+    from tinfit.cesium.pyramid import GRID_SIZES
+
     if opts.get("uv") or opts.get("texture"):
         raise TinfitError("--uv/--texture: not for --format terrain (quantized-mesh carries heights and normals only)")
-    if opts.get("features") not in (None, "none"):
-        raise TinfitError("--features: not for --format terrain (each zoom is fitted on its own resampled grid)")
     if opts.get("tile_size") is not None:
         raise TinfitError("--tile-size: not used with --format terrain (each zoom's grid is chosen from the raster's resolution)")
-    for k in ("pixel_size", "origin", "max_vertices", "max_triangles", "strict"):
+    for k in ("max_vertices", "max_triangles"):
         if opts.get(k) is not None:
-            raise TinfitError(f"--{k.replace('_', '-')}: not for --format terrain (the pyramid's grids come from the raster's longitude/latitude)")
+            side = GRID_SIZES[-1] + 1
+            raise TinfitError(
+                f"--{k.replace('_', '-')}: not for --format terrain: CesiumJS picks a zoom by the error it was planned with, so every tile "
+                f"must meet its zoom's tolerance; coarsen with --tol-factor or --tol (a tile has at most {side}×{side} vertices anyway)"
+            )
     with as_flags("optimize"):
         optimize = optimize_option(opts.get("optimize"))
     z_scale = 1.0 if opts.get("z_scale") is None else opts["z_scale"]
     normals = bool(opts.get("normals"))
     channel, nodata = opts.get("channel"), opts.get("nodata")
+    knobs = {
+        "normals": normals, "z_scale": z_scale, "optimize": optimize, "features": opts.get("features"), "strict": bool(opts.get("strict")),
+        "pixel_size": opts.get("pixel_size"), "origin": opts.get("origin"),
+    }
     # Everything is checked before the output directory is touched: a refused input writes nothing.
     check_outdir(args.output)
+    check_placement(opts)
     probe(args.input, channel=channel, nodata=nodata)
-    src = open_source(args.input, channel=channel, nodata=nodata)
+    with as_flags("pixel_size", "origin", paths=[args.input]):
+        src = open_source(args.input, channel=channel, nodata=nodata, pixel_size=opts.get("pixel_size"), origin=opts.get("origin"))
     with as_flags("min_zoom", "max_zoom", "tol", "tol_factor", "z_scale"):
         zooms = plan_zooms(src, min_zoom=opts.get("min_zoom"), max_zoom=opts.get("max_zoom"), tol=opts.get("tol"), tol_factor=opts.get("tol_factor"), z_scale=z_scale)
     executor(opts).close()  # a bad --workers or an unreachable --scheduler fails here, before any output
@@ -191,11 +207,11 @@ def terrain(args, opts: dict) -> int:
             return executors.enter_context(executor(opts))
 
         try:
-            entries = run_pyramid(src, zooms, args.output, normals=normals, z_scale=z_scale, optimize=optimize, make_executor=new_executor, progress=show)
+            entries = run_pyramid(src, zooms, args.output, **knobs, make_executor=new_executor, progress=show)
         finally:
             if show is not None:
                 show.close()
-    pyramid_options = pyramid_tasks(src, zooms, args.output, normals=normals, z_scale=z_scale, optimize=optimize)[1]
+    pyramid_options = pyramid_tasks(src, zooms, args.output, **knobs)[1]
     if report_failures(args.output, entries, pyramid_options, args.input, "tiles"):
         return USAGE_ERROR
     if not args.quiet:

@@ -63,6 +63,7 @@ def _common_options(fmt: str, opts: dict) -> dict:
         opts["optimize"] = level
     display = Display.parse(normals=opts.pop("normals", False), uv=opts.pop("uv", False), texture=opts.pop("texture", None))
     display.check_output("." + fmt, f"format {fmt}")
+    world_transform(None, 2, pixel_size=opts.get("pixel_size"), origin=opts.get("origin"))  # checked before any file is read
     return {**{k: v for k, v in opts.items() if v is not None}, **display.record()}
 
 
@@ -103,8 +104,18 @@ def batch_tasks(inputs: list[str], outdir: str, tol: float, fmt: str, **opts) ->
     """One task per file, each fitted whole and seam-compatibly. Files that share a border row
     or column (like overlapping SRTM blocks) meet exactly: georeferenced files on one sample
     grid (``tinfit.io.transform.common_grid``) get their coordinates from that grid's global sample
-    index, so a shared sample has the same coordinates in both, bit for bit."""
+    index, so a shared sample has the same coordinates in both, bit for bit.
+
+    ``pixel_size`` applies to every file as ``fit`` applies it to one (a folder of heightmaps
+    without a georeference, say); files on one grid are scaled together about its top-left
+    sample, so they still meet. ``origin`` places one file only: given for several, it would
+    put every file's top-left sample at that one point, and it is refused."""
     opts = _common_options(fmt, opts)
+    if opts.get("origin") is not None and len(inputs) > 1:
+        raise TinfitError(
+            f"origin: one point for {len(inputs)} files would put the top-left sample of every one there, all on top of each other; "
+            "batch files keep their own georeference (fit a file alone to move it)"
+        )
     names = [os.path.splitext(os.path.basename(p))[0] + "." + fmt for p in inputs]
     if len(set(names)) != len(names):
         raise TinfitError("batch: two inputs have the same file name; outputs would collide")
@@ -113,7 +124,9 @@ def batch_tasks(inputs: list[str], outdir: str, tol: float, fmt: str, **opts) ->
             raise TinfitError(f"{p}: no such file")
     options = {"inputs": [os.path.abspath(p) for p in inputs], "tol": tol, "format": fmt, **opts}
     own, placed, shapes = _shared_grid(inputs, opts)
-    origins = _grid_origins(placed, shapes) if _float32(fmt) else [None] * len(inputs)
+    # The local origins lie where the fits put the files: with the pixel size given, if any.
+    scaled = [None if tf is None else world_transform(tf, h, pixel_size=opts.get("pixel_size")) for tf, (h, _) in zip(placed, shapes)]
+    origins = _grid_origins(scaled, shapes) if _float32(fmt) else [None] * len(inputs)
     tasks = [
         {"input": os.path.abspath(p), "outdir": os.path.abspath(outdir), "file": n, "window": None, "tol": tol, **opts}
         for p, n in zip(inputs, names)
