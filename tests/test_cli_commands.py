@@ -183,6 +183,8 @@ TILE_CASES = [
     ("origin", ["--origin", 500000, 4100000], "origin = [500000, 4100000]"),
     ("strict", ["--strict"], "strict = true"),
     ("workers", ["--workers", 2], "workers = 2"),
+    ("threads", ["--threads", 2], "threads = 2"),
+    ("fixed_border", ["--fixed-border"], "fixed_border = true"),
 ]
 
 
@@ -215,6 +217,48 @@ def test_tiles_take_the_fit_knobs_by_flag_and_toml(dem, tmp_path, knob, flags, t
             cols, rows = (v[:, 0] - x0) / dx, (y0 - v[:, 1]) / dx
             assert np.array_equal(cols, np.round(cols)) and np.array_equal(rows, np.round(rows)), n
             assert cols.min() >= 0 and cols.max() <= 64 and rows.min() >= 0 and rows.max() <= 64
+
+
+def test_threads_and_fixed_border_change_no_tile_and_are_not_recorded(dem, tmp_path):
+    """Tiles and batch files are always seam-compatible and one thread each by default: --threads
+    (the TIN is the same for any number) and --fixed-border (always on) are accepted by flag,
+    TOML and the library and change no byte, manifest included (a resumed run keeps its tiles);
+    fixed_border = false is refused in one line."""
+    from tinfit.tiles.executors import LocalExecutor
+    from tinfit.tiles.tasks import batch_tasks, run_tiles, tile_tasks
+
+    def files(d):
+        return {n: (d / n).read_bytes() for n in sorted(os.listdir(d))}
+
+    tiles, batch = ("tiles", dem, "--tol", TOL, "--tile-size", 32, "--workers", 1), ("batch", dem, "--tol", TOL, "--workers", 1)
+    for name, args in (("tiles", tiles), ("batch", batch)):
+        assert cli(*args, "-o", tmp_path / f"{name}-plain").returncode == 0
+        plain = files(tmp_path / f"{name}-plain")
+        for extra in (["--threads", 2], ["--fixed-border"], ["--lock-border", "--threads", 3]):
+            out = tmp_path / f"{name}-{extra[0][2:]}-{len(extra)}"
+            r = cli(*args, *extra, "-o", out)
+            assert r.returncode == 0, r.stderr
+            assert files(out) == plain, (name, extra)
+        cfg = tmp_path / f"{name}.toml"
+        cfg.write_text("threads = 2\nfixed_border = true\n")
+        r = cli(*args, "--config", cfg, "-o", tmp_path / f"{name}-toml")
+        assert r.returncode == 0, r.stderr
+        assert files(tmp_path / f"{name}-toml") == plain
+        cfg.write_text("fixed_border = false\n")
+        r = cli(*args, "--config", cfg, "-o", tmp_path / f"{name}-off")
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert "--fixed-border: tiles and batch files are always fitted seam-compatibly" in r.stderr
+    for name, make in (("tiles", lambda out, **kw: tile_tasks(str(dem), out, TOL, 32, "obj", **kw)), ("batch", lambda out, **kw: batch_tasks([str(dem)], out, TOL, "obj", **kw))):
+        out = tmp_path / f"{name}-api"
+        out.mkdir()
+        tasks, options = make(str(out), threads=2, fixed_border=True)
+        assert all(t["threads"] == 2 for t in tasks) and "threads" not in options and "fixed_border" not in options
+        assert all(e["status"] == "ok" for e in run_tiles(tasks, options, str(out), LocalExecutor(1)))
+        assert files(out) == files(tmp_path / f"{name}-plain")
+        with pytest.raises(tinfit.TinfitError, match="^fixed_border: tiles and batch files are always"):
+            make(str(out), fixed_border=False)
+        with pytest.raises(tinfit.TinfitError, match="^threads: expected a positive integer"):
+            make(str(out), threads=0)
 
 
 def test_a_batch_job_file_takes_the_options_as_keys(dem, tmp_path):

@@ -584,6 +584,19 @@ def test_terrain_strict_by_flag_toml_and_api(knob_src, tmp_path):
     assert {f: b for f, b in files.items() if f != "manifest.json"} == {f: b for f, b in _files(plain).items() if f != "manifest.json"}
 
 
+def test_terrain_threads_and_fixed_border_change_nothing(knob_src, tmp_path):
+    """--threads (of every block fit) and --fixed-border (always on) give the same bytes as
+    without, manifest included; fixed_border = false is refused in one line."""
+    src, plain = knob_src
+    _, files = _by_flag_toml_and_api(src, tmp_path, ["--threads", 2, "--fixed-border"], "threads = 2\nfixed_border = true", {"threads": 2}, "threads")
+    assert files == _files(plain)
+    cfg = tmp_path / "off.toml"
+    cfg.write_text('format = "terrain"\nfixed_border = false\n')
+    r = cli("tiles", src, "-o", tmp_path / "off", "--config", cfg)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--fixed-border: every tile of a pyramid is fitted seam-compatibly" in r.stderr
+    assert not (tmp_path / "off").exists()
+
+
 def test_terrain_origin_and_pixel_size_move_a_geographic_raster(knob_src, tmp_path):
     """In degrees: --origin LON LAT moves the raster's top-left sample, --pixel-size its spacing,
     as fit() replaces them in a raster's own units; layer.json's bounds follow."""

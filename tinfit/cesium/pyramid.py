@@ -48,7 +48,7 @@ from tinfit.io.window import Window
 from tinfit.normals import normalize, shared_sums, vertex_normal_sums
 from tinfit.tiles.manifest import UNOPTIMIZED, completed, optimize_option, sha256
 from tinfit.tiles.runner import run_tasks
-from tinfit.validate import choice, positive
+from tinfit.validate import choice, positive, positive_int
 
 MAX_ZOOM = 22  # 180/2^22/217 degrees ≈ 2 cm; keeps the global sample keys within 63 bits
 MAX_TILES = 1_000_000
@@ -350,12 +350,14 @@ def full_grid(z: np.ndarray) -> TileMesh:
 
 
 def fit_grid(
-    z: np.ndarray, tol: float, block: int, optimize: str | None = None, margin: int = 0, features: str = "none", strict: bool = False
+    z: np.ndarray, tol: float, block: int, optimize: str | None = None, margin: int = 0, features: str = "none", strict: bool = False,
+    threads: int = 1,
 ) -> TileMesh:
     """Fits an (n+1)² grid in block×block pieces, each seam-compatibly, merged into one mesh;
     ``optimize``: the optimizer level of every piece (default: the fit's); ``features``: the
     Section 4.4 seeding of every piece (``fit``'s: those on a piece's border are left out, so
-    the seams stay the border rule's); ``strict``: the invariant checker on every piece. ``z``
+    the seams stay the border rule's); ``strict``: the invariant checker on every piece;
+    ``threads``: of every piece's fit (the same mesh for any number). ``z``
     may carry ``margin`` more samples on each side (of the same global lattice): each piece then
     gets a halo of up to ``BORDER_BAND`` of them, so its border triangles are well shaped."""
     n = z.shape[0] - 1 - 2 * margin
@@ -373,7 +375,8 @@ def fit_grid(
             # landforms: its extraction, which costs more than its fit, would find none.
             seeding = features if features != "none" and np.ptp(z[core.slices]) > 0 else "none"
             tin = fit(
-                piece, tol=tol, fixed_border=True, threads=1, features=seeding, strict=strict, **halo, **({} if optimize is None else {"optimize": optimize})
+                piece, tol=tol, fixed_border=True, threads=threads, features=seeding, strict=strict, **halo,
+                **({} if optimize is None else {"optimize": optimize}),
             )
             grids.append(tin.grid.astype(np.int64) + (j0, i0))
             tris.append(tin.triangles.astype(np.int64) + offset)
@@ -395,7 +398,7 @@ def fit_tile(task: dict) -> TileMesh:
     z = tile_heights(_source(task), task["zoom"], task["x"], task["y"], task["n"], margin)
     return fit_grid(
         z, task["fit_tol"], task["block"], optimize=task.get("optimize", UNOPTIMIZED), margin=margin,
-        features=task.get("features", "none"), strict=bool(task.get("strict", False)),
+        features=task.get("features", "none"), strict=bool(task.get("strict", False)), threads=task.get("threads", 1),
     )
 
 
@@ -537,13 +540,15 @@ def layer_json(src: Source, zooms: list[Zoom], normals: bool, name: str) -> dict
 
 def pyramid_tasks(
     src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z_scale: float = 1.0, optimize: str | None = None,
-    features: str | None = None, strict: bool = False, pixel_size=None, origin=None,
+    features: str | None = None, strict: bool = False, pixel_size=None, origin=None, threads: int | None = None,
 ) -> tuple[list[dict], dict]:
     """One task per tile, and the run's options as the manifest records them. ``optimize``: the
     optimizer level of every fit (default: the fit's), recorded unless greedy only;
     ``features``: the Section 4.4 seeding of every block fit, and ``strict``: its invariant
     checker, each recorded when asked for; ``pixel_size`` and ``origin``: what placed ``src``
-    (``open_source``), recorded when given, so that a run placed otherwise is not resumed."""
+    (``open_source``), recorded when given, so that a run placed otherwise is not resumed;
+    ``threads``: of every fit (default 1: the parallelism is across tiles), not recorded (it
+    never changes a tile)."""
     level = optimize_option(optimize)
     features = "none" if features is None else choice("features", features, FEATURE_MODES)
     options = {
@@ -572,6 +577,8 @@ def pyramid_tasks(
         options["features"] = common["features"] = features
     if strict:
         options["strict"] = common["strict"] = True
+    if threads is not None:
+        common["threads"] = positive_int("threads", threads)
     for name, value in (("pixel_size", pixel_size), ("origin", origin)):
         if value is not None:
             options[name] = [float(v) for v in (value if isinstance(value, (list, tuple)) else [value])]
@@ -590,7 +597,7 @@ def _neighbours(task: dict) -> list[tuple[int, int, int]]:
 
 def run_pyramid(
     src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z_scale: float = 1.0, optimize: str | None = None,
-    features: str | None = None, strict: bool = False, pixel_size=None, origin=None, make_executor, progress=None,
+    features: str | None = None, strict: bool = False, pixel_size=None, origin=None, threads: int | None = None, make_executor, progress=None,
 ) -> list[dict]:
     """Writes the pyramid into ``outdir`` (which must exist): the tiles not already complete in
     its manifest, then ``layer.json`` once every tile is. Returns the manifest entries. The
@@ -599,7 +606,8 @@ def run_pyramid(
     ``make_executor()`` gives a fresh executor per phase (a Dask client closes after its map).
     """
     tasks, options = pyramid_tasks(
-        src, zooms, outdir, normals=normals, z_scale=z_scale, optimize=optimize, features=features, strict=strict, pixel_size=pixel_size, origin=origin
+        src, zooms, outdir, normals=normals, z_scale=z_scale, optimize=optimize, features=features, strict=strict,
+        pixel_size=pixel_size, origin=origin, threads=threads,
     )
     if normals:
         done = completed(outdir, options)

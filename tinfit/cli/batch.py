@@ -39,6 +39,7 @@ PER_FILE = {
     "pixel_size": "ground size of a sample, DX or DX DY, for every file (as tinfit fit takes it: a georeferenced file's own "
     "is replaced; files on one grid are scaled together, so they still meet)",
     "origin": "world position of the top-left sample; one input only (for several it would stack them all at one point)",
+    "threads": "threads of each file's fit (default: 1, the parallelism being --workers; the TIN is the same for any number)",
 }
 
 

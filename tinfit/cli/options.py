@@ -233,11 +233,19 @@ ALIASES = {a: k.name for k in KNOBS.values() for a in k.aliases}
 DISPLAY_OPTIONS = ("normals", "uv", "texture")
 _COMMON = ("tol", "max_vertices", "max_triangles", "nodata", "channel", "z_scale")
 FIT_KEYS = (*_COMMON, "pixel_size", "origin", "features", "optimize", "fixed_border", "threads", "strict", *DISPLAY_OPTIONS, "format")
-BATCH_KEYS = (*_COMMON, "pixel_size", "origin", "features", "optimize", "strict", *DISPLAY_OPTIONS, "format", "workers", "scheduler")
+BATCH_KEYS = (
+    *_COMMON, "pixel_size", "origin", "features", "optimize", "fixed_border", "threads", "strict", *DISPLAY_OPTIONS, "format", "workers", "scheduler",
+)
 TERRAIN_KEYS = ("min_zoom", "max_zoom", "tol_factor")
-TILE_KEYS = (*_COMMON, "pixel_size", "origin", "tile_size", "features", "optimize", "strict", *DISPLAY_OPTIONS, "format", "workers", "scheduler", *TERRAIN_KEYS)
+TILE_KEYS = (
+    *_COMMON, "pixel_size", "origin", "tile_size", "features", "optimize", "fixed_border", "threads", "strict", *DISPLAY_OPTIONS, "format",
+    "workers", "scheduler", *TERRAIN_KEYS,
+)
 # The options of tile and batch tasks that the library names by keyword.
-TASK_OPTIONS = ("tile_size", "format", "features", "optimize", "max_vertices", "max_triangles", "pixel_size", "origin", "strict", *DISPLAY_OPTIONS)
+TASK_OPTIONS = (
+    "tile_size", "format", "features", "optimize", "max_vertices", "max_triangles", "pixel_size", "origin", "fixed_border", "threads", "strict",
+    *DISPLAY_OPTIONS,
+)
 
 
 def add_knobs(parser, names, helps: dict[str, str] | None = None) -> None:

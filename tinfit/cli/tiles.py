@@ -48,6 +48,8 @@ PER_TILE = {
     "origin": "world position of the top-left sample (--format terrain: longitude latitude)",
     "features": "Section 4.4 seeding of each tile (features on tile borders are left out): extrema or ridges",
     "strict": "run the invariant checker on each tile",
+    "fixed_border": "seam-compatible borders: on by default and always, for tiles and batch files (accepted, so that one preset serves fit and tiles)",
+    "threads": "threads of each tile's fit (default: 1, the parallelism being --workers; the TIN is the same for any number)",
 }
 
 
@@ -167,6 +169,8 @@ def terrain(args, opts: dict) -> int:
         raise TinfitError("--uv/--texture: not for --format terrain (quantized-mesh carries heights and normals only)")
     if opts.get("tile_size") is not None:
         raise TinfitError("--tile-size: not used with --format terrain (each zoom's grid is chosen from the raster's resolution)")
+    if opts.get("fixed_border") is False:
+        raise TinfitError("--fixed-border: every tile of a pyramid is fitted seam-compatibly (that is how neighbours meet); it cannot be false")
     for k in ("max_vertices", "max_triangles"):
         if opts.get(k) is not None:
             side = GRID_SIZES[-1] + 1
@@ -181,7 +185,7 @@ def terrain(args, opts: dict) -> int:
     channel, nodata = opts.get("channel"), opts.get("nodata")
     knobs = {
         "normals": normals, "z_scale": z_scale, "optimize": optimize, "features": opts.get("features"), "strict": bool(opts.get("strict")),
-        "pixel_size": opts.get("pixel_size"), "origin": opts.get("origin"),
+        "pixel_size": opts.get("pixel_size"), "origin": opts.get("origin"), "threads": opts.get("threads"),
     }
     # Everything is checked before the output directory is touched: a refused input writes nothing.
     check_outdir(args.output)

@@ -31,6 +31,7 @@ from tinfit.tiles.plan import plan, tile_name
 from tinfit.tiles.runner import run_tasks
 from tinfit.tiles.seams import run_seamed
 from tinfit.tiles.work import fit_to_file
+from tinfit.validate import positive_int
 
 FORMATS = ("obj", "ply", "stl", "glb")
 
@@ -47,6 +48,17 @@ def run_tiles(tasks: list[dict], options: dict, outdir: str, executor, progress=
     if needs_neighbours(options):
         return run_seamed(tasks, options, outdir, executor, progress)
     return run_tasks(tasks, options, outdir, executor, fit_to_file, progress)
+
+
+def _task_only(opts: dict) -> dict:
+    """Takes out of ``opts`` the knobs that never change a tile's bytes, so the manifest does
+    not record them (a resumed run keeps its tiles): ``threads``, of each task's fit (default 1:
+    the parallelism is across tasks). ``fixed_border`` is always on for tiles and batch files;
+    true is accepted (one preset serves ``fit`` and ``tiles``), false refused."""
+    if opts.pop("fixed_border", None) is False:
+        raise TinfitError("fixed_border: tiles and batch files are always fitted seam-compatibly (that is how neighbours meet); it cannot be false")
+    threads = opts.pop("threads", None)
+    return {} if threads is None else {"threads": positive_int("threads", threads)}
 
 
 def _common_options(fmt: str, opts: dict) -> dict:
@@ -70,6 +82,7 @@ def _common_options(fmt: str, opts: dict) -> dict:
 def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **opts) -> tuple[list[dict], dict]:
     """The tasks of a tiled run, and the run's options as the manifest records them. Float32
     formats get one local origin for all tiles: the whole raster's middle sample, at height 0."""
+    unrecorded = _task_only(opts)
     opts = _common_options(fmt, opts)
     head = probe(input_path, channel=opts.get("channel"), nodata=opts.get("nodata"))
     h, w = head.shape_full
@@ -94,6 +107,7 @@ def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **
                 "halo": list(t.window.grow(BORDER_BAND, within=(h, w)).margins(t.window)),
                 "tol": tol,
                 **opts,
+                **unrecorded,
             }
         )
     _spare_inputs(tasks, [input_path])
@@ -110,6 +124,7 @@ def batch_tasks(inputs: list[str], outdir: str, tol: float, fmt: str, **opts) ->
     without a georeference, say); files on one grid are scaled together about its top-left
     sample, so they still meet. ``origin`` places one file only: given for several, it would
     put every file's top-left sample at that one point, and it is refused."""
+    unrecorded = _task_only(opts)
     opts = _common_options(fmt, opts)
     if opts.get("origin") is not None and len(inputs) > 1:
         raise TinfitError(
@@ -128,7 +143,7 @@ def batch_tasks(inputs: list[str], outdir: str, tol: float, fmt: str, **opts) ->
     scaled = [None if tf is None else world_transform(tf, h, pixel_size=opts.get("pixel_size")) for tf, (h, _) in zip(placed, shapes)]
     origins = _grid_origins(scaled, shapes) if _float32(fmt) else [None] * len(inputs)
     tasks = [
-        {"input": os.path.abspath(p), "outdir": os.path.abspath(outdir), "file": n, "window": None, "tol": tol, **opts}
+        {"input": os.path.abspath(p), "outdir": os.path.abspath(outdir), "file": n, "window": None, "tol": tol, **opts, **unrecorded}
         for p, n in zip(inputs, names)
     ]
     for task, tf, t, origin in zip(tasks, placed, own, origins):

@@ -32,9 +32,9 @@ def fit_window(task: dict) -> tuple:
     raster = read(task["input"], window=read_window, channel=task.get("channel"), nodata=task.get("nodata"))
     full = tuple(raster.shape_full or raster.shape)
     tf = Transform(**task["transform"]) if task.get("transform") else None
-    # One thread per task: the parallelism is across tasks (and threads never change a TIN).
+    # One thread per task unless asked: the parallelism is across tasks (threads never change a TIN).
     tin = fit(
-        raster, tol=task["tol"], z_scale=task.get("z_scale", 1.0), transform=tf, fixed_border=True, threads=1,
+        raster, tol=task["tol"], z_scale=task.get("z_scale", 1.0), transform=tf, fixed_border=True, threads=task.get("threads", 1),
         features=task.get("features", "none"), optimize=task.get("optimize", UNOPTIMIZED), **({"halo": halo} if any(halo) else {}),
         max_vertices=task.get("max_vertices"), max_triangles=task.get("max_triangles"), strict=bool(task.get("strict", False)),
         pixel_size=task.get("pixel_size"), origin=task.get("origin"),
