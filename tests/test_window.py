@@ -101,6 +101,8 @@ def test_contains_fits_and_relative_to():
     assert w.contains(w) and w.contains(Window(10, 11, 39, 40)) and not w.contains(Window(9, 11, 30, 31))
     assert w.contains((10, 30)) and w.contains((19, 39)) and not w.contains((20, 39)) and not w.contains((19, 40))
     assert w.fits((20, 40)) and not w.fits((19, 40)) and not w.fits((20, 39))
+    with pytest.raises(tinfit.TinfitError, match=r"contains takes a Window or a sample \(row, column\)"):
+        w.contains((10, 20, 30, 40))  # a window is a Window: a plain 4-tuple would be ambiguous here
     inner = Window(12, 15, 31, 33)
     assert inner.relative_to(w) == Window(2, 5, 1, 3)
     z = np.arange(50 * 50).reshape(50, 50)

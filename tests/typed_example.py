@@ -24,7 +24,10 @@ def terrain(n: int) -> npt.NDArray[np.float64]:
 def main(outdir: Path) -> list[str]:
     z = terrain(65)
     np.save(outdir / "dem.npy", z)
-    raster: tinfit.Raster = tinfit.read(outdir / "dem.npy", window=(0, 65, 0, 65))
+    window: tinfit.Window = tinfit.Window(0, 65, 0, 65)
+    raster: tinfit.Raster = tinfit.read(outdir / "dem.npy", window=window)
+    assert raster.window == window.grow(1, within=(65, 65)) and raster.window.shape == (65, 65)
+    assert tinfit.read(outdir / "dem.npy", window=(0, 65, 0, 65)).window.first_last() == [0, 64, 0, 64]
     tin: tinfit.Tin = tinfit.fit(raster, tol=0.5, max_vertices=2000, transform=(500.0, 900.0, 2.0, 2.0))
     report: tinfit.Report = tin.report
     assert report.max_error <= 0.5 and tin == tin and tin != tinfit.fit(z, tol=0.5)

@@ -7,9 +7,9 @@ whole numbers) is a one-line ``TinfitError`` naming ``window``.
 
 ``tinfit.read(path, window=...)`` takes a Window or a plain half-open 4-tuple
 ``(row0, row1, col0, col1)`` (``Window.of``). Tiles, textures, seams, previews and the Cesium
-pyramid pass Windows between them; the only other spelling is the record the tiles manifest
-and ``tinfit preview`` report, the first and last row and column (``first_last``), which
-reads back with ``Window.from_first_last``.
+pyramid pass Windows between them. The other spellings are for files and people: the tiles
+manifest records a window's first and last row and column (``first_last``, read back with
+``Window.from_first_last``), and messages say "rows 48–96, columns 0–48" (``describe``).
 
 Neighbouring tiles share a row or column of samples (DESIGN §5): tile (i, j) of size S is
 ``Window(i·S, min((i+1)·S, H−1) + 1, …)``, so one tile's ``row1 − 1`` is the next one's
@@ -115,6 +115,8 @@ class Window:
         """Whether ``other`` — a Window, or a sample (row, column) — lies inside this one."""
         if isinstance(other, Window):
             return self.row0 <= other.row0 and other.row1 <= self.row1 and self.col0 <= other.col0 and other.col1 <= self.col1
+        if isinstance(other, (str, bytes)) or len(other) != 2:
+            raise TinfitError(f"window: contains takes a Window or a sample (row, column), got {other!r}")
         r, c = other
         return self.row0 <= r < self.row1 and self.col0 <= c < self.col1
 
