@@ -156,14 +156,12 @@ def run(args) -> int:
 
 
 def terrain(args, opts: dict) -> int:
-    from tinfit.cesium.pyramid import open_source, plan_zooms, pyramid_tasks, run_pyramid
+    from tinfit.cesium.pyramid import GRID_SIZES, open_source, plan_zooms, pyramid_tasks, run_pyramid
     from tinfit.errors import TinfitError
     from tinfit.fitting.progress import Progress
     from tinfit.io.raster import probe
     from tinfit.tiles.manifest import optimize_option
     from tinfit.tiles.runner import check_outdir, run_folder
-
-    from tinfit.cesium.pyramid import GRID_SIZES
 
     if opts.get("uv") or opts.get("texture"):
         raise TinfitError("--uv/--texture: not for --format terrain (quantized-mesh carries heights and normals only)")
