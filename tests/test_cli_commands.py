@@ -183,6 +183,8 @@ TILE_CASES = [
     ("origin", ["--origin", 500000, 4100000], "origin = [500000, 4100000]"),
     ("strict", ["--strict"], "strict = true"),
     ("workers", ["--workers", 2], "workers = 2"),
+    ("threads", ["--threads", 2], "threads = 2"),
+    ("fixed_border", ["--fixed-border"], "fixed_border = true"),
 ]
 
 
@@ -217,6 +219,48 @@ def test_tiles_take_the_fit_knobs_by_flag_and_toml(dem, tmp_path, knob, flags, t
             assert cols.min() >= 0 and cols.max() <= 64 and rows.min() >= 0 and rows.max() <= 64
 
 
+def test_threads_and_fixed_border_change_no_tile_and_are_not_recorded(dem, tmp_path):
+    """Tiles and batch files are always seam-compatible and one thread each by default: --threads
+    (the TIN is the same for any number) and --fixed-border (always on) are accepted by flag,
+    TOML and the library and change no byte, manifest included (a resumed run keeps its tiles);
+    fixed_border = false is refused in one line."""
+    from tinfit.tiles.executors import LocalExecutor
+    from tinfit.tiles.tasks import batch_tasks, run_tiles, tile_tasks
+
+    def files(d):
+        return {n: (d / n).read_bytes() for n in sorted(os.listdir(d))}
+
+    tiles, batch = ("tiles", dem, "--tol", TOL, "--tile-size", 32, "--workers", 1), ("batch", dem, "--tol", TOL, "--workers", 1)
+    for name, args in (("tiles", tiles), ("batch", batch)):
+        assert cli(*args, "-o", tmp_path / f"{name}-plain").returncode == 0
+        plain = files(tmp_path / f"{name}-plain")
+        for extra in (["--threads", 2], ["--fixed-border"], ["--lock-border", "--threads", 3]):
+            out = tmp_path / f"{name}-{extra[0][2:]}-{len(extra)}"
+            r = cli(*args, *extra, "-o", out)
+            assert r.returncode == 0, r.stderr
+            assert files(out) == plain, (name, extra)
+        cfg = tmp_path / f"{name}.toml"
+        cfg.write_text("threads = 2\nfixed_border = true\n")
+        r = cli(*args, "--config", cfg, "-o", tmp_path / f"{name}-toml")
+        assert r.returncode == 0, r.stderr
+        assert files(tmp_path / f"{name}-toml") == plain
+        cfg.write_text("fixed_border = false\n")
+        r = cli(*args, "--config", cfg, "-o", tmp_path / f"{name}-off")
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert "--fixed-border: tiles and batch files are always fitted seam-compatibly" in r.stderr
+    for name, make in (("tiles", lambda out, **kw: tile_tasks(str(dem), out, TOL, 32, "obj", **kw)), ("batch", lambda out, **kw: batch_tasks([str(dem)], out, TOL, "obj", **kw))):
+        out = tmp_path / f"{name}-api"
+        out.mkdir()
+        tasks, options = make(str(out), threads=2, fixed_border=True)
+        assert all(t["threads"] == 2 for t in tasks) and "threads" not in options and "fixed_border" not in options
+        assert all(e["status"] == "ok" for e in run_tiles(tasks, options, str(out), LocalExecutor(1)))
+        assert files(out) == files(tmp_path / f"{name}-plain")
+        with pytest.raises(tinfit.TinfitError, match="^fixed_border: tiles and batch files are always"):
+            make(str(out), fixed_border=False)
+        with pytest.raises(tinfit.TinfitError, match="^threads: expected a positive integer"):
+            make(str(out), threads=0)
+
+
 def test_a_batch_job_file_takes_the_options_as_keys(dem, tmp_path):
     job = tmp_path / "job.toml"
     job.write_text(f'inputs = ["{dem}"]\ntol = {TOL}\nmax_vertices = 500\nworkers = 1\n')
@@ -227,6 +271,95 @@ def test_a_batch_job_file_takes_the_options_as_keys(dem, tmp_path):
     r = cli("batch", dem, "--tol", TOL, "--max-vertices", 500, "--workers", 1, "-o", tmp_path / "flags")
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "out" / "dem.obj").read_bytes() == (tmp_path / "flags" / "dem.obj").read_bytes()
+
+
+def test_batch_takes_one_pixel_size_for_every_file_by_flag_toml_and_api(dem, tmp_path):
+    """A folder of heightmaps without a georeference, one --pixel-size for all: each file as
+    fit() with pixel_size (and the seam rule) makes it, the same by flag, config, job file and
+    the library."""
+    from tinfit.tiles.executors import LocalExecutor
+    from tinfit.tiles.tasks import batch_tasks, run_tiles
+
+    other = tmp_path / "other.npy"
+    np.save(other, hf.fbm(40, seed=8))
+    inputs = [dem, other]
+    r = cli("batch", *inputs, "--tol", TOL, "--pixel-size", 2.5, 4, "--workers", 1, "-o", tmp_path / "flag")
+    assert r.returncode == 0, r.stderr
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("pixel_size = [2.5, 4.0]\n")
+    r = cli("batch", *inputs, "--tol", TOL, "--config", cfg, "--workers", 1, "-o", tmp_path / "toml")
+    assert r.returncode == 0, r.stderr
+    job = tmp_path / "job.toml"
+    job.write_text(f'inputs = ["{dem}", "{other}"]\ntol = {TOL}\npixel-size = [2.5, 4]\nworkers = 1\n')
+    r = cli("batch", job, "-o", tmp_path / "job")
+    assert r.returncode == 0, r.stderr
+    (tmp_path / "api").mkdir()
+    tasks, options = batch_tasks([str(p) for p in inputs], str(tmp_path / "api"), TOL, "obj", pixel_size=(2.5, 4.0))
+    assert all(e["status"] == "ok" for e in run_tiles(tasks, options, str(tmp_path / "api"), LocalExecutor(1)))
+    for p in inputs:
+        name = os.path.splitext(os.path.basename(p))[0] + ".obj"
+        alone = tmp_path / f"alone-{name}"
+        tinfit.fit(np.load(p), tol=TOL, pixel_size=(2.5, 4.0), fixed_border=True).write(alone)
+        got = {(tmp_path / d / name).read_bytes() for d in ("flag", "toml", "job", "api")}
+        assert got == {alone.read_bytes()}, name
+    assert json.loads((tmp_path / "flag" / "manifest.json").read_text())["options"]["pixel_size"] == [2.5, 4.0]
+    r = cli("batch", *inputs, "--tol", TOL, "--workers", 1, "-o", tmp_path / "plain")
+    assert (tmp_path / "plain" / "dem.obj").read_bytes() != (tmp_path / "flag" / "dem.obj").read_bytes()
+
+
+def test_batch_pixel_size_keeps_files_on_one_grid_meeting(tmp_path):
+    """Two georeferenced files sharing a column, scaled by one --pixel-size: scaled together
+    about their grid's top-left sample, so the shared column's vertices are still identical (in
+    a float32 format too, where both files store them from one local origin)."""
+    import tifffile
+
+    z = hf.fbm(65, seed=12)
+    for name, part, x0 in (("w.tif", z[:, :33], 500000.0), ("e.tif", z[:, 32:], 500000.0 + 32 * 30.0)):
+        tags = [(33550, "d", 3, (30.0, 30.0, 0.0)), (33922, "d", 6, (0.0, 0.0, 0.0, x0, 4100000.0, 0.0))]
+        tifffile.imwrite(tmp_path / name, part.astype(np.float32), extratags=tags)
+    for fmt in ("obj", "ply"):
+        out = tmp_path / fmt
+        r = cli("batch", tmp_path / "w.tif", tmp_path / "e.tif", "--tol", 2, "--pixel-size", 7.5, "--format", fmt, "--workers", 2, "-o", out)
+        assert r.returncode == 0, r.stderr
+        meshes = [mesh_vertices(out / f"{s}.{fmt}") for s in ("w", "e")]
+        x0 = tinfit.read(tmp_path / "w.tif").transform.x0  # the west file's first sample (a pixel's centre)
+        seam = x0 + 32 * 7.5  # the shared column, scaled about it
+        on = [v[np.abs(v[:, 0] - seam) < 1e-3] for v in meshes]
+        a, b = (m[np.lexsort((m[:, 1],))] for m in on)
+        assert len(a) >= 2 and np.array_equal(a, b), fmt
+        for v in meshes:
+            assert v[:, 0].min() >= x0 - 1e-6 and v[:, 0].max() <= x0 + 64 * 7.5 + 1e-6
+
+
+def mesh_vertices(path):
+    from tinfit.io.mesh.read import read_mesh
+
+    return read_mesh(path).vertices
+
+
+def test_batch_origin_places_one_file_and_is_refused_for_several(dem, tmp_path):
+    """One --origin for one file is fit()'s; for several it would stack every file's top-left
+    sample on one point: refused in one line by flag, config, job file and the library."""
+    from tinfit.tiles.tasks import batch_tasks
+
+    r = cli("batch", dem, "--tol", TOL, "--origin", 1000, 2000, "--workers", 1, "-o", tmp_path / "one")
+    assert r.returncode == 0, r.stderr
+    alone = tmp_path / "alone.obj"
+    tinfit.fit(np.load(dem), tol=TOL, origin=(1000.0, 2000.0), fixed_border=True).write(alone)
+    assert (tmp_path / "one" / "dem.obj").read_bytes() == alone.read_bytes()
+    other = tmp_path / "other.npy"
+    np.save(other, hf.fbm(40, seed=8))
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("origin = [1000.0, 2000.0]\n")
+    job = tmp_path / "job.toml"
+    job.write_text(f'inputs = ["{dem}", "{other}"]\ntol = {TOL}\norigin = [1000, 2000]\n')
+    for args in ([dem, other, "--tol", TOL, "--origin", 1000, 2000], [dem, other, "--tol", TOL, "--config", cfg], [job]):
+        r = cli("batch", *args, "-o", tmp_path / "out")
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert "--origin: one point for 2 files would put the top-left sample of every one there" in r.stderr
+        assert not (tmp_path / "out").exists()
+    with pytest.raises(tinfit.TinfitError, match="^origin: one point for 2 files"):
+        batch_tasks([str(dem), str(other)], str(tmp_path / "out"), TOL, "obj", origin=(1000.0, 2000.0))
 
 
 # --- presets ------------------------------------------------------------------------------------

@@ -39,13 +39,16 @@ from tinfit.cesium.quantized_mesh import MAX, encode_tile
 from tinfit.errors import TinfitError
 from tinfit.fitting.border import BORDER_BAND
 from tinfit.fitting.fit import fit
+from tinfit.fitting.seeding import FEATURE_MODES
 from tinfit.io.atomic import atomic_write
 from tinfit.io.nodata import valid_mask
 from tinfit.io.raster import coordinate_system, read
+from tinfit.io.transform import world_transform
+from tinfit.io.window import Window
 from tinfit.normals import normalize, shared_sums, vertex_normal_sums
 from tinfit.tiles.manifest import UNOPTIMIZED, completed, optimize_option, sha256
 from tinfit.tiles.runner import run_tasks
-from tinfit.validate import positive
+from tinfit.validate import choice, positive, positive_int
 
 MAX_ZOOM = 22  # 180/2^22/217 degrees ≈ 2 cm; keeps the global sample keys within 63 bits
 MAX_TILES = 1_000_000
@@ -79,23 +82,32 @@ class Source:
         return min(self.transform[2], self.transform[3])
 
 
-def open_source(path, *, channel=None, nodata=None) -> Source:
+def open_source(path, *, channel=None, nodata=None, pixel_size=None, origin=None) -> Source:
     """The raster's header, if it is in longitude and latitude degrees; otherwise a one-line
-    TinfitError saying why not."""
+    TinfitError saying why not.
+
+    ``pixel_size`` (DX or (DX, DY)) and ``origin`` ((longitude, latitude) of the top-left
+    sample), in degrees, replace those parts of a geographic raster's georeference, as ``fit``
+    replaces them in a raster's own units. Both given, they place a raster that has no
+    coordinate system at all (a PNG heightmap, a bare .npy) on the globe."""
     path = os.fspath(path)
-    head = read(path, window=(0, 2, 0, 2), channel=channel, nodata=nodata)
+    head = read(path, window=Window(0, 2, 0, 2), channel=channel, nodata=nodata)
     crs = coordinate_system(path)
-    if crs.kind is None:
-        raise TinfitError(f"{path}: terrain tiles need longitude/latitude rasters; this file has no coordinate system (a GeoTIFF with a geographic GeoKey, or an SRTM .hgt)")
-    if crs.kind != "geographic":
+    placed = pixel_size is not None and origin is not None
+    if crs.kind is None and not placed:
+        raise TinfitError(
+            f"{path}: terrain tiles need longitude/latitude rasters; this file has no coordinate system (a GeoTIFF with a geographic GeoKey, "
+            "or an SRTM .hgt), or give pixel_size and origin in degrees to place it"
+        )
+    if crs.kind not in (None, "geographic"):
         what = f"EPSG:{crs.epsg}" if crs.epsg else "a projected CRS"
         raise TinfitError(f"{path}: terrain tiles need longitude/latitude rasters; this one is {crs.kind} ({what}): reproject it to EPSG:4326")
     if crs.angular_unit not in (None, 9102):
         raise TinfitError(f"{path}: terrain tiles need longitude/latitude in degrees; this file's angular unit is EPSG:{crs.angular_unit}")
-    if head.transform is None:
-        raise TinfitError(f"{path}: a geographic raster without a geotransform (ModelPixelScale and ModelTiepoint)")
+    if head.transform is None and not placed:
+        raise TinfitError(f"{path}: a geographic raster without a geotransform (ModelPixelScale and ModelTiepoint), or give pixel_size and origin in degrees")
     h, w = head.shape_full
-    tf = head.transform
+    tf = world_transform(head.transform, h, pixel_size=pixel_size, origin=origin)
     src = Source(path, h, w, (tf.x0, tf.y0, tf.dx, tf.dy), channel, head.nodata)
     west, south, east, north = src.bounds
     if west < -180.0 or east > 180.0 or south < -90.0 or north > 90.0:
@@ -137,26 +149,34 @@ class Zoom:
     tol: float  # the zoom's tolerance
     fit_tol: float  # the tolerance of each block's fit: tol less the chord depth
     chord: float  # the chord depth bound, height units
-    x_range: tuple[int, int]  # inclusive
-    y_range: tuple[int, int]
+    xs: range  # the tiles' x (west to east) and y (south to north, TMS)
+    ys: range
 
     @property
     def tiles(self) -> list[tuple[int, int]]:
-        return [(x, y) for x in range(self.x_range[0], self.x_range[1] + 1) for y in range(self.y_range[0], self.y_range[1] + 1)]
+        return [(x, y) for x in self.xs for y in self.ys]
 
     @property
     def count(self) -> int:
-        return (self.x_range[1] - self.x_range[0] + 1) * (self.y_range[1] - self.y_range[0] + 1)
+        return len(self.xs) * len(self.ys)
 
     @property
     def chord_exceeds_tol(self) -> bool:
         return self.chord > self.tol / 2
 
     def as_dict(self) -> dict:
+        """The zoom as the manifest records it: the tiles' x and y as [first, last]."""
         return {
             "zoom": self.zoom, "n": self.n, "block": self.block, "tol": self.tol, "fit_tol": self.fit_tol,
-            "chord": self.chord, "x_range": list(self.x_range), "y_range": list(self.y_range),
+            "chord": self.chord, "x_range": [self.xs[0], self.xs[-1]], "y_range": [self.ys[0], self.ys[-1]],
         }
+
+    @staticmethod
+    def from_dict(d: dict) -> Zoom:
+        """A zoom from its manifest record (``as_dict``)."""
+        rest = {k: v for k, v in d.items() if k not in ("x_range", "y_range")}
+        (x0, x1), (y0, y1) = d["x_range"], d["y_range"]
+        return Zoom(**rest, xs=range(x0, x1 + 1), ys=range(y0, y1 + 1))
 
 
 def metres_per_sample(zoom: int, n: int) -> float:
@@ -164,10 +184,12 @@ def metres_per_sample(zoom: int, n: int) -> float:
     return geodesy.A * math.radians(180.0 / (1 << zoom) / n)
 
 
-def _covering(lo: float, hi: float, origin: float, size: float, count: int) -> tuple[int, int]:
+def _covering(lo: float, hi: float, origin: float, size: float, count: int) -> range:
+    """The tiles of ``size`` (``count`` of them from ``origin``) that cover lo…hi; one at least."""
     first = math.floor((lo - origin) / size)
-    last = math.ceil((hi - origin) / size) - 1
-    return max(0, min(first, count - 1)), max(0, min(max(last, first), count - 1))
+    stop = math.ceil((hi - origin) / size)
+    first = max(0, min(first, count - 1))
+    return range(first, max(first + 1, min(stop, count)))
 
 
 def plan_zooms(src: Source, *, min_zoom=None, max_zoom=None, tol=None, tol_factor=None, z_scale=1.0) -> list[Zoom]:
@@ -203,7 +225,7 @@ def plan_zooms(src: Source, *, min_zoom=None, max_zoom=None, tol=None, tol_facto
         fit_m = tol_m - chord_m if chord_m <= tol_m / 2 else tol_m / 2
         size = 180.0 / (1 << z)
         if z == 0:  # CesiumJS always loads both root tiles
-            xr, yr = (0, 1), (0, 0)
+            xr, yr = range(2), range(1)
         else:
             xr = _covering(west, east, -180.0, size, 2 << z)
             yr = _covering(south, north, -90.0, size, 1 << z)
@@ -245,23 +267,26 @@ def _axis(pos: np.ndarray, count: int):
 def _read_samples(src: Source, rows: np.ndarray, cols: np.ndarray):
     """Heights and validity of the raster at rows × cols (sorted unique indices), reading one
     window when it is small, else the needed rows in runs (coarse zooms of big rasters)."""
-    c0, c1 = int(cols[0]), int(cols[-1]) + 1
 
-    def window(r0, r1):
-        r = read(src.path, window=(r0, r1, c0, c1), channel=src.channel, nodata=src.nodata)
+    def covering(rs) -> Window:
+        """The window of rows rs[0] … rs[-1] and of every needed column."""
+        return Window(int(rs[0]), int(rs[-1]) + 1, int(cols[0]), int(cols[-1]) + 1)
+
+    def heights(win: Window):
+        r = read(src.path, window=win, channel=src.channel, nodata=src.nodata)
         return r.z, valid_mask(r.z, r.nodata)
 
-    r_lo, r_hi = int(rows[0]), int(rows[-1]) + 1
-    if (r_hi - r_lo) * (c1 - c0) <= READ_LIMIT:
-        z, ok = window(r_lo, r_hi)
-        pick = np.ix_(rows - r_lo, cols - c0)
+    whole = covering(rows)
+    if whole.shape[0] * whole.shape[1] <= READ_LIMIT:
+        z, ok = heights(whole)
+        pick = np.ix_(rows - whole.row0, cols - whole.col0)
         return z[pick].astype(np.float64), ok[pick]
     breaks = np.flatnonzero(np.diff(rows) > 1) + 1
     zs, oks = [], []
     for run in np.split(rows, breaks):
-        z, ok = window(int(run[0]), int(run[-1]) + 1)
-        zs.append(z[:, cols - c0].astype(np.float64))
-        oks.append(ok[:, cols - c0])
+        z, ok = heights(covering(run))
+        zs.append(z[:, cols - whole.col0].astype(np.float64))
+        oks.append(ok[:, cols - whole.col0])
     return np.vstack(zs), np.vstack(oks)
 
 
@@ -324,11 +349,17 @@ def full_grid(z: np.ndarray) -> TileMesh:
     return TileMesh(np.column_stack([c, r]), triangles, z.ravel().copy(), 0.0)
 
 
-def fit_grid(z: np.ndarray, tol: float, block: int, optimize: str | None = None, margin: int = 0) -> TileMesh:
+def fit_grid(
+    z: np.ndarray, tol: float, block: int, optimize: str | None = None, margin: int = 0, features: str = "none", strict: bool = False,
+    threads: int = 1,
+) -> TileMesh:
     """Fits an (n+1)² grid in block×block pieces, each seam-compatibly, merged into one mesh;
-    ``optimize``: the optimizer level of every piece (default: the fit's). ``z`` may carry
-    ``margin`` more samples on each side (of the same global lattice): each piece then gets a
-    halo of up to ``BORDER_BAND`` of them, so its border triangles are well shaped."""
+    ``optimize``: the optimizer level of every piece (default: the fit's); ``features``: the
+    Section 4.4 seeding of every piece (``fit``'s: those on a piece's border are left out, so
+    the seams stay the border rule's); ``strict``: the invariant checker on every piece;
+    ``threads``: of every piece's fit (the same mesh for any number). ``z``
+    may carry ``margin`` more samples on each side (of the same global lattice): each piece then
+    gets a halo of up to ``BORDER_BAND`` of them, so its border triangles are well shaped."""
     n = z.shape[0] - 1 - 2 * margin
     if block == 1:
         return full_grid(z[margin : margin + n + 1, margin : margin + n + 1])
@@ -336,10 +367,17 @@ def fit_grid(z: np.ndarray, tol: float, block: int, optimize: str | None = None,
     grids, tris, worst, offset = [], [], 0.0, 0
     for i0 in range(0, n, block):
         for j0 in range(0, n, block):
-            r0, c0 = margin + i0, margin + j0
-            piece = z[r0 - k : r0 + block + 1 + k, c0 - k : c0 + block + 1 + k]
+            # block + 1 samples a side (neighbouring pieces share one), and k more around.
+            core = Window.at((margin + i0, margin + j0), (block + 1, block + 1))
+            piece = z[core.grow(k).slices]
             halo = {"halo": (k, k, k, k)} if k else {}
-            tin = fit(piece, tol=tol, fixed_border=True, threads=1, **halo, **({} if optimize is None else {"optimize": optimize}))
+            # A level piece (the ellipsoid outside the raster, most of a coarse zoom) has no
+            # landforms: its extraction, which costs more than its fit, would find none.
+            seeding = features if features != "none" and np.ptp(z[core.slices]) > 0 else "none"
+            tin = fit(
+                piece, tol=tol, fixed_border=True, threads=threads, features=seeding, strict=strict, **halo,
+                **({} if optimize is None else {"optimize": optimize}),
+            )
             grids.append(tin.grid.astype(np.int64) + (j0, i0))
             tris.append(tin.triangles.astype(np.int64) + offset)
             offset += len(tin.grid)
@@ -358,7 +396,10 @@ def fit_tile(task: dict) -> TileMesh:
     """The TIN of one tile of a pyramid task (deterministic: the same task, the same mesh)."""
     margin = BORDER_BAND if task["block"] > 1 else 0
     z = tile_heights(_source(task), task["zoom"], task["x"], task["y"], task["n"], margin)
-    return fit_grid(z, task["fit_tol"], task["block"], optimize=task.get("optimize", UNOPTIMIZED), margin=margin)
+    return fit_grid(
+        z, task["fit_tol"], task["block"], optimize=task.get("optimize", UNOPTIMIZED), margin=margin,
+        features=task.get("features", "none"), strict=bool(task.get("strict", False)), threads=task.get("threads", 1),
+    )
 
 
 def _geometry(task: dict, mesh: TileMesh):
@@ -498,11 +539,18 @@ def layer_json(src: Source, zooms: list[Zoom], normals: bool, name: str) -> dict
 
 
 def pyramid_tasks(
-    src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z_scale: float = 1.0, optimize: str | None = None
+    src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z_scale: float = 1.0, optimize: str | None = None,
+    features: str | None = None, strict: bool = False, pixel_size=None, origin=None, threads: int | None = None,
 ) -> tuple[list[dict], dict]:
     """One task per tile, and the run's options as the manifest records them. ``optimize``: the
-    optimizer level of every fit (default: the fit's), recorded unless greedy only."""
+    optimizer level of every fit (default: the fit's), recorded unless greedy only;
+    ``features``: the Section 4.4 seeding of every block fit, and ``strict``: its invariant
+    checker, each recorded when asked for; ``pixel_size`` and ``origin``: what placed ``src``
+    (``open_source``), recorded when given, so that a run placed otherwise is not resumed;
+    ``threads``: of every fit (default 1: the parallelism is across tiles), not recorded (it
+    never changes a tile)."""
     level = optimize_option(optimize)
+    features = "none" if features is None else choice("features", features, FEATURE_MODES)
     options = {
         "input": os.path.abspath(src.path),
         "format": "terrain",
@@ -524,6 +572,16 @@ def pyramid_tasks(
     }
     if level != UNOPTIMIZED:  # absent: greedy only, as before the optimizer (those runs still resume)
         options["optimize"] = common["optimize"] = level
+    # Absent unless asked for, so that runs made before these knobs still resume.
+    if features != "none":
+        options["features"] = common["features"] = features
+    if strict:
+        options["strict"] = common["strict"] = True
+    if threads is not None:
+        common["threads"] = positive_int("threads", threads)
+    for name, value in (("pixel_size", pixel_size), ("origin", origin)):
+        if value is not None:
+            options[name] = [float(v) for v in (value if isinstance(value, (list, tuple)) else [value])]
     tasks = [
         {**common, "file": tile_file(zm.zoom, x, y), "zoom": zm.zoom, "x": x, "y": y, "n": zm.n, "block": zm.block, "tol": zm.tol, "fit_tol": zm.fit_tol}
         for zm in zooms
@@ -538,14 +596,19 @@ def _neighbours(task: dict) -> list[tuple[int, int, int]]:
 
 
 def run_pyramid(
-    src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z_scale: float = 1.0, optimize: str | None = None, make_executor, progress=None
+    src: Source, zooms: list[Zoom], outdir: str, *, normals: bool, z_scale: float = 1.0, optimize: str | None = None,
+    features: str | None = None, strict: bool = False, pixel_size=None, origin=None, threads: int | None = None, make_executor, progress=None,
 ) -> list[dict]:
     """Writes the pyramid into ``outdir`` (which must exist): the tiles not already complete in
-    its manifest, then ``layer.json`` once every tile is. Returns the manifest entries.
+    its manifest, then ``layer.json`` once every tile is. Returns the manifest entries. The
+    options are ``pyramid_tasks``'s.
 
     ``make_executor()`` gives a fresh executor per phase (a Dask client closes after its map).
     """
-    tasks, options = pyramid_tasks(src, zooms, outdir, normals=normals, z_scale=z_scale, optimize=optimize)
+    tasks, options = pyramid_tasks(
+        src, zooms, outdir, normals=normals, z_scale=z_scale, optimize=optimize, features=features, strict=strict,
+        pixel_size=pixel_size, origin=origin, threads=threads,
+    )
     if normals:
         done = completed(outdir, options)
         by_key = {(t["zoom"], t["x"], t["y"]): t for t in tasks}

@@ -25,11 +25,13 @@ from tinfit.fitting.seeding import FEATURE_MODES
 from tinfit.io.mesh.origin import FLOAT32_SUFFIXES, grid_origin
 from tinfit.io.raster import probe
 from tinfit.io.transform import common_grid, world_transform
+from tinfit.io.window import Window
 from tinfit.tiles.manifest import UNOPTIMIZED, optimize_option
 from tinfit.tiles.plan import plan, tile_name
 from tinfit.tiles.runner import run_tasks
 from tinfit.tiles.seams import run_seamed
 from tinfit.tiles.work import fit_to_file
+from tinfit.validate import positive_int
 
 FORMATS = ("obj", "ply", "stl", "glb")
 
@@ -48,6 +50,17 @@ def run_tiles(tasks: list[dict], options: dict, outdir: str, executor, progress=
     return run_tasks(tasks, options, outdir, executor, fit_to_file, progress)
 
 
+def _task_only(opts: dict) -> dict:
+    """Takes out of ``opts`` the knobs that never change a tile's bytes, so the manifest does
+    not record them (a resumed run keeps its tiles): ``threads``, of each task's fit (default 1:
+    the parallelism is across tasks). ``fixed_border`` is always on for tiles and batch files;
+    true is accepted (one preset serves ``fit`` and ``tiles``), false refused."""
+    if opts.pop("fixed_border", None) is False:
+        raise TinfitError("fixed_border: tiles and batch files are always fitted seam-compatibly (that is how neighbours meet); it cannot be false")
+    threads = opts.pop("threads", None)
+    return {} if threads is None else {"threads": positive_int("threads", threads)}
+
+
 def _common_options(fmt: str, opts: dict) -> dict:
     """Checks the format and the display options; keeps the options that are set (they go
     into every task). A texture file is recorded by absolute path and content hash."""
@@ -62,12 +75,14 @@ def _common_options(fmt: str, opts: dict) -> dict:
         opts["optimize"] = level
     display = Display.parse(normals=opts.pop("normals", False), uv=opts.pop("uv", False), texture=opts.pop("texture", None))
     display.check_output("." + fmt, f"format {fmt}")
+    world_transform(None, 2, pixel_size=opts.get("pixel_size"), origin=opts.get("origin"))  # checked before any file is read
     return {**{k: v for k, v in opts.items() if v is not None}, **display.record()}
 
 
 def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **opts) -> tuple[list[dict], dict]:
     """The tasks of a tiled run, and the run's options as the manifest records them. Float32
     formats get one local origin for all tiles: the whole raster's middle sample, at height 0."""
+    unrecorded = _task_only(opts)
     opts = _common_options(fmt, opts)
     head = probe(input_path, channel=opts.get("channel"), nodata=opts.get("nodata"))
     h, w = head.shape_full
@@ -77,7 +92,7 @@ def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **
     options = {"input": os.path.abspath(input_path), "tol": tol, "tile_size": size, "format": fmt, "border_band": BORDER_BAND, **opts}
     if _float32(fmt):
         placed = world_transform(head.transform, h, pixel_size=opts.get("pixel_size"), origin=opts.get("origin"))
-        opts = {**opts, "local_origin": list(grid_origin(placed, (0, h - 1), (0, w - 1)))}
+        opts = {**opts, "local_origin": list(grid_origin(placed, Window.whole((h, w))))}
     tasks = []
     for t in tiles:
         tasks.append(
@@ -87,10 +102,12 @@ def tile_tasks(input_path: str, outdir: str, tol: float, size: int, fmt: str, **
                 "file": tile_name(t, fmt),
                 "row": t.row,
                 "col": t.col,
-                "window": [t.r0, t.r1, t.c0, t.c1],
-                "halo": [min(BORDER_BAND, t.r0), min(BORDER_BAND, h - 1 - t.r1), min(BORDER_BAND, t.c0), min(BORDER_BAND, w - 1 - t.c1)],
+                "window": t.window,
+                # The samples around it that the border rule reads (as far as the raster goes).
+                "halo": list(t.window.grow(BORDER_BAND, within=(h, w)).margins(t.window)),
                 "tol": tol,
                 **opts,
+                **unrecorded,
             }
         )
     _spare_inputs(tasks, [input_path])
@@ -101,8 +118,19 @@ def batch_tasks(inputs: list[str], outdir: str, tol: float, fmt: str, **opts) ->
     """One task per file, each fitted whole and seam-compatibly. Files that share a border row
     or column (like overlapping SRTM blocks) meet exactly: georeferenced files on one sample
     grid (``tinfit.io.transform.common_grid``) get their coordinates from that grid's global sample
-    index, so a shared sample has the same coordinates in both, bit for bit."""
+    index, so a shared sample has the same coordinates in both, bit for bit.
+
+    ``pixel_size`` applies to every file as ``fit`` applies it to one (a folder of heightmaps
+    without a georeference, say); files on one grid are scaled together about its top-left
+    sample, so they still meet. ``origin`` places one file only: given for several, it would
+    put every file's top-left sample at that one point, and it is refused."""
+    unrecorded = _task_only(opts)
     opts = _common_options(fmt, opts)
+    if opts.get("origin") is not None and len(inputs) > 1:
+        raise TinfitError(
+            f"origin: one point for {len(inputs)} files would put the top-left sample of every one there, all on top of each other; "
+            "batch files keep their own georeference (fit a file alone to move it)"
+        )
     names = [os.path.splitext(os.path.basename(p))[0] + "." + fmt for p in inputs]
     if len(set(names)) != len(names):
         raise TinfitError("batch: two inputs have the same file name; outputs would collide")
@@ -111,9 +139,11 @@ def batch_tasks(inputs: list[str], outdir: str, tol: float, fmt: str, **opts) ->
             raise TinfitError(f"{p}: no such file")
     options = {"inputs": [os.path.abspath(p) for p in inputs], "tol": tol, "format": fmt, **opts}
     own, placed, shapes = _shared_grid(inputs, opts)
-    origins = _grid_origins(placed, shapes) if _float32(fmt) else [None] * len(inputs)
+    # The local origins lie where the fits put the files: with the pixel size given, if any.
+    scaled = [None if tf is None else world_transform(tf, h, pixel_size=opts.get("pixel_size")) for tf, (h, _) in zip(placed, shapes)]
+    origins = _grid_origins(scaled, shapes) if _float32(fmt) else [None] * len(inputs)
     tasks = [
-        {"input": os.path.abspath(p), "outdir": os.path.abspath(outdir), "file": n, "window": None, "tol": tol, **opts}
+        {"input": os.path.abspath(p), "outdir": os.path.abspath(outdir), "file": n, "window": None, "tol": tol, **opts, **unrecorded}
         for p, n in zip(inputs, names)
     ]
     for task, tf, t, origin in zip(tasks, placed, own, origins):
@@ -156,10 +186,14 @@ def _grid_origins(placed: list, shapes: list) -> list:
     for anchor, members in grids.items():
         if len(members) < 2:
             continue
-        rows = (min(placed[i].row0 for i in members), max(placed[i].row0 + shapes[i][0] - 1 for i in members))
-        cols = (min(placed[i].col0 for i in members), max(placed[i].col0 + shapes[i][1] - 1 for i in members))
+        covered = Window(
+            min(placed[i].row0 for i in members),
+            max(placed[i].row0 + shapes[i][0] for i in members),
+            min(placed[i].col0 for i in members),
+            max(placed[i].col0 + shapes[i][1] for i in members),
+        )
         for i in members:
-            out[i] = grid_origin(anchor, rows, cols)
+            out[i] = grid_origin(anchor, covered)
     return out
 
 
