@@ -11,6 +11,7 @@
 //! params (what a fit is asked and answers) → measure (the final figures)
 //!   → greedy (the greedy loop on `insert`, then `optimize`) → blocks (blocks fitted apart on
 //!   all cores, with `border`'s seams, stitched) → refine (the entry: checks, blocks or one loop)
+//! landforms (Section 4.4's features and seeds: its own graph in `landforms/mod.rs`; uses error only)
 //! ```
 //!
 //! No pyo3 here: the crate builds and tests without Python (`cargo test -p tinfit-core`).
@@ -25,6 +26,7 @@ pub mod error;
 pub mod exact;
 pub mod greedy;
 pub mod insert;
+pub mod landforms;
 pub mod measure;
 pub mod mesh;
 pub mod optimize;

@@ -14,6 +14,8 @@ use tinfit_core::raster::{Height, Raster};
 use tinfit_core::refine::{refine, Params, Progress};
 use tinfit_core::Error;
 
+mod landforms;
+
 // Created under the public module name so that they pickle (e.g. across Dask workers).
 pyo3::create_exception!(tinfit, TinfitError, PyValueError, "Base class of every tinfit error.");
 pyo3::create_exception!(tinfit, InternalError, TinfitError, "A bug in tinfit: please report it.");
@@ -343,6 +345,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(band_border, m)?)?;
     m.add_function(wrap_pyfunction!(fit_blocks, m)?)?;
     m.add_class::<FitProgress>()?;
+    landforms::register(m)?;
     m.add("BORDER_BAND", tinfit_core::border::BAND)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

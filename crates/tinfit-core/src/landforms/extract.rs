@@ -1,0 +1,89 @@
+//! Peaks, pits, ridges and valleys of a filtered surface: [`flow`], [`extrema`] and [`lines`]
+//! on f and on −f, the two on their own threads (each side reads only the inputs: the same
+//! result on any number of threads).
+
+use super::extrema::{self, Extrema};
+use super::flow;
+use super::grid::{interior, Grid};
+use super::lines::{self, Shape};
+use crate::error::Result;
+
+/// The surface the features are read from.
+pub struct Surface<'a> {
+    pub grid: Grid,
+    /// The filtered surface (NaN or anything on nodata).
+    pub f: &'a [f64],
+    /// The original heights: peaks and pits are put back on them.
+    pub z: &'a [f64],
+    pub valid: &'a [bool],
+}
+
+/// What makes an extremum.
+#[derive(Clone, Copy, Debug)]
+pub struct ExtremaOptions {
+    /// Minimum prominence of a peak (depth of a pit); also the breaching threshold of the lines.
+    pub prominence: f64,
+    /// Minimum distance between two peaks (two pits), in samples.
+    pub separation: f64,
+    /// How far (in samples) a summit may move to the highest original sample of its basin.
+    pub snap: usize,
+}
+
+/// What makes a ridge (on −f: a valley).
+pub struct LineOptions<'a> {
+    /// Ridge-ness of f (height above its own wider mean); valleys use its negation.
+    pub ridge: &'a [f64],
+    /// Where a line may run.
+    pub eligible: &'a [bool],
+    /// Minimum ridge-ness at both ends of a ridge edge.
+    pub threshold: f64,
+    /// Samples that must climb through a ridge edge's lower end.
+    pub min_accumulation: f64,
+    pub shape: Shape,
+}
+
+/// The features of one side: extrema (heights of the original surface) and lines.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Side {
+    pub extrema: Extrema,
+    pub lines: Vec<Vec<[i64; 2]>>,
+}
+
+/// (peaks and ridges, pits and valleys) of the surface; no lines without `lines`.
+pub fn extract(s: &Surface, o: &ExtremaOptions, lines: Option<&LineOptions>) -> Result<(Side, Side)> {
+    let g = s.grid;
+    g.check("f", s.f.len())?;
+    g.check("z", s.z.len())?;
+    g.check("valid", s.valid.len())?;
+    if let Some(l) = lines {
+        g.check("ridge", l.ridge.len())?;
+        g.check("eligible", l.eligible.len())?;
+    }
+    let (up, down) = flow::trees(s.f, s.valid, g);
+    let inner = interior(s.valid, g);
+    let side = |sign: f64, parent: &[u32]| -> Result<Side> {
+        let negated: Vec<f64>;
+        let f = if sign > 0.0 {
+            s.f
+        } else {
+            negated = s.f.iter().map(|&v| -v).collect();
+            &negated
+        };
+        let zs: Vec<f64> = s.z.iter().map(|&v| sign * v).collect();
+        let root = flow::roots(parent)?;
+        let summits = flow::summits(f, s.valid, parent, &root, g);
+        let mut found = extrema::select(&zs, &inner, &root, &summits, g, o.prominence, o.separation, o.snap);
+        found.height.iter_mut().for_each(|h| *h *= sign);
+        let mut out = Side { extrema: found, lines: Vec::new() };
+        if let Some(l) = lines {
+            let breached = flow::breach(parent, &summits, o.prominence)?;
+            let acc = flow::accumulation(&breached, s.valid)?;
+            let ridge: Vec<f64> = l.ridge.iter().map(|&v| sign * v).collect();
+            let child = lines::network(&breached, l.eligible, &ridge, &acc, l.threshold, l.min_accumulation);
+            out.lines = lines::polylines(&breached, &child, f, l.eligible, g, l.shape);
+        }
+        Ok(out)
+    };
+    let (peaks, pits) = rayon::join(|| side(1.0, &up), || side(-1.0, &down));
+    Ok((peaks?, pits?))
+}

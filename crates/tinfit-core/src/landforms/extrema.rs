@@ -1,0 +1,99 @@
+//! Peaks (and, on the negated surface, pits): the prominent roots of the steepest-ascent
+//! forest, returned at a sample of the original raster.
+//!
+//! 1. Candidates: roots of prominence at least the threshold and above 0, not on the data's
+//!    edge (every neighbour a valid sample: where the data stops is no summit).
+//! 2. Separation: by decreasing prominence (ties: flat index), a candidate closer than
+//!    `separation` samples to a kept one is dropped.
+//! 3. Each is put back on the highest original sample of its own basin within `snap` samples
+//!    (ties: the first in row-major order); two that land on one sample keep the first.
+
+use super::flow::Summits;
+use super::grid::{numpy_order, Grid};
+
+/// Extrema in the order of [`select`]: (column, row), the height of `z` there, prominence.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Extrema {
+    pub at: Vec<[i64; 2]>,
+    pub height: Vec<f64>,
+    pub prominence: Vec<f64>,
+}
+
+/// The peaks of `z` among the roots of `s` (`root`: each sample's root; `inner`: valid samples
+/// with 8 valid neighbours), most prominent first (ties: by row, then column).
+pub fn select(z: &[f64], inner: &[bool], root: &[u32], s: &Summits, g: Grid, prominence: f64, separation: f64, snap: usize) -> Extrema {
+    let mut cand: Vec<(u32, f64)> =
+        s.roots.iter().zip(&s.prominence).filter(|&(&r, &p)| p >= prominence && p > 0.0 && inner[r as usize]).map(|(&r, &p)| (r, p)).collect();
+    cand.sort_by(|a, b| numpy_order(-a.1, -b.1).then(a.0.cmp(&b.0)));
+
+    if separation > 0.0 && cand.len() > 1 {
+        cand = separate(&cand, g, separation);
+    }
+
+    let mut out = Extrema::default();
+    let mut taken = std::collections::HashSet::new();
+    for &(p, prom) in &cand {
+        let (r, c) = (p as usize / g.w, p as usize % g.w);
+        let mut best: Option<(usize, f64)> = None;
+        for rr in r.saturating_sub(snap)..(r + snap + 1).min(g.h) {
+            for cc in c.saturating_sub(snap)..(c + snap + 1).min(g.w) {
+                let i = rr * g.w + cc;
+                if root[i] != p || !inner[i] {
+                    continue;
+                }
+                // np.argmax: the first of the largest (a NaN counts as the largest).
+                let v = z[i];
+                if best.is_none_or(|(_, b)| v > b || (v.is_nan() && !b.is_nan())) {
+                    best = Some((i, v));
+                }
+            }
+        }
+        // The root itself is in its window and basin, and inner: there is always a best.
+        let Some((i, v)) = best else { continue };
+        if taken.insert(i) {
+            out.at.push([(i % g.w) as i64, (i / g.w) as i64]);
+            out.height.push(v);
+            out.prominence.push(prom);
+        }
+    }
+    out
+}
+
+/// The candidates (in order) not closer than `separation` to an earlier kept one. "Closer":
+/// squared distance at most (separation·(1 − 1e-12))², as the k-d tree's closed ball shrunk by
+/// a hair decided it (integer squared distances are exact).
+fn separate(cand: &[(u32, f64)], g: Grid, separation: f64) -> Vec<(u32, f64)> {
+    let r = separation * (1.0 - 1e-12);
+    let r2 = r * r;
+    // Buckets of side ≥ r (and not too many): a ball meets at most 3×3 of them.
+    let side = (r.ceil().max(16.0)).min(g.w.max(g.h) as f64) as usize;
+    let (bw, bh) = (g.w.div_ceil(side), g.h.div_ceil(side));
+    let mut bucket: Vec<Vec<usize>> = vec![Vec::new(); bw * bh];
+    for (k, &(p, _)) in cand.iter().enumerate() {
+        let (y, x) = (p as usize / g.w, p as usize % g.w);
+        bucket[(y / side) * bw + x / side].push(k);
+    }
+    let mut dropped = vec![false; cand.len()];
+    for (i, &(p, _)) in cand.iter().enumerate() {
+        if dropped[i] {
+            continue;
+        }
+        let (y, x) = (p as usize / g.w, p as usize % g.w);
+        let (by, bx) = (y / side, x / side);
+        for yy in by.saturating_sub(1)..(by + 2).min(bh) {
+            for xx in bx.saturating_sub(1)..(bx + 2).min(bw) {
+                for &j in &bucket[yy * bw + xx] {
+                    if j <= i || dropped[j] {
+                        continue;
+                    }
+                    let q = cand[j].0 as usize;
+                    let (dy, dx) = ((q / g.w) as f64 - y as f64, (q % g.w) as f64 - x as f64);
+                    if dx * dx + dy * dy <= r2 {
+                        dropped[j] = true;
+                    }
+                }
+            }
+        }
+    }
+    cand.iter().zip(&dropped).filter(|&(_, &d)| !d).map(|(&c, _)| c).collect()
+}
