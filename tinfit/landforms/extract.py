@@ -60,8 +60,7 @@ from tinfit.errors import TinfitError
 from tinfit.io.heights import HeightsLike, TransformLike, unwrap
 from tinfit.io.nodata import valid_mask
 from tinfit.io.transform import Transform, world_transform
-from tinfit.landforms import extrema as _extrema
-from tinfit.landforms import flow as _flow
+from tinfit import _core
 from tinfit.landforms import lines as _lines
 from tinfit.landforms import surface as _surface
 from tinfit.landforms.geojson import dumps as _dumps
@@ -168,68 +167,68 @@ def extract(
     )
 
     z64 = np.where(valid, z.astype(np.float64), np.nan)
-    noise = _surface.noise_sigma(np.where(valid, z64, 0.0), valid)
-    zv = z64[valid]
-    span = float(zv.max() - zv.min())
+    noise = _surface.noise_sigma(z64, valid)
+    everywhere = bool(valid.all())
+    zv = z64 if everywhere else z64[valid]
+    lo, hi = float(zv.min()), float(zv.max())
+    span = hi - lo
     f = _surface.smooth(z64, valid, filter, sigma, noise)
     # Filters leave rounding noise on flat ground; below 1e-9 of the heights' scale they are
     # equal, so a flat stays a plateau (one root, prominence 0) instead of a field of tiny extrema.
-    quantum = 1e-9 * max(span, float(np.abs(zv).max()))
-    if quantum > 0:
-        f = np.round(f / quantum) * quantum
+    quantum = 1e-9 * max(span, max(abs(lo), abs(hi)))
+    f = _surface.quantize(f, quantum) if quantum > 0 else np.ascontiguousarray(f, dtype=np.float64)
     gain_f, gain_t = _surface.noise_gain(filter, sigma)
     if prominence is None:
         prominence = max(PROMINENCE_RANGE * span, PROMINENCE_NOISE * gain_f * noise)
     options = {"filter": filter, "sigma": sigma, "noise": noise, "prominence": prominence, "separation": separation}
 
-    found = {}
-    for sign, parent, kind in zip((1.0, -1.0), _flow.trees(f, valid), ("peak", "pit")):
-        root = _flow.roots(parent)
-        summits = _flow.summits(sign * f, valid, parent, root)
-        at, height, prom = _extrema.select(
-            sign * z64, valid, root, summits, prominence=prominence, separation=separation, snap=max(1, math.ceil(sigma))
-        )
-        found[kind] = (parent, summits, at, sign * height, prom)
-
-    ridges, valleys = [], []
+    line_options = {}
     if lines:
-        t = _surface.ridge_ness(f, valid, sigma)
+        t = np.ascontiguousarray(_surface.ridge_ness(f, valid, sigma), dtype=np.float64)
         if ridge_strength is None:
-            gy, gx = np.gradient(np.where(valid, f, 0.0))
-            inner = _extrema.interior(valid)
-            slope = float(np.mean(np.hypot(gx, gy)[inner])) if inner.any() else 0.0
             # A V crest between slopes ±s has ridge-ness ≈ s·scale·√(2/π) at scale 3σ.
-            v_crest = slope * _surface.RIDGE_SCALE * sigma * math.sqrt(2.0 / math.pi)
+            v_crest = _surface.mean_slope(f, valid) * _surface.RIDGE_SCALE * sigma * math.sqrt(2.0 / math.pi)
             ridge_strength = max(RIDGE_NOISE * gain_t * noise, RIDGE_SLOPE * v_crest)
         if min_accumulation is None:
             min_accumulation = MIN_ACCUMULATION * min_length
         options.update(ridge_strength=ridge_strength, min_accumulation=min_accumulation, min_length=min_length, segment_tol=segment_tol)
         # Ridge-ness must beat float rounding too: a flat raster's is ±1 ulp, not a crest.
-        threshold = max(ridge_strength, 1e-9 * max(float(np.abs(zv).max()), span))
-        eligible = _eligible(valid, sigma, segment_tol)
-        for (parent, summits, *_), sign, out in ((found["peak"], 1.0, ridges), (found["pit"], -1.0, valleys)):
-            parent = _flow.breach(parent, summits, prominence)
-            acc = _flow.accumulation(parent, valid)
-            child = _lines.network(parent, eligible, sign * t, acc, threshold=threshold, min_accumulation=min_accumulation)
-            out.extend(_lines.polylines(parent, child, sign * f, eligible, min_length=min_length, segment_tol=segment_tol))
-
-    _, _, peaks, peak_z, peak_p = found["peak"]
-    _, _, pits, pit_z, pit_p = found["pit"]
+        threshold = max(ridge_strength, 1e-9 * max(max(abs(lo), abs(hi)), span))
+        line_options = dict(
+            ridge=t,
+            eligible=np.ascontiguousarray(_eligible(valid, sigma, segment_tol), dtype=bool),
+            threshold=threshold,
+            min_accumulation=min_accumulation,
+            min_length=min_length,
+            segment_tol=segment_tol,
+        )
+    # Steps 2–4 in the core, on f and on −f at once (tinfit_core::landforms::extract).
+    found = _core.landform_extract(f, z64, np.ascontiguousarray(valid, dtype=bool), prominence=prominence, separation=separation, snap=max(1, math.ceil(sigma)), **line_options)
+    ridges, ridge_heights = _lines_and_heights(found["ridges"], z64)
+    valleys, valley_heights = _lines_and_heights(found["valleys"], z64)
     return Features(
-        peaks=peaks,
-        pits=pits,
+        peaks=found["peaks"],
+        pits=found["pits"],
         ridges=ridges,
         valleys=valleys,
         transform=tf,
         shape=tuple(int(v) for v in z.shape),
-        peak_heights=peak_z,
-        pit_heights=pit_z,
-        ridge_heights=[z64[p[:, 1], p[:, 0]] for p in ridges],
-        valley_heights=[z64[p[:, 1], p[:, 0]] for p in valleys],
-        peak_prominence=peak_p,
-        pit_prominence=pit_p,
+        peak_heights=found["peak_heights"],
+        pit_heights=found["pit_heights"],
+        ridge_heights=ridge_heights,
+        valley_heights=valley_heights,
+        peak_prominence=found["peak_prominence"],
+        pit_prominence=found["pit_prominence"],
         options=options,
     )
+
+
+def _lines_and_heights(lines: tuple[np.ndarray, np.ndarray], z64: np.ndarray) -> tuple[list, list]:
+    """The core's polylines (vertices end to end, offsets) as lists of (K, 2) views, and the
+    heights of ``z64`` along each."""
+    vertices, offsets = lines
+    heights = z64[vertices[:, 1], vertices[:, 0]]
+    return _lines.split(vertices, offsets), _lines.split(heights, offsets)
 
 
 def _heights(heights, nodata, transform):

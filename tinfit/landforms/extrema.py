@@ -10,60 +10,35 @@ returned at a sample of the original raster.
 4. The filter moves and flattens summits, so each one is put back on the highest original sample
    of its own ascending basin within ``snap`` samples (ties: the smallest (row, column)); a known
    apex is returned exactly.
+
+The selection runs in the Rust core (``tinfit_core::landforms::extrema``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from tinfit import _core
 from tinfit.landforms import flow
 
 
 def interior(valid: np.ndarray) -> np.ndarray:
     """Valid samples whose 8 neighbours all exist and are valid."""
-    from scipy import ndimage
-
-    return ndimage.minimum_filter(valid, size=3, mode="constant", cval=False)
+    valid = np.ascontiguousarray(valid, dtype=bool)
+    return _core.landform_interior(valid).reshape(valid.shape)
 
 
 def select(z, valid, root, summits: flow.Summits, *, prominence: float, separation: float, snap: int):
     """(K, 2) int64 (column, row) of the peaks, their original heights and their prominences,
-    ordered by decreasing prominence, then (row, column)."""
-    from scipy.spatial import cKDTree
-
-    h, w = z.shape
-    peaks, prom = summits.roots, summits.prominence
-    inner = interior(valid).ravel()
-    keep = (prom >= prominence) & (prom > 0) & inner[peaks]
-    peaks, prom = peaks[keep], prom[keep]
-    order = np.lexsort((peaks, -prom))  # prominence down, then flat index (row, column) up
-    peaks, prom = peaks[order], prom[order]
-
-    if separation > 0 and peaks.size > 1:
-        xy = np.column_stack([peaks % w, peaks // w]).astype(np.float64)
-        # "closer than separation": the ball is closed, so shrink it by a hair (integer distances).
-        near = cKDTree(xy).query_ball_point(xy, r=separation * (1 - 1e-12))
-        dropped = np.zeros(peaks.size, bool)
-        for i in range(peaks.size):
-            if not dropped[i]:
-                for j in near[i]:
-                    if j > i:
-                        dropped[j] = True
-        peaks, prom = peaks[~dropped], prom[~dropped]
-
-    zl = z.ravel()
-    out = np.empty((peaks.size, 2), dtype=np.int64)
-    for k, p in enumerate(peaks.tolist()):
-        r, c = divmod(p, w)
-        r0, r1, c0, c1 = max(r - snap, 0), min(r + snap + 1, h), max(c - snap, 0), min(c + snap + 1, w)
-        win = np.arange(r0, r1)[:, None] * w + np.arange(c0, c1)[None, :]
-        win = win.ravel()
-        win = win[(root[win] == p) & inner[win]]
-        # Highest original sample; np.argmax takes the first, i.e. the smallest (row, column).
-        best = int(win[np.argmax(zl[win])])
-        out[k] = (best % w, best // w)
-    # Two summits may land on one sample: the more prominent keeps it.
-    _, first = np.unique(out[:, 1] * w + out[:, 0], return_index=True)
-    first = np.sort(first)
-    out, prom = out[first], prom[first]
-    return out, zl[out[:, 1] * w + out[:, 0]].astype(np.float64), prom
+    ordered by decreasing prominence, then (row, column). "Closer than ``separation``": a
+    squared distance of at most (separation·(1 − 1e-12))² (the closed ball, shrunk by a hair)."""
+    return _core.landform_select(
+        np.ascontiguousarray(z, dtype=np.float64),
+        np.ascontiguousarray(valid, dtype=bool),
+        np.ascontiguousarray(root, dtype=np.int64).ravel(),
+        np.ascontiguousarray(summits.roots, dtype=np.int64),
+        np.ascontiguousarray(summits.prominence, dtype=np.float64),
+        min_prominence=float(prominence),
+        separation=float(separation),
+        snap=int(snap),
+    )

@@ -11,7 +11,15 @@
   planes), robust by the median, over the 3×3 windows of valid samples only.
 - ``noise_gain``: the standard deviation an operator leaves of unit white noise, measured by
   running the very same operator over a fixed white-noise patch — exact for the Gaussian, and the
-  honest figure for the (data-dependent) Wiener filter too.
+  honest figure for the (data-dependent) Wiener filter too;
+- ``mean_slope``, ``quantize``: the mean gradient the default ridge strength scales with, and the
+  rounding that keeps a flat a plateau.
+
+The Gaussian, the noise estimate, the mean slope and the rounding run in the Rust core
+(``tinfit_core::landforms::surface``), computed as scipy and numpy computed them — the same
+kernel (built here, by numpy, as scipy builds it), the same sums in the same order — so the
+features are the same to the last bit (the numpy implementation is kept in
+``tests/landforms_reference/``). The padding is numpy's; the Wiener filter is scipy's.
 """
 
 from __future__ import annotations
@@ -20,12 +28,12 @@ import math
 
 import numpy as np
 
+from tinfit import _core
 from tinfit.errors import TinfitError
 from tinfit.io.nodata import fill_nodata
 
 FILTERS = ("gaussian", "wiener", "none")
 RIDGE_SCALE = 3.0  # ridge-ness compares the surface with its mean at RIDGE_SCALE·sigma
-_MAD = 1.482602218505602  # σ / median|x| of a normal variable
 
 
 def wiener_window(sigma: float) -> int:
@@ -39,27 +47,35 @@ def _pad(a: np.ndarray, width: int) -> np.ndarray:
     return np.pad(a, width, mode="reflect", reflect_type="odd") if width else a
 
 
+def kernel(sigma: float, radius: int) -> np.ndarray:
+    """The 1-D Gaussian weights scipy's ``gaussian_filter`` uses for ``sigma`` and ``radius``
+    (``scipy.ndimage._filters._gaussian_kernel1d``, order 0), computed the same way."""
+    x = np.arange(-radius, radius + 1)
+    phi = np.exp(-0.5 / (sigma * sigma) * x**2)
+    return phi / phi.sum()
+
+
+def _filter(zp: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """``ndimage.gaussian_filter(zp, sigma, mode="nearest")[r:-r, r:-r]`` for scipy's weights."""
+    return _core.landform_gaussian(np.ascontiguousarray(zp, dtype=np.float64), weights)
+
+
 def gaussian(z: np.ndarray, valid: np.ndarray, sigma: float) -> np.ndarray:
     """Gaussian smoothing where nodata has no weight; planes stay planes up to the raster's edge."""
-    from scipy import ndimage
-
-
     r = int(4.0 * sigma + 0.5)  # scipy's kernel radius for truncate=4
+    weights = kernel(sigma, r)
     full = bool(valid.all())
     # Odd reflection needs a height at every edge sample: nodata takes its nearest valid one
     # (with zero weight below, so the value only shapes the reflection).
     zp = _pad(fill_nodata(z, valid), r)
     if full:
-        out = ndimage.gaussian_filter(zp, sigma, mode="nearest")
-    else:
-        wp = np.pad(valid.astype(np.float64), r, mode="reflect")  # a mask pads evenly
-        num = ndimage.gaussian_filter(zp * wp, sigma, mode="nearest")
-        den = ndimage.gaussian_filter(wp, sigma, mode="nearest")
-        with np.errstate(invalid="ignore", divide="ignore"):
-            out = num / den
-    if r:
-        out = out[r : out.shape[0] - r, r : out.shape[1] - r]
-    return out if full else np.where(valid, out, np.nan)
+        return _filter(zp, weights)
+    wp = np.pad(valid.astype(np.float64), r, mode="reflect")  # a mask pads evenly
+    num = _filter(zp * wp, weights)
+    den = _filter(wp, weights)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = num / den
+    return np.where(valid, out, np.nan)
 
 
 def wiener(z: np.ndarray, valid: np.ndarray, sigma: float, noise: float) -> np.ndarray:
@@ -95,19 +111,29 @@ def ridge_ness(f: np.ndarray, valid: np.ndarray, sigma: float) -> np.ndarray:
 
 
 def noise_sigma(z: np.ndarray, valid: np.ndarray) -> float:
-    """Standard deviation of the white noise in ``z`` (Immerkær 1996, median form)."""
-    from scipy import ndimage
+    """Standard deviation of the white noise in ``z`` (Immerkær 1996, median form): the 3×3
+    difference of Laplacians (‖·‖ = 6) over the windows of valid samples, |·|'s median × 1.4826 / 6.
+    Nodata heights are never read."""
+    return float(_core.landform_noise(_f64(z), _bool(valid)))
 
-    if min(z.shape) < 3:
-        return 0.0
-    m = np.array([[1.0, -2.0, 1.0], [-2.0, 4.0, -2.0], [1.0, -2.0, 1.0]])  # ‖m‖ = 6
-    zf = np.where(valid, z, 0.0)
-    resp = ndimage.correlate(zf, m, mode="nearest")[1:-1, 1:-1]
-    whole = ndimage.minimum_filter(valid, size=3, mode="constant", cval=False)[1:-1, 1:-1]
-    resp = np.abs(resp[whole])
-    if resp.size == 0:
-        return 0.0
-    return float(_MAD * np.median(resp) / 6.0)
+
+def mean_slope(f: np.ndarray, valid: np.ndarray) -> float:
+    """Mean |∇f| (central differences) over the valid samples whose 8 neighbours are valid, 0
+    if there are none."""
+    return float(_core.landform_mean_slope(_f64(f), _bool(valid)))
+
+
+def quantize(f: np.ndarray, quantum: float) -> np.ndarray:
+    """``np.round(f / quantum) * quantum`` (half to even)."""
+    return _core.landform_quantize(_f64(f), float(quantum))
+
+
+def _f64(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _bool(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=bool)
 
 
 def noise_gain(filter: str, sigma: float) -> tuple[float, float]:

@@ -46,16 +46,11 @@ fn same<'a, T: numpy::Element>(a: &'a PyReadonlyArray2<'_, T>, name: &str, g: Gr
 
 /// Flat indices below `n` as u32.
 fn indices(a: &PyReadonlyArray1<'_, i64>, n: usize, name: &str) -> PyResult<Vec<u32>> {
-    a.as_array()
-        .iter()
-        .map(|&v| {
-            if v >= 0 && (v as u64) < n as u64 {
-                Ok(v as u32)
-            } else {
-                Err(TinfitError::new_err(format!("{name}: index {v} outside 0 … {}", n.saturating_sub(1))))
-            }
-        })
-        .collect()
+    let v = a.as_array();
+    if let Some(&bad) = v.iter().find(|&&x| x < 0 || x as u64 >= n as u64) {
+        return Err(TinfitError::new_err(format!("{name}: index {bad} outside 0 … {}", n as i64 - 1)));
+    }
+    Ok(v.iter().map(|&x| x as u32).collect())
 }
 
 fn flat(py: Python<'_>, v: Vec<u32>) -> Bound<'_, PyArray1<i64>> {
@@ -228,7 +223,7 @@ fn landform_select<'py>(
     let s = summits_in(g, &roots, &prominence, None)?;
     let e = detached(py, "landforms::extrema::select", || {
         let inner = tinfit_core::landforms::grid::interior(vs, g);
-        Ok(extrema::select(zs, &inner, &r, &s, g, min_prominence, separation, snap))
+        Ok(extrema::select(zs, 1.0, &inner, &r, &s, g, min_prominence, separation, snap))
     })?;
     Ok((rows(py, e.at)?, e.height.into_pyarray(py), e.prominence.into_pyarray(py)))
 }
@@ -251,7 +246,7 @@ fn landform_network<'py>(
     if p.len() != g.len() || a.len() != g.len() {
         return Err(TinfitError::new_err("parent, acc: expected one value per sample"));
     }
-    Ok(flat(py, detached(py, "landforms::lines::network", || Ok(lines::network(&p, el, t, &a, threshold, min_accumulation)))?))
+    Ok(flat(py, detached(py, "landforms::lines::network", || Ok(lines::network(&p, el, t, 1.0, &a, threshold, min_accumulation)))?))
 }
 
 /// The simplified polylines of the ridge edges `child → parent[child]`.
@@ -428,6 +423,21 @@ fn landform_quantize<'py>(py: Python<'py>, f: PyReadonlyArray2<'py, f64>, quantu
     Ok(a.into_pyarray(py).into_any().unbind())
 }
 
+/// `scipy.ndimage.gaussian_filter(x, sigma)[r:-r, r:-r]` of a padded (H + 2r, W + 2r) float64
+/// array, for scipy's kernel `weights` (2r + 1 values) of that sigma: (H, W) float64.
+#[pyfunction]
+fn landform_gaussian<'py>(py: Python<'py>, x: PyReadonlyArray2<'py, f64>, weights: PyReadonlyArray1<'py, f64>) -> PyResult<Py<PyAny>> {
+    let (g, xs) = raster(&x, "x")?;
+    let wt = weights.as_array().to_vec();
+    let r = wt.len() / 2;
+    if wt.len() % 2 == 0 || g.h <= 2 * r || g.w <= 2 * r {
+        return Err(TinfitError::new_err(format!("weights: expected an odd kernel shorter than the padded array, got {} for {}×{}", wt.len(), g.h, g.w)));
+    }
+    let out = detached(py, "landforms::surface::gaussian", || Ok(surface::gaussian(xs, g.h, g.w, &wt)))?;
+    let a = Array2::from_shape_vec((g.h - 2 * r, g.w - 2 * r), out).map_err(|e| InternalError::new_err(e.to_string()))?;
+    Ok(a.into_pyarray(py).into_any().unbind())
+}
+
 /// Section 4.4's seeds and segments: `extrema` (P, 2) int64 (column, row); the polylines'
 /// vertices (N, 2) int64 end to end, their offsets (L + 1,) and kinds (L,) (0 ridge, 1 valley).
 #[pyfunction]
@@ -485,6 +495,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(landform_noise, m)?)?;
     m.add_function(wrap_pyfunction!(landform_mean_slope, m)?)?;
     m.add_function(wrap_pyfunction!(landform_quantize, m)?)?;
+    m.add_function(wrap_pyfunction!(landform_gaussian, m)?)?;
     m.add_function(wrap_pyfunction!(section44, m)?)?;
     Ok(())
 }

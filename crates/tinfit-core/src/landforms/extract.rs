@@ -59,8 +59,12 @@ pub fn extract(s: &Surface, o: &ExtremaOptions, lines: Option<&LineOptions>) -> 
         g.check("ridge", l.ridge.len())?;
         g.check("eligible", l.eligible.len())?;
     }
+    let t0 = std::time::Instant::now();
     let (up, down) = flow::trees(s.f, s.valid, g);
     let inner = interior(s.valid, g);
+    if std::env::var_os("TINFIT_LAP").is_some() {
+        eprintln!("trees {:.4}", t0.elapsed().as_secs_f64());
+    }
     let side = |sign: f64, parent: &[u32]| -> Result<Side> {
         let negated: Vec<f64>;
         let f = if sign > 0.0 {
@@ -69,18 +73,28 @@ pub fn extract(s: &Surface, o: &ExtremaOptions, lines: Option<&LineOptions>) -> 
             negated = s.f.iter().map(|&v| -v).collect();
             &negated
         };
-        let zs: Vec<f64> = s.z.iter().map(|&v| sign * v).collect();
+        let t = std::time::Instant::now();
+        let lap = |name: &str| {
+            if std::env::var_os("TINFIT_LAP").is_some() {
+                eprintln!("{sign} {name} {:.4}", t.elapsed().as_secs_f64())
+            }
+        };
         let root = flow::roots(parent)?;
+        lap("roots");
         let summits = flow::summits(f, s.valid, parent, &root, g);
-        let mut found = extrema::select(&zs, &inner, &root, &summits, g, o.prominence, o.separation, o.snap);
-        found.height.iter_mut().for_each(|h| *h *= sign);
+        lap("summits");
+        let found = extrema::select(s.z, sign, &inner, &root, &summits, g, o.prominence, o.separation, o.snap);
+        lap("select");
         let mut out = Side { extrema: found, lines: Vec::new() };
         if let Some(l) = lines {
             let breached = flow::breach(parent, &summits, o.prominence)?;
+            lap("breach");
             let acc = flow::accumulation(&breached, s.valid)?;
-            let ridge: Vec<f64> = l.ridge.iter().map(|&v| sign * v).collect();
-            let child = lines::network(&breached, l.eligible, &ridge, &acc, l.threshold, l.min_accumulation);
+            lap("acc");
+            let child = lines::network(&breached, l.eligible, l.ridge, sign, &acc, l.threshold, l.min_accumulation);
+            lap("network");
             out.lines = lines::polylines(&breached, &child, f, l.eligible, g, l.shape);
+            lap("polylines");
         }
         Ok(out)
     };

@@ -9,7 +9,7 @@
 //!    (ties: the first in row-major order); two that land on one sample keep the first.
 
 use super::flow::Summits;
-use super::grid::{numpy_order, Grid};
+use super::grid::{numpy_order, FastSet, Grid};
 
 /// Extrema in the order of [`select`]: (column, row), the height of `z` there, prominence.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -19,9 +19,11 @@ pub struct Extrema {
     pub prominence: Vec<f64>,
 }
 
-/// The peaks of `z` among the roots of `s` (`root`: each sample's root; `inner`: valid samples
-/// with 8 valid neighbours), most prominent first (ties: by row, then column).
-pub fn select(z: &[f64], inner: &[bool], root: &[u32], s: &Summits, g: Grid, prominence: f64, separation: f64, snap: usize) -> Extrema {
+/// The peaks of `sign · z` among the roots of `s` (`root`: each sample's root; `inner`: valid
+/// samples with 8 valid neighbours), most prominent first (ties: by row, then column); their
+/// heights are those of `z`.
+#[allow(clippy::too_many_arguments)]
+pub fn select(z: &[f64], sign: f64, inner: &[bool], root: &[u32], s: &Summits, g: Grid, prominence: f64, separation: f64, snap: usize) -> Extrema {
     let mut cand: Vec<(u32, f64)> =
         s.roots.iter().zip(&s.prominence).filter(|&(&r, &p)| p >= prominence && p > 0.0 && inner[r as usize]).map(|(&r, &p)| (r, p)).collect();
     cand.sort_by(|a, b| numpy_order(-a.1, -b.1).then(a.0.cmp(&b.0)));
@@ -31,7 +33,7 @@ pub fn select(z: &[f64], inner: &[bool], root: &[u32], s: &Summits, g: Grid, pro
     }
 
     let mut out = Extrema::default();
-    let mut taken = std::collections::HashSet::new();
+    let mut taken = FastSet::default();
     for &(p, prom) in &cand {
         let (r, c) = (p as usize / g.w, p as usize % g.w);
         let mut best: Option<(usize, f64)> = None;
@@ -42,7 +44,7 @@ pub fn select(z: &[f64], inner: &[bool], root: &[u32], s: &Summits, g: Grid, pro
                     continue;
                 }
                 // np.argmax: the first of the largest (a NaN counts as the largest).
-                let v = z[i];
+                let v = sign * z[i];
                 if best.is_none_or(|(_, b)| v > b || (v.is_nan() && !b.is_nan())) {
                     best = Some((i, v));
                 }
@@ -52,7 +54,7 @@ pub fn select(z: &[f64], inner: &[bool], root: &[u32], s: &Summits, g: Grid, pro
         let Some((i, v)) = best else { continue };
         if taken.insert(i) {
             out.at.push([(i % g.w) as i64, (i / g.w) as i64]);
-            out.height.push(v);
+            out.height.push(sign * v);
             out.prominence.push(prom);
         }
     }

@@ -10,9 +10,8 @@
 //! - [`summits`]: each root's exact topographic prominence on the 8-connected grid, and the key
 //!   saddles where the roots merge; [`breach`] reroutes the minor roots over them.
 
-use super::grid::{label, numpy_order, Grid, EIGHT, NONE};
+use super::grid::{label, numpy_order, Connectivity, FastMap, FastSet, Grid, NONE};
 use crate::error::{Error, Result};
-use std::collections::HashMap;
 
 /// The 8 neighbours (drow, dcol); a tie in slope goes to the first in this order. The first
 /// four come before the sample in flat order.
@@ -22,120 +21,182 @@ pub const OFFSETS: [(isize, isize); 8] = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (
 /// steepest higher (lower) valid neighbour, itself for roots and nodata. Slope ties go to the
 /// first offset; height ties to the neighbour earlier in flat order (it counts as higher on f
 /// and on −f); a NaN height is never a parent (nor has one).
+///
+/// Row by row, offset by offset, over three rows copied with nodata (and the raster's edge) as
+/// NaN, which compares false: the loops have no branches and vectorise.
 pub fn trees(f: &[f64], valid: &[bool], g: Grid) -> (Vec<u32>, Vec<u32>) {
+    use rayon::prelude::*;
+    const ROWS: usize = 32;
+    let (w, pw) = (g.w, g.w + 2);
     let inv: [f64; 8] = OFFSETS.map(|(dr, dc)| 1.0 / (dr as f64).hypot(dc as f64));
-    let mut up = vec![0u32; g.len()];
-    let mut down = vec![0u32; g.len()];
-    let row = |r: usize, up: &mut [u32], down: &mut [u32]| {
-        for c in 0..g.w {
-            let i = r * g.w + c;
-            let (mut ku, mut kd) = (i, i);
-            if valid[i] {
-                let fi = f[i];
-                let (mut best_up, mut best_down) = (-1.0f64, -1.0f64);
-                for (k, &(dr, dc)) in OFFSETS.iter().enumerate() {
-                    let Some(j) = g.step(r, c, dr, dc) else { continue };
-                    if !valid[j] {
-                        continue;
-                    }
-                    let nb = f[j];
-                    let slope = (nb - fi) * inv[k];
-                    let before = k < 4;
-                    if (if before { nb >= fi } else { nb > fi }) && slope > best_up {
-                        best_up = slope;
-                        ku = j;
-                    }
-                    if (if before { nb <= fi } else { nb < fi }) && -slope > best_down {
-                        best_down = -slope;
-                        kd = j;
-                    }
-                }
+    let off: [isize; 9] = [-(w as isize) - 1, -(w as isize), -(w as isize) + 1, -1, 1, w as isize - 1, w as isize, w as isize + 1, 0];
+    // Row r of the raster, padded with NaN on both sides (all NaN outside the raster).
+    let padded = |r: isize, out: &mut [f64]| {
+        out.fill(f64::NAN);
+        if r >= 0 && (r as usize) < g.h {
+            let base = r as usize * w;
+            for (o, (&v, &ok)) in out[1..=w].iter_mut().zip(f[base..base + w].iter().zip(&valid[base..base + w])) {
+                *o = if ok { v } else { f64::NAN };
             }
-            up[c] = ku as u32;
-            down[c] = kd as u32;
         }
     };
-    {
-        use rayon::prelude::*;
-        up.par_chunks_mut(g.w).zip(down.par_chunks_mut(g.w)).enumerate().for_each(|(r, (u, d))| row(r, u, d));
-    }
+    let mut up = vec![0u32; g.len()];
+    let mut down = vec![0u32; g.len()];
+    up.par_chunks_mut(ROWS * w).zip(down.par_chunks_mut(ROWS * w)).enumerate().for_each(|(chunk, (u, d))| {
+        let mut rows = vec![0.0f64; 3 * pw]; // rows r − 1, r, r + 1
+        let (mut bu, mut bd, mut ku, mut kd) = (vec![0.0f64; w], vec![0.0f64; w], vec![0.0f64; w], vec![0.0f64; w]);
+        let r0 = chunk * ROWS;
+        padded(r0 as isize - 1, &mut rows[..pw]);
+        padded(r0 as isize, &mut rows[pw..2 * pw]);
+        for (rr, (u, d)) in u.chunks_mut(w).zip(d.chunks_mut(w)).enumerate() {
+            let r = r0 + rr;
+            if rr > 0 {
+                rows.copy_within(pw.., 0);
+            }
+            padded(r as isize + 1, &mut rows[2 * pw..]);
+            bu.fill(-1.0);
+            bd.fill(-1.0);
+            ku.fill(8.0);
+            kd.fill(8.0);
+            let center = &rows[pw + 1..pw + 1 + w];
+            for (k, &(dr, dc)) in OFFSETS.iter().enumerate() {
+                let start = (1 + dr) as usize * pw + (1 + dc) as usize;
+                let nbr = &rows[start..start + w];
+                let best = (&mut bu[..], &mut bd[..], &mut ku[..], &mut kd[..]);
+                if k < 4 {
+                    offset::<true>(center, nbr, inv[k], k as f64, best);
+                } else {
+                    offset::<false>(center, nbr, inv[k], k as f64, best);
+                }
+            }
+            let base = r * w;
+            for c in 0..w {
+                u[c] = (base + c).wrapping_add_signed(off[ku[c] as usize]) as u32;
+                d[c] = (base + c).wrapping_add_signed(off[kd[c] as usize]) as u32;
+            }
+        }
+    });
     (up, down)
 }
 
-/// Children lists of a parent array in CSR form (`start[p]..start[p+1]` index `child`), and
-/// the samples in an order where each comes after its parent (roots first); an error names a
-/// sample on a cycle or a parent outside the raster.
-fn topological(parent: &[u32]) -> Result<Vec<u32>> {
+/// One offset over a row: where the neighbour is higher (lower) and steeper than the best so
+/// far, it becomes the best (`k`: its offset). `BEFORE`: the neighbour comes earlier in flat
+/// order (a tie of heights makes it the higher on f and on −f). The choices are bit masks, not
+/// branches (random terrain would mispredict them), so the loop vectorises.
+#[inline(always)]
+fn offset<const BEFORE: bool>(center: &[f64], nbr: &[f64], inv: f64, k: f64, best: (&mut [f64], &mut [f64], &mut [f64], &mut [f64])) {
+    #[inline(always)]
+    fn pick(mask: u64, a: f64, b: f64) -> f64 {
+        f64::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
+    }
+    let (bu, bd, ku, kd) = best;
+    let n = center.len();
+    let (nbr, bu, bd, ku, kd) = (&nbr[..n], &mut bu[..n], &mut bd[..n], &mut ku[..n], &mut kd[..n]);
+    for c in 0..n {
+        let (nb, fi) = (nbr[c], center[c]);
+        let slope = (nb - fi) * inv;
+        let higher = if BEFORE { nb >= fi } else { nb > fi };
+        let lower = if BEFORE { nb <= fi } else { nb < fi };
+        let mu = ((higher & (slope > bu[c])) as u64).wrapping_neg();
+        let md = ((lower & (-slope > bd[c])) as u64).wrapping_neg();
+        bu[c] = pick(mu, slope, bu[c]);
+        ku[c] = pick(mu, k, ku[c]);
+        bd[c] = pick(md, -slope, bd[c]);
+        kd[c] = pick(md, k, kd[c]);
+    }
+}
+
+/// Checks that every parent lies in the forest.
+fn check(parent: &[u32]) -> Result<()> {
     let n = parent.len();
-    if let Some(i) = parent.iter().position(|&p| p as usize >= n) {
-        return Err(Error::Parameter(format!("parent: sample {i} points to {}, outside the raster of {n} samples", parent[i])));
+    match parent.iter().position(|&p| p as usize >= n) {
+        Some(i) => Err(Error::Parameter(format!("parent: sample {i} points to {}, outside the raster of {n} samples", parent[i]))),
+        None => Ok(()),
     }
-    let mut start = vec![0u32; n + 1];
-    for (i, &p) in parent.iter().enumerate() {
-        if p as usize != i {
-            start[p as usize + 1] += 1;
+}
+
+fn cycle(i: usize) -> Error {
+    Error::Parameter(format!("parent: not a forest (sample {i} lies on a cycle)"))
+}
+
+/// For each sample, `f(value of its parent)` with a root's value `at_root(root)`, walking each
+/// path once (the samples met on the way are finished on the way back).
+fn down_the_paths(parent: &[u32], at_root: impl Fn(u32) -> u32, step: impl Fn(u32) -> u32) -> Result<Vec<u32>> {
+    check(parent)?;
+    const TODO: u32 = NONE;
+    const ON_PATH: u32 = NONE - 1;
+    let mut out = vec![TODO; parent.len()];
+    let mut path = Vec::new();
+    for i in 0..parent.len() {
+        let mut v = i as u32;
+        while out[v as usize] == TODO {
+            let p = parent[v as usize];
+            if p == v {
+                out[v as usize] = at_root(v);
+                break;
+            }
+            out[v as usize] = ON_PATH;
+            path.push(v);
+            v = p;
+        }
+        if out[v as usize] == ON_PATH {
+            return Err(cycle(v as usize));
+        }
+        let mut value = out[v as usize];
+        while let Some(u) = path.pop() {
+            value = step(value);
+            out[u as usize] = value;
         }
     }
-    for k in 0..n {
-        start[k + 1] += start[k];
-    }
-    let mut fill = start.clone();
-    let mut child = vec![0u32; start[n] as usize];
-    for (i, &p) in parent.iter().enumerate() {
-        if p as usize != i {
-            child[fill[p as usize] as usize] = i as u32;
-            fill[p as usize] += 1;
-        }
-    }
-    let mut order: Vec<u32> = (0..n as u32).filter(|&i| parent[i as usize] == i).collect();
-    let mut k = 0;
-    while k < order.len() {
-        let v = order[k] as usize;
-        order.extend_from_slice(&child[start[v] as usize..start[v + 1] as usize]);
-        k += 1;
-    }
-    if order.len() < n {
-        let mut seen = vec![false; n];
-        order.iter().for_each(|&v| seen[v as usize] = true);
-        let i = seen.iter().position(|&s| !s).unwrap_or(0);
-        return Err(Error::Parameter(format!("parent: not a forest (sample {i} lies on a cycle)")));
-    }
-    Ok(order)
+    Ok(out)
 }
 
 /// The root each sample's path ends in.
 pub fn roots(parent: &[u32]) -> Result<Vec<u32>> {
-    let order = topological(parent)?;
-    let mut root = vec![0u32; parent.len()];
-    for &v in &order {
-        let p = parent[v as usize];
-        root[v as usize] = if p == v { v } else { root[p as usize] };
-    }
-    Ok(root)
+    down_the_paths(parent, |r| r, |v| v)
 }
 
 /// Number of steps from each sample to its root.
 pub fn depths(parent: &[u32]) -> Result<Vec<u32>> {
-    let order = topological(parent)?;
-    let mut d = vec![0u32; parent.len()];
-    for &v in &order {
-        let p = parent[v as usize];
-        if p != v {
-            d[v as usize] = d[p as usize] + 1;
-        }
-    }
-    Ok(d)
+    down_the_paths(parent, |_| 0, |d| d + 1)
 }
 
-/// Valid samples whose path passes through each sample (itself included).
+/// Valid samples whose path passes through each sample (itself included): leaves first, each
+/// sample passing its count up once all its children have.
 pub fn accumulation(parent: &[u32], valid: &[bool]) -> Result<Vec<u32>> {
-    let order = topological(parent)?;
-    let mut acc: Vec<u32> = valid.iter().map(|&v| v as u32).collect();
-    for &v in order.iter().rev() {
-        let p = parent[v as usize];
-        if p != v {
-            acc[p as usize] += acc[v as usize];
+    check(parent)?;
+    let n = parent.len();
+    let mut waiting = vec![0u32; n]; // children not yet passed up
+    for (i, &p) in parent.iter().enumerate() {
+        if p as usize != i {
+            waiting[p as usize] += 1;
         }
+    }
+    let mut acc: Vec<u32> = valid.iter().map(|&v| v as u32).collect();
+    let mut done = 0usize;
+    for i in 0..n {
+        if waiting[i] != 0 {
+            continue;
+        }
+        let mut v = i;
+        loop {
+            done += 1;
+            waiting[v] = NONE; // passed up
+            let p = parent[v] as usize;
+            if p == v {
+                break;
+            }
+            acc[p] += acc[v];
+            waiting[p] -= 1;
+            if waiting[p] != 0 {
+                break;
+            }
+            v = p;
+        }
+    }
+    if done < n {
+        // Samples on a cycle never see all their children pass.
+        return Err(cycle(waiting.iter().position(|&w| w != NONE).unwrap_or(0)));
     }
     Ok(acc)
 }
@@ -165,8 +226,8 @@ struct Saddle {
 }
 
 impl Saddle {
-    /// The better of two saddles of one basin pair (higher, then first; NaN loses like numpy's
-    /// maximum would not: no valid sample is NaN, so this is never decided by it).
+    /// The better of two saddles of one basin pair: higher, then first in numpy's order (an
+    /// associative choice: chunks merge in any order; heights of valid samples are finite).
     fn better(self, o: Saddle) -> Saddle {
         if o.height > self.height || (o.height == self.height && o.seq < self.seq) {
             o
@@ -176,44 +237,88 @@ impl Saddle {
     }
 }
 
-/// Per pair of touching basins (root a < root b), keyed (a, b): its saddle.
-fn basin_saddles(f: &[f64], valid: &[bool], root: &[u32], g: Grid) -> Vec<((u32, u32), Saddle)> {
+/// The positions c where `x[c] != y[c]` (into `out`), skipping equal blocks of 8 at once.
+fn differences(x: &[u32], y: &[u32], out: &mut Vec<u32>) {
+    out.clear();
+    let n = x.len().min(y.len());
+    let mut c = 0;
+    while c + 8 <= n {
+        let (xb, yb) = (&x[c..c + 8], &y[c..c + 8]);
+        if xb.iter().zip(yb).fold(0, |m, (p, q)| m | (p ^ q)) != 0 {
+            for j in 0..8 {
+                if xb[j] != yb[j] {
+                    out.push((c + j) as u32);
+                }
+            }
+        }
+        c += 8;
+    }
+    out.extend((c..n).filter(|&j| x[j] != y[j]).map(|j| j as u32));
+}
+
+/// Per pair of touching basins (a < b, basins numbered by their roots), keyed (a, b): its
+/// saddle. `basin`: each sample's basin number (NONE for nodata). Rows are scanned in parallel
+/// chunks, each keeping its best saddle per pair; the chunks' bests are merged by the same
+/// rule, so the result does not depend on the chunking.
+fn basin_saddles(f: &[f64], basin: &[u32], g: Grid) -> Vec<((u32, u32), Saddle)> {
     use rayon::prelude::*;
     const DIRS: [(usize, isize); 4] = [(0, 1), (1, 0), (1, 1), (1, -1)];
-    let rows_per_chunk = 64usize;
-    let chunks = g.h.div_ceil(rows_per_chunk);
-    let maps: Vec<HashMap<(u32, u32), Saddle>> = (0..chunks)
-        .into_par_iter()
-        .map(|k| {
-            let mut m: HashMap<(u32, u32), Saddle> = HashMap::new();
+    const ROWS: usize = 64;
+    type Best = FastMap<u64, Saddle>;
+    fn offer(best: &mut Best, key: u64, s: Saddle) {
+        best.entry(key).and_modify(|e| *e = e.better(s)).or_insert(s);
+    }
+    let chunk = |k: usize| -> Best {
+        let mut best = Best::with_capacity_and_hasher(1024, Default::default());
+        let mut at = Vec::new();
+        // Along a boundary one basin pair comes many times in a row: keep its best at hand.
+        let mut last: Option<(u64, Saddle)> = None;
+        for r in k * ROWS..((k + 1) * ROWS).min(g.h) {
             for (d, &(dr, dc)) in DIRS.iter().enumerate() {
+                if r + dr >= g.h {
+                    continue;
+                }
                 let c0 = if dc < 0 { 1 } else { 0 };
                 let c1 = g.w - if dc > 0 { 1 } else { 0 };
-                let r_end = (g.h - dr.min(g.h)).min((k + 1) * rows_per_chunk);
-                for r in k * rows_per_chunk..r_end {
-                    for c in c0..c1 {
-                        let a = r * g.w + c;
-                        let b = (r + dr) * g.w + c.wrapping_add_signed(dc);
-                        let (ra, rb) = (root[a], root[b]);
-                        if ra == rb || !valid[a] || !valid[b] {
-                            continue;
+                let step = (dr * g.w).wrapping_add_signed(dc);
+                let here = &basin[r * g.w + c0..r * g.w + c1];
+                let there = &basin[r * g.w + c0 + step..r * g.w + c1 + step];
+                differences(here, there, &mut at);
+                for &c in &at {
+                    let (na, nb) = (here[c as usize], there[c as usize]);
+                    if na == NONE || nb == NONE {
+                        continue;
+                    }
+                    let a = r * g.w + c0 + c as usize;
+                    let b = a + step;
+                    let seq = (d as u8, a as u32); // numpy's order: direction, then row-major
+                    let (a, b, na, nb) = if na > nb { (b, a, nb, na) } else { (a, b, na, nb) };
+                    let key = (na as u64) << 32 | nb as u64;
+                    let s = Saddle { height: f[a].min(f[b]), seq, a: a as u32, b: b as u32 };
+                    match &mut last {
+                        Some((k, held)) if *k == key => *held = held.better(s),
+                        _ => {
+                            if let Some((k, held)) = last.replace((key, s)) {
+                                offer(&mut best, k, held);
+                            }
                         }
-                        let (a, b, ra, rb) = if ra > rb { (b, a, rb, ra) } else { (a, b, ra, rb) };
-                        let s = Saddle { height: f[a].min(f[b]), seq: (d as u8, (r * g.w + c) as u32), a: a as u32, b: b as u32 };
-                        m.entry((ra, rb)).and_modify(|old| *old = old.better(s)).or_insert(s);
                     }
                 }
             }
-            m
-        })
-        .collect();
-    let mut all: HashMap<(u32, u32), Saddle> = HashMap::new();
-    for m in maps {
-        for (key, s) in m {
-            all.entry(key).and_modify(|old| *old = old.better(s)).or_insert(s);
+        }
+        if let Some((k, held)) = last {
+            offer(&mut best, k, held);
+        }
+        best
+    };
+    let mut chunks: Vec<Best> = (0..g.h.div_ceil(ROWS)).into_par_iter().map(chunk).collect();
+    let mut all = chunks.pop().unwrap_or_default();
+    for part in chunks {
+        for (key, s) in part {
+            offer(&mut all, key, s);
         }
     }
-    let mut out: Vec<((u32, u32), Saddle)> = all.into_iter().collect();
+    let mut out: Vec<((u32, u32), Saddle)> = all.into_iter().map(|(key, s)| (((key >> 32) as u32, key as u32), s)).collect();
     out.sort_unstable_by_key(|&(key, _)| key);
     out
 }
@@ -227,11 +332,19 @@ pub fn summits(f: &[f64], valid: &[bool], parent: &[u32], root: &[u32], g: Grid)
     if peaks.is_empty() {
         return Summits { roots: peaks, prominence: prom, merges };
     }
-    let mut node = HashMap::with_capacity(peaks.len());
+    // Each sample's basin, numbered by root (NONE: nodata, or a root that is not a valid one).
+    let mut node = vec![NONE; g.len()];
     for (k, &p) in peaks.iter().enumerate() {
-        node.insert(p, k);
+        node[p as usize] = k as u32;
     }
-    let mut edges = basin_saddles(f, valid, root, g);
+    let basin: Vec<u32> = root.iter().zip(valid).map(|(&r, &v)| if v { node[r as usize] } else { NONE }).collect();
+    drop(node);
+    let t0 = std::time::Instant::now();
+    let mut edges = basin_saddles(f, &basin, g);
+    drop(basin);
+    if std::env::var_os("TINFIT_LAP").is_some() {
+        eprintln!("   saddles {:?} edges {}", t0.elapsed(), edges.len());
+    }
     // Kruskal from the highest saddle down (ties: the smaller basin pair): the edges that join
     // two regions are the maximum spanning forest of the basin graph, and where two regions
     // meet, the lower top ends there.
@@ -247,9 +360,8 @@ pub fn summits(f: &[f64], valid: &[bool], parent: &[u32], root: &[u32], g: Grid)
         i
     }
     let higher = |i: usize, j: usize| height[i] > height[j] || (height[i] == height[j] && peaks[i] < peaks[j]);
-    for &((ra, rb), s) in &edges {
-        let (Some(&na), Some(&nb)) = (node.get(&ra), node.get(&rb)) else { continue };
-        let (mut i, mut j) = (find(&mut top, na), find(&mut top, nb));
+    for &((na, nb), s) in &edges {
+        let (mut i, mut j) = (find(&mut top, na as usize), find(&mut top, nb as usize));
         if i == j {
             continue;
         }
@@ -263,16 +375,24 @@ pub fn summits(f: &[f64], valid: &[bool], parent: &[u32], root: &[u32], g: Grid)
         merged[j] = true;
         merges.push([peaks[j], lo_side, hi_side]);
     }
-    // The top of each connected region of valid samples: its height above the region's bottom.
-    let (labels, n) = label(valid, g, &EIGHT);
-    let mut lowest = vec![f64::INFINITY; n as usize + 1];
-    for i in 0..g.len() {
-        if valid[i] && f[i] < lowest[labels[i] as usize] {
-            lowest[labels[i] as usize] = f[i];
-        }
+    if std::env::var_os("TINFIT_LAP").is_some() {
+        eprintln!("   kruskal {:?}", t0.elapsed());
     }
-    for k in 0..peaks.len() {
-        if !merged[k] {
+    // The top of each connected region of valid samples: its height above the region's bottom.
+    if valid.iter().all(|&v| v) {
+        let lowest = f.iter().fold(f64::INFINITY, |m, &v| if v < m { v } else { m });
+        for k in (0..peaks.len()).filter(|&k| !merged[k]) {
+            prom[k] = height[k] - lowest;
+        }
+    } else {
+        let (labels, n) = label(valid, g, Connectivity::Eight);
+        let mut lowest = vec![f64::INFINITY; n as usize + 1];
+        for i in 0..g.len() {
+            if valid[i] && f[i] < lowest[labels[i] as usize] {
+                lowest[labels[i] as usize] = f[i];
+            }
+        }
+        for k in (0..peaks.len()).filter(|&k| !merged[k]) {
             prom[k] = height[k] - lowest[labels[peaks[k] as usize] as usize];
         }
     }
@@ -285,7 +405,7 @@ pub fn summits(f: &[f64], valid: &[bool], parent: &[u32], root: &[u32], g: Grid)
 /// root's own minor roots were rerouted into it.
 pub fn breach(parent: &[u32], s: &Summits, threshold: f64) -> Result<Vec<u32>> {
     let n = parent.len();
-    let minor: std::collections::HashSet<u32> = s.roots.iter().zip(&s.prominence).filter(|&(_, &p)| p < threshold || p <= 0.0).map(|(&r, _)| r).collect();
+    let minor: FastSet<u32> = s.roots.iter().zip(&s.prominence).filter(|&(_, &p)| p < threshold || p <= 0.0).map(|(&r, _)| r).collect();
     let mut up = parent.to_vec();
     for &[root, near, across] in &s.merges {
         if !minor.contains(&root) {

@@ -52,36 +52,81 @@ impl Grid {
     }
 }
 
-/// The 4 neighbours.
-pub const FOUR: [(isize, isize); 4] = [(-1, 0), (0, -1), (0, 1), (1, 0)];
-/// The 8 neighbours.
-pub const EIGHT: [(isize, isize); 8] = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)];
+/// Connectivity of [`label`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Connectivity {
+    Four,
+    Eight,
+}
 
 /// Connected components of the samples where `mask` holds: labels 1, 2, … in the order of each
 /// component's first sample (row-major, as `scipy.ndimage.label` numbers them), 0 elsewhere;
-/// and the number of components. `nbrs`: [`FOUR`] or [`EIGHT`].
-pub fn label(mask: &[bool], g: Grid, nbrs: &[(isize, isize)]) -> (Vec<u32>, u32) {
-    let mut lab = vec![0u32; g.len()];
-    let mut n = 0u32;
-    let mut stack = Vec::new();
-    for s in 0..g.len() {
-        if !mask[s] || lab[s] != 0 {
-            continue;
+/// and the number of components. By runs of samples along rows, joined with union–find.
+pub fn label(mask: &[bool], g: Grid, conn: Connectivity) -> (Vec<u32>, u32) {
+    // Runs [start, end) of each row, as flat indices; `first[r]` is row r's first run.
+    let mut runs: Vec<(u32, u32)> = Vec::new();
+    let mut first = Vec::with_capacity(g.h + 1);
+    for r in 0..g.h {
+        first.push(runs.len());
+        let row = &mask[r * g.w..(r + 1) * g.w];
+        let mut c = 0;
+        while c < g.w {
+            match row[c..].iter().position(|&v| v) {
+                None => break,
+                Some(k) => c += k,
+            }
+            let e = row[c..].iter().position(|&v| !v).map_or(g.w, |k| c + k);
+            runs.push(((r * g.w + c) as u32, (r * g.w + e) as u32));
+            c = e;
         }
-        n += 1;
-        lab[s] = n;
-        stack.push(s);
-        while let Some(v) = stack.pop() {
-            let (r, c) = (v / g.w, v % g.w);
-            for &(dr, dc) in nbrs {
-                if let Some(u) = g.step(r, c, dr, dc) {
-                    if mask[u] && lab[u] == 0 {
-                        lab[u] = n;
-                        stack.push(u);
-                    }
+    }
+    first.push(runs.len());
+    let mut up: Vec<u32> = (0..runs.len() as u32).collect();
+    fn find(up: &mut [u32], mut i: u32) -> u32 {
+        while up[i as usize] != i {
+            up[i as usize] = up[up[i as usize] as usize];
+            i = up[i as usize];
+        }
+        i
+    }
+    let reach = match conn {
+        Connectivity::Four => 0,
+        Connectivity::Eight => 1,
+    };
+    for r in 1..g.h {
+        let (prev, cur) = (first[r - 1]..first[r], first[r]..first[r + 1]);
+        let mut j = prev.start;
+        for i in cur {
+            // Columns of run i, widened by the diagonal reach, against the previous row's runs.
+            let (s, e) = ((runs[i].0 as usize - r * g.w) as isize - reach, (runs[i].1 as usize - r * g.w) as isize + reach);
+            while j < prev.end && ((runs[j].1 as usize - (r - 1) * g.w) as isize) <= s {
+                j += 1;
+            }
+            let mut k = j;
+            while k < prev.end && ((runs[k].0 as usize - (r - 1) * g.w) as isize) < e {
+                let (a, b) = (find(&mut up, i as u32), find(&mut up, k as u32));
+                if a != b {
+                    // The earlier run stays the representative.
+                    let (lo, hi) = (a.min(b), a.max(b));
+                    up[hi as usize] = lo;
                 }
+                k += 1;
             }
         }
+    }
+    // Runs in row-major order: a component's first run is its representative, so numbering the
+    // representatives as they come numbers components by their first sample.
+    let mut lab = vec![0u32; g.len()];
+    let mut number = vec![0u32; runs.len()];
+    let mut n = 0u32;
+    for i in 0..runs.len() {
+        let root = find(&mut up, i as u32) as usize;
+        if number[root] == 0 {
+            n += 1;
+            number[root] = n;
+        }
+        let (s, e) = runs[i];
+        lab[s as usize..e as usize].fill(number[root]);
     }
     (lab, n)
 }
@@ -143,6 +188,37 @@ pub fn reduceat_sum(a: &[f64]) -> f64 {
     }
 }
 
+/// A fast, fixed (so deterministic) hash for integer keys (FxHash's multiply–rotate); the
+/// code never depends on a map's iteration order anyway.
+#[derive(Clone, Copy, Default)]
+pub struct FastHasher(u64);
+
+impl std::hash::Hasher for FastHasher {
+    #[inline]
+    fn write(&mut self, bytes: &[u8]) {
+        bytes.iter().for_each(|&b| self.write_u64(b as u64));
+    }
+    #[inline]
+    fn write_u32(&mut self, i: u32) {
+        self.write_u64(i as u64);
+    }
+    #[inline]
+    fn write_i64(&mut self, i: i64) {
+        self.write_u64(i as u64);
+    }
+    #[inline]
+    fn write_u64(&mut self, i: u64) {
+        self.0 = (self.0.rotate_left(5) ^ i).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    #[inline]
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+pub type FastMap<K, V> = std::collections::HashMap<K, V, std::hash::BuildHasherDefault<FastHasher>>;
+pub type FastSet<K> = std::collections::HashSet<K, std::hash::BuildHasherDefault<FastHasher>>;
+
 /// Orders floats as numpy's sorts do: ascending, NaN last, −0 equal to +0.
 #[inline]
 pub fn numpy_order(a: f64, b: f64) -> std::cmp::Ordering {
@@ -166,10 +242,10 @@ mod tests {
         let m = [true, false, false, true,
                  false, true, false, true,
                  false, false, false, false];
-        let (l4, n4) = label(&m, g, &FOUR);
+        let (l4, n4) = label(&m, g, Connectivity::Four);
         assert_eq!(n4, 3);
         assert_eq!(&l4[..8], &[1, 0, 0, 2, 0, 3, 0, 2]);
-        let (l8, n8) = label(&m, g, &EIGHT);
+        let (l8, n8) = label(&m, g, Connectivity::Eight);
         assert_eq!(n8, 2);
         assert_eq!(l8[5], 1);
     }

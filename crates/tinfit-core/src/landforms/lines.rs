@@ -9,24 +9,22 @@
 //!    with two chains joining them ([`prune`]).
 //! 3. Douglas–Peucker within `segment_tol` keeps a subset of each chain's samples.
 
-use super::grid::{reduceat_sum, Grid};
+use super::grid::{reduceat_sum, FastMap, Grid};
 use super::skeleton;
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashMap};
+use std::collections::BinaryHeap;
 
-/// Children whose edge to their parent is a ridge edge (flat indices, ascending).
-pub fn network(parent: &[u32], eligible: &[bool], ridge: &[f64], acc: &[u32], threshold: f64, min_accumulation: f64) -> Vec<u32> {
+/// Children whose edge to their parent is a ridge edge (flat indices, ascending), on the
+/// ridge-ness `sign · ridge`.
+pub fn network(parent: &[u32], eligible: &[bool], ridge: &[f64], sign: f64, acc: &[u32], threshold: f64, min_accumulation: f64) -> Vec<u32> {
     (0..parent.len())
         .filter(|&i| {
+            if (acc[i] as f64) < min_accumulation {
+                return false; // most samples: quickly
+            }
             let up = parent[i] as usize;
-            eligible[i]
-                && up != i
-                && eligible[up]
-                && ridge[i] >= threshold
-                && ridge[up] >= threshold
-                && ridge[i] > 0.0
-                && ridge[up] > 0.0
-                && acc[i] as f64 >= min_accumulation
+            let (t, tu) = (sign * ridge[i], sign * ridge[up]);
+            eligible[i] && up != i && eligible[up] && t >= threshold && tu >= threshold && t > 0.0 && tu > 0.0
         })
         .map(|i| i as u32)
         .collect()
@@ -68,7 +66,7 @@ pub fn prune(chains: Vec<Vec<u32>>, w: usize, min_length: f64, keep_ends: &[u32]
     struct State {
         alive: Vec<Option<Vec<u32>>>,
         length: Vec<f64>,
-        at: HashMap<u32, Vec<u32>>, // node -> chains ending there (a set, ascending)
+        at: FastMap<u32, Vec<u32>>, // node -> chains ending there (a set, ascending)
         heap: BinaryHeap<Reverse<(Length, u32)>>,
     }
     impl State {
@@ -128,7 +126,7 @@ pub fn prune(chains: Vec<Vec<u32>>, w: usize, min_length: f64, keep_ends: &[u32]
     }
 
     let lens = lengths(&chains, w);
-    let mut s = State { alive: Vec::new(), length: Vec::new(), at: HashMap::new(), heap: BinaryHeap::new() };
+    let mut s = State { alive: Vec::new(), length: Vec::new(), at: FastMap::default(), heap: BinaryHeap::new() };
     for (c, ln) in chains.into_iter().zip(lens) {
         if c.is_empty() {
             continue;
@@ -230,17 +228,29 @@ pub fn polylines(parent: &[u32], child: &[u32], height: &[f64], eligible: &[bool
     }
     // Gaps between paths running side by side are holes to thinning (it would keep each as a
     // loop): fill the small ones first, over eligible samples only.
+    let t = std::time::Instant::now();
+    let lap = |name: &str| {
+        if std::env::var_os("TINFIT_LAP").is_some() {
+            eprintln!("   {name} {:.4}", t.elapsed().as_secs_f64())
+        }
+    };
     let filled = skeleton::fill_holes(&mask, g, shape.min_length * shape.min_length / 4.0);
+    lap("fill");
     let mask: Vec<bool> = filled.iter().zip(&mask).zip(eligible).map(|((&f, &m), &e)| f && (e || m)).collect();
     // A piece of fewer than min_length/√2 + 1 samples cannot hold a chain of min_length.
     let min_samples = ((shape.min_length / std::f64::consts::SQRT_2) as usize).saturating_add(1);
-    let skel = skeleton::drop_small(&skeleton::thin(&mask, g), g, min_samples);
+    let th = skeleton::thin(&mask, g);
+    lap("thin");
+    let skel = skeleton::drop_small(&th, g, min_samples);
+    lap("drop");
     // Summits (forest roots) end chains: two crests meeting at a summit are two ridges.
     let mut summits: Vec<u32> = child.iter().map(|&c| parent[c as usize]).filter(|&p| parent[p as usize] == p).collect();
     summits.sort_unstable();
     summits.dedup();
     let chains = skeleton::trace(&skel, g, &summits, Some(height));
+    lap("trace");
     let chains = prune(chains, g.w, shape.min_length, &summits);
+    lap("prune");
     let mut xy = Vec::new();
     let mut starts = vec![0];
     for c in &chains {

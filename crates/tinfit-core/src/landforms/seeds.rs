@@ -12,8 +12,8 @@
 //! coordinates in 0 … 2^30 − 1. The description of `tinfit/landforms/seeds.py` holds the
 //! guarantees.
 
+use super::grid::FastSet;
 use crate::error::{Error, Result};
-use std::collections::HashSet;
 
 /// The largest coordinate (exclusive) a sample may have.
 pub const COORD_LIMIT: i64 = 1 << 30;
@@ -42,7 +42,7 @@ fn key(p: [i64; 2]) -> (i64, i64) {
 /// The segments of the lines (repeated vertices skipped, each oriented, the first of equal
 /// ones kept) and each one's kind (the index into `lines` it came from: ridges first).
 fn segments(lines: &[(&[[i64; 2]], u8)]) -> (Vec<Seg>, Vec<u8>) {
-    let mut seen: HashSet<Seg> = HashSet::new();
+    let mut seen: FastSet<Seg> = FastSet::default();
     let (mut s, mut kinds) = (Vec::new(), Vec::new());
     for &(line, kind) in lines {
         for p in line.windows(2) {

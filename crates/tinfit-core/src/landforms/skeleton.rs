@@ -16,7 +16,7 @@
 //! The padded raster has one row and column of background on each side: padded index
 //! `(r + 1)·(w + 2) + c + 1`.
 
-use super::grid::{label, Grid, EIGHT, FOUR, NONE};
+use super::grid::{Grid, NONE};
 
 /// Neighbour k (bit k of a neighbourhood code), counter-clockwise from east: (drow, dcol).
 pub const RING: [(isize, isize); 8] = [(0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1), (1, 0), (1, 1)];
@@ -109,84 +109,174 @@ fn code(m: &[bool], p: usize, ring: &[isize; 8]) -> usize {
 }
 
 /// The mask thinned to one-sample-wide curves with the same connectivity.
+///
+/// Only samples whose neighbourhood changed since a test last kept them are tested again (a
+/// work list per test): the same samples go as when every sample is tested every time.
 pub fn thin(mask: &[bool], g: Grid) -> Vec<bool> {
     let pw = g.w + 2;
     let ring = ring(pw);
     let mut m = pad(mask, g);
-    let mut at: Vec<usize> = (0..m.len()).filter(|&p| m[p]).collect();
+    let alive: Vec<usize> = (0..m.len()).filter(|&p| m[p]).collect();
+    // Guo–Hall: work lists of the two subiterations; bit t of `listed` says "in list t".
+    let mut listed = vec![0u8; m.len()];
+    alive.iter().for_each(|&p| listed[p] = 3);
+    let mut todo = [alive.clone(), alive];
     let mut gone = Vec::new();
     loop {
         let mut removed = 0;
-        for table in [&TABLES.first, &TABLES.second] {
+        for (t, table) in [&TABLES.first, &TABLES.second].into_iter().enumerate() {
             gone.clear();
-            gone.extend(at.iter().map(|&p| table[code(&m, p, &ring)]));
-            for (&p, &x) in at.iter().zip(&gone) {
-                if x {
-                    m[p] = false;
-                    removed += 1;
+            for p in std::mem::take(&mut todo[t]) {
+                listed[p] &= !(1 << t);
+                if m[p] && table[code(&m, p, &ring)] {
+                    gone.push(p);
                 }
             }
-            let mut k = 0;
-            at.retain(|_| {
-                k += 1;
-                !gone[k - 1]
-            });
+            // Every sample of the subiteration was decided on the mask before it.
+            gone.iter().for_each(|&p| m[p] = false);
+            removed += gone.len();
+            for &p in &gone {
+                for &o in &ring {
+                    let q = p.wrapping_add_signed(o);
+                    if m[q] {
+                        for (tt, list) in todo.iter_mut().enumerate() {
+                            if listed[q] & (1 << tt) == 0 {
+                                listed[q] |= 1 << tt;
+                                list.push(q);
+                            }
+                        }
+                    }
+                }
+            }
         }
         if removed == 0 {
             break;
         }
     }
     // Guo–Hall keeps a sample sitting in the corner of two others (a tip, to its tests): remove
-    // simple samples that are not ends, one subfield at a time — samples of a subfield are never
-    // neighbours, so each is decided on the mask as the subfield found it — until none is left.
-    // L-steps become diagonal steps.
+    // simple samples that are not ends, one subfield (padded row % 2, column % 2) at a time —
+    // samples of a subfield are never neighbours, so each is decided on the mask as the
+    // subfield found it — until a round removes none. L-steps become diagonal steps.
+    let subfield = |p: usize| ((p / pw) % 2) * 2 + (p % pw) % 2;
+    let mut todo: [Vec<usize>; 4] = Default::default();
+    for p in (0..m.len()).filter(|&p| m[p]) {
+        todo[subfield(p)].push(p);
+    }
+    let mut listed: Vec<bool> = m.clone();
     loop {
         let mut removed = 0;
-        for sub in [(0, 0), (0, 1), (1, 0), (1, 1)] {
-            for &p in &at {
-                if (p / pw) % 2 == sub.0 && (p % pw) % 2 == sub.1 && TABLES.simple[code(&m, p, &ring)] {
+        for sub in 0..4 {
+            let mut list = std::mem::take(&mut todo[sub]);
+            list.sort_unstable();
+            for p in list {
+                listed[p] = false;
+                if m[p] && TABLES.simple[code(&m, p, &ring)] {
                     m[p] = false;
                     removed += 1;
+                    for &o in &ring {
+                        let q = p.wrapping_add_signed(o);
+                        if m[q] && !listed[q] {
+                            listed[q] = true;
+                            todo[subfield(q)].push(q);
+                        }
+                    }
                 }
             }
         }
         if removed == 0 {
             return unpad(&m, g);
         }
-        at.retain(|&p| m[p]);
     }
 }
 
 /// The mask with its holes (4-connected background not reaching the raster's edge) of at most
 /// `max_area` samples filled: thinning keeps every hole as a loop, and small ones are only the
 /// gaps between parallel lines.
+///
+/// A hole touches the mask, so the search starts beside mask samples; it stops as soon as the
+/// background it explores is too large, reaches the edge or meets background already known
+/// to be so (which it then joins): every sample is explored once.
 pub fn fill_holes(mask: &[bool], g: Grid, max_area: f64) -> Vec<bool> {
-    let background: Vec<bool> = mask.iter().map(|&v| !v).collect();
-    let (lab, n) = label(&background, g, &FOUR);
-    if n == 0 {
-        return mask.to_vec();
+    const OPEN: u8 = 0;
+    const MASK: u8 = 1;
+    const SEEN: u8 = 2;
+    const LARGE: u8 = 3;
+    let mut state: Vec<u8> = mask.iter().map(|&v| if v { MASK } else { OPEN }).collect();
+    let mut out = mask.to_vec();
+    let (mut stack, mut found) = (Vec::new(), Vec::new());
+    let four = |v: usize| {
+        let (r, c) = (v / g.w, v % g.w);
+        [(r > 0).then(|| v - g.w), (c > 0).then(|| v - 1), (c + 1 < g.w).then(|| v + 1), (r + 1 < g.h).then(|| v + g.w)]
+    };
+    for m in (0..g.len()).filter(|&i| mask[i]) {
+        for start in four(m).into_iter().flatten() {
+            if state[start] != OPEN {
+                continue;
+            }
+            stack.clear();
+            found.clear();
+            state[start] = SEEN;
+            stack.push(start);
+            let mut large = false;
+            while let Some(v) = stack.pop() {
+                found.push(v);
+                let (r, c) = (v / g.w, v % g.w);
+                if r == 0 || c == 0 || r + 1 == g.h || c + 1 == g.w || found.len() as f64 > max_area {
+                    large = true;
+                    break;
+                }
+                for u in four(v).into_iter().flatten() {
+                    match state[u] {
+                        OPEN => {
+                            state[u] = SEEN;
+                            stack.push(u);
+                        }
+                        LARGE => large = true,
+                        _ => {}
+                    }
+                }
+                if large {
+                    break;
+                }
+            }
+            for &v in found.iter().chain(&stack) {
+                state[v] = if large { LARGE } else { MASK };
+                out[v] |= !large;
+            }
+        }
     }
-    let mut area = vec![0u64; n as usize + 1];
-    lab.iter().for_each(|&l| area[l as usize] += 1);
-    let mut fill: Vec<bool> = area.iter().map(|&a| a as f64 <= max_area).collect();
-    fill[0] = false;
-    let edge = (0..g.w).flat_map(|c| [c, (g.h - 1) * g.w + c]).chain((0..g.h).flat_map(|r| [r * g.w, r * g.w + g.w - 1]));
-    for i in edge {
-        fill[lab[i] as usize] = false;
-    }
-    mask.iter().zip(&lab).map(|(&m, &l)| m || fill[l as usize]).collect()
+    out
 }
 
 /// The skeleton without its 8-connected pieces of fewer than `min_samples` samples.
 pub fn drop_small(skel: &[bool], g: Grid, min_samples: usize) -> Vec<bool> {
-    let (lab, n) = label(skel, g, &EIGHT);
-    if n == 0 {
-        return skel.to_vec();
+    let mut out = vec![false; g.len()];
+    let mut seen = vec![false; g.len()];
+    let (mut stack, mut piece) = (Vec::new(), Vec::new());
+    for s in (0..g.len()).filter(|&i| skel[i]) {
+        if seen[s] {
+            continue;
+        }
+        seen[s] = true;
+        stack.push(s);
+        piece.clear();
+        while let Some(v) = stack.pop() {
+            piece.push(v);
+            let (r, c) = (v / g.w, v % g.w);
+            for (dr, dc) in super::flow::OFFSETS {
+                if let Some(u) = g.step(r, c, dr, dc) {
+                    if skel[u] && !seen[u] {
+                        seen[u] = true;
+                        stack.push(u);
+                    }
+                }
+            }
+        }
+        if piece.len() >= min_samples {
+            piece.iter().for_each(|&v| out[v] = true);
+        }
     }
-    let mut size = vec![0usize; n as usize + 1];
-    lab.iter().for_each(|&l| size[l as usize] += 1);
-    let big: Vec<bool> = size.iter().enumerate().map(|(l, &s)| l > 0 && s >= min_samples).collect();
-    lab.iter().map(|&l| big[l as usize]).collect()
+    out
 }
 
 /// Chains of flat indices covering the curves of `skel`, each from node to node (its ends are

@@ -5,7 +5,10 @@
 //!   blind to planes), robust by the median, over the 3×3 windows of valid samples only;
 //! - [`quantize`]: heights rounded to a multiple of a quantum (half to even);
 //! - [`mean_slope`]: the mean gradient magnitude (central differences) over the samples whose
-//!   8 neighbours are valid.
+//!   8 neighbours are valid;
+//! - [`gaussian`]: `scipy.ndimage.gaussian_filter` of a padded raster, cropped: the same
+//!   symmetric correlation (centre, then the pairs of samples from the farthest in), down the
+//!   columns and then along the rows, row by row on all threads.
 
 use super::grid::{interior, pairwise_sum, Grid};
 
@@ -75,4 +78,43 @@ pub fn mean_slope(f: &[f64], valid: &[bool], g: Grid) -> f64 {
     } else {
         pairwise_sum(&s) / s.len() as f64
     }
+}
+
+/// The Gaussian filter of `x` (`ph × pw`, padded by r = `weights.len() / 2` on every side)
+/// with the symmetric kernel `weights` along both axes, cropped to the `(ph − 2r) × (pw − 2r)`
+/// inside: what `scipy.ndimage.gaussian_filter(x, sigma)[r:-r, r:-r]` gives for the kernel
+/// scipy builds for `sigma` (the crop never sees scipy's edge mode), to the last bit.
+pub fn gaussian(x: &[f64], ph: usize, pw: usize, weights: &[f64]) -> Vec<f64> {
+    use rayon::prelude::*;
+    let r = weights.len() / 2;
+    let (h, w) = (ph.saturating_sub(2 * r), pw.saturating_sub(2 * r));
+    let mut out = vec![0.0; h * w];
+    if h == 0 || w == 0 || x.len() != ph * pw {
+        return out;
+    }
+    out.par_chunks_mut(w).enumerate().for_each_init(
+        || vec![0.0; pw],
+        |col, (i, row)| {
+            // Down the columns: output row i is padded row i + r.
+            let centre = &x[(i + r) * pw..(i + r + 1) * pw];
+            col.iter_mut().zip(centre).for_each(|(c, &v)| *c = v * weights[r]);
+            for t in (1..=r).rev() {
+                let (above, below) = (&x[(i + r - t) * pw..][..pw], &x[(i + r + t) * pw..][..pw]);
+                let wt = weights[r - t];
+                for ((c, &a), &b) in col.iter_mut().zip(above).zip(below) {
+                    *c += (a + b) * wt;
+                }
+            }
+            // Along the row.
+            row.iter_mut().zip(&col[r..r + w]).for_each(|(o, &v)| *o = v * weights[r]);
+            for t in (1..=r).rev() {
+                let (left, right) = (&col[r - t..r - t + w], &col[r + t..r + t + w]);
+                let wt = weights[r - t];
+                for ((o, &a), &b) in row.iter_mut().zip(left).zip(right) {
+                    *o += (a + b) * wt;
+                }
+            }
+        },
+    );
+    out
 }

@@ -1,0 +1,21 @@
+use std::time::Instant;
+use tinfit_core::landforms::*;
+fn read_f64(p: &str) -> Vec<f64> {
+    std::fs::read(p).unwrap().chunks(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect()
+}
+fn main() {
+    let d = "/tmp/lf/data/fbm1025";
+    let g = Grid::new(1025, 1025).unwrap();
+    let f = read_f64(&format!("{d}.f"));
+    let valid: Vec<bool> = std::fs::read(format!("{d}.v")).unwrap().iter().map(|&b| b != 0).collect();
+    let (up, _) = flow::trees(&f, &valid, g);
+    let root = flow::roots(&up).unwrap();
+    let mut best = 1e9f64;
+    for _ in 0..30 {
+        let t = Instant::now();
+        let s = flow::summits(&f, &valid, &up, &root, g);
+        best = best.min(t.elapsed().as_secs_f64());
+        std::hint::black_box(s);
+    }
+    println!("summits {:.2} ms", best * 1e3);
+}
