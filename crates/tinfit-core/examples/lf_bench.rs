@@ -29,9 +29,9 @@ fn main() {
         lap("a trees", &mut best);
         let inner = grid::interior(&valid, g);
         lap("b interior", &mut best);
-        let root = flow::roots(&up).unwrap();
+        let (peaks, root) = flow::basins(&up, &valid).unwrap();
         lap("c roots", &mut best);
-        let s = flow::summits(&f, &valid, &up, &root, g);
+        let s = flow::summits(&f, 1.0, &valid, &peaks, &root, g);
         lap("d summits", &mut best);
         let _e = extrema::select(&z, 1.0, &inner, &root, &s, g, 10.0, 5.0, 2);
         lap("e select", &mut best);
@@ -53,7 +53,7 @@ fn main() {
         lap("k thin", &mut best);
         let sk = skeleton::drop_small(&th, g, 8);
         lap("l drop", &mut best);
-        let ch = skeleton::trace(&sk, g, &[], Some(&f));
+        let ch = skeleton::trace(&sk, g, &[], |i| f[i as usize]);
         lap("m trace", &mut best);
         let n = ch.len();
         let pr = lines::prune(ch, g.w, 10.0, &[]);
@@ -61,7 +61,7 @@ fn main() {
         if best.len() < 20 {
             eprintln!("chains {n} pruned {} child {} mask {}", pr.len(), child.len(), mask.iter().filter(|&&v| v).count());
         }
-        let _ = lines::polylines(&b, &child, &f, &valid, g, lines::Shape { min_length: 10.0, segment_tol: 1.0 });
+        let _ = lines::polylines(&b, &child, &f, 1.0, &valid, g, lines::Shape { min_length: 10.0, segment_tol: 1.0 });
         lap("o polylines", &mut best);
     }
     for (k, v) in &best {

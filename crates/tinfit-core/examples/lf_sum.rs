@@ -9,11 +9,11 @@ fn main() {
     let f = read_f64(&format!("{d}.f"));
     let valid: Vec<bool> = std::fs::read(format!("{d}.v")).unwrap().iter().map(|&b| b != 0).collect();
     let (up, _) = flow::trees(&f, &valid, g);
-    let root = flow::roots(&up).unwrap();
+    let (peaks, root) = flow::basins(&up, &valid).unwrap();
     let mut best = 1e9f64;
     for _ in 0..30 {
         let t = Instant::now();
-        let s = flow::summits(&f, &valid, &up, &root, g);
+        let s = flow::summits(&f, 1.0, &valid, &peaks, &root, g);
         best = best.min(t.elapsed().as_secs_f64());
         std::hint::black_box(s);
     }

@@ -129,6 +129,15 @@ fn landform_accumulation<'py>(py: Python<'py>, parent: PyReadonlyArray1<'py, i64
     Ok(acc.into_iter().map(f64::from).collect::<Vec<_>>().into_pyarray(py))
 }
 
+/// Each valid sample's basin: the position of its root in `peaks` (NONE if it is not there).
+fn basin_of(root: &[u32], peaks: &[u32], valid: &[bool], g: Grid) -> Vec<u32> {
+    let mut node = vec![u32::MAX; g.len()];
+    for (k, &p) in peaks.iter().enumerate() {
+        node[p as usize] = k as u32;
+    }
+    root.iter().zip(valid).map(|(&r, &v)| if v { node[r as usize] } else { u32::MAX }).collect()
+}
+
 fn summits_in(
     g: Grid,
     roots: &PyReadonlyArray1<'_, i64>,
@@ -171,7 +180,11 @@ fn landform_summits<'py>(
     if p.len() != g.len() || r.len() != g.len() {
         return Err(TinfitError::new_err("parent, root: expected one value per sample"));
     }
-    let s = detached(py, "landforms::flow::summits", || Ok(flow::summits(fs, vs, &p, &r, g)))?;
+    let s = detached(py, "landforms::flow::summits", || {
+        let peaks: Vec<u32> = (0..g.len() as u32).filter(|&i| p[i as usize] == i && vs[i as usize]).collect();
+        let basin = basin_of(&r, &peaks, vs, g);
+        Ok(flow::summits(fs, 1.0, vs, &peaks, &basin, g))
+    })?;
     let merges: Vec<[i64; 3]> = s.merges.into_iter().map(|m| m.map(i64::from)).collect();
     Ok((flat(py, s.roots), s.prominence.into_pyarray(py), rows(py, merges)?))
 }
@@ -223,7 +236,8 @@ fn landform_select<'py>(
     let s = summits_in(g, &roots, &prominence, None)?;
     let e = detached(py, "landforms::extrema::select", || {
         let inner = tinfit_core::landforms::grid::interior(vs, g);
-        Ok(extrema::select(zs, 1.0, &inner, &r, &s, g, min_prominence, separation, snap))
+        let basin = basin_of(&r, &s.roots, vs, g);
+        Ok(extrema::select(zs, 1.0, &inner, &basin, &s, g, min_prominence, separation, snap))
     })?;
     Ok((rows(py, e.at)?, e.height.into_pyarray(py), e.prominence.into_pyarray(py)))
 }
@@ -267,7 +281,7 @@ fn landform_polylines<'py>(
     if p.len() != g.len() {
         return Err(TinfitError::new_err("parent: expected one value per sample"));
     }
-    let out = detached(py, "landforms::lines::polylines", || Ok(lines::polylines(&p, &c, hs, el, g, Shape { min_length, segment_tol })))?;
+    let out = detached(py, "landforms::lines::polylines", || Ok(lines::polylines(&p, &c, hs, 1.0, el, g, Shape { min_length, segment_tol })))?;
     polylines_out(py, out)
 }
 
@@ -307,7 +321,7 @@ fn landform_trace<'py>(
         Some(r) => Some(same(r, "rank", g)?),
         None => None,
     };
-    let chains = detached(py, "landforms::skeleton::trace", || Ok(skeleton::trace(m, g, &b, r)))?;
+    let chains = detached(py, "landforms::skeleton::trace", || Ok(skeleton::trace(m, g, &b, |i| r.map_or(0.0, |r| r[i as usize]))))?;
     Ok(chains_out(py, chains))
 }
 

@@ -65,39 +65,34 @@ pub fn extract(s: &Surface, o: &ExtremaOptions, lines: Option<&LineOptions>) -> 
     if std::env::var_os("TINFIT_LAP").is_some() {
         eprintln!("trees {:.4}", t0.elapsed().as_secs_f64());
     }
-    let side = |sign: f64, parent: &[u32]| -> Result<Side> {
-        let negated: Vec<f64>;
-        let f = if sign > 0.0 {
-            s.f
-        } else {
-            negated = s.f.iter().map(|&v| -v).collect();
-            &negated
-        };
+    let side = |sign: f64, mut parent: Vec<u32>| -> Result<Side> {
         let t = std::time::Instant::now();
         let lap = |name: &str| {
             if std::env::var_os("TINFIT_LAP").is_some() {
                 eprintln!("{sign} {name} {:.4}", t.elapsed().as_secs_f64())
             }
         };
-        let root = flow::roots(parent)?;
+        let (peaks, basin) = flow::basins(&parent, s.valid)?;
         lap("roots");
-        let summits = flow::summits(f, s.valid, parent, &root, g);
+        let summits = flow::summits(s.f, sign, s.valid, &peaks, &basin, g);
         lap("summits");
-        let found = extrema::select(s.z, sign, &inner, &root, &summits, g, o.prominence, o.separation, o.snap);
+        let found = extrema::select(s.z, sign, &inner, &basin, &summits, g, o.prominence, o.separation, o.snap);
         lap("select");
+        drop(basin);
         let mut out = Side { extrema: found, lines: Vec::new() };
         if let Some(l) = lines {
-            let breached = flow::breach(parent, &summits, o.prominence)?;
+            flow::breach_in_place(&mut parent, &summits, o.prominence)?;
             lap("breach");
-            let acc = flow::accumulation(&breached, s.valid)?;
+            let acc = flow::accumulation(&parent, s.valid)?;
             lap("acc");
-            let child = lines::network(&breached, l.eligible, l.ridge, sign, &acc, l.threshold, l.min_accumulation);
+            let child = lines::network(&parent, l.eligible, l.ridge, sign, &acc, l.threshold, l.min_accumulation);
+            drop(acc);
             lap("network");
-            out.lines = lines::polylines(&breached, &child, f, l.eligible, g, l.shape);
+            out.lines = lines::polylines(&parent, &child, s.f, sign, l.eligible, g, l.shape);
             lap("polylines");
         }
         Ok(out)
     };
-    let (peaks, pits) = rayon::join(|| side(1.0, &up), || side(-1.0, &down));
+    let (peaks, pits) = rayon::join(|| side(1.0, up), || side(-1.0, down));
     Ok((peaks?, pits?))
 }

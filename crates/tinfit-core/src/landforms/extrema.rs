@@ -19,13 +19,16 @@ pub struct Extrema {
     pub prominence: Vec<f64>,
 }
 
-/// The peaks of `sign · z` among the roots of `s` (`root`: each sample's root; `inner`: valid
-/// samples with 8 valid neighbours), most prominent first (ties: by row, then column); their
-/// heights are those of `z`.
+/// The peaks of `sign · z` among the roots of `s` (`basin`: each sample's basin, the position
+/// of its root in `s.roots`; `inner`: valid samples with 8 valid neighbours), most prominent
+/// first (ties: by row, then column); their heights are those of `z`.
 #[allow(clippy::too_many_arguments)]
-pub fn select(z: &[f64], sign: f64, inner: &[bool], root: &[u32], s: &Summits, g: Grid, prominence: f64, separation: f64, snap: usize) -> Extrema {
-    let mut cand: Vec<(u32, f64)> =
-        s.roots.iter().zip(&s.prominence).filter(|&(&r, &p)| p >= prominence && p > 0.0 && inner[r as usize]).map(|(&r, &p)| (r, p)).collect();
+pub fn select(z: &[f64], sign: f64, inner: &[bool], basin: &[u32], s: &Summits, g: Grid, prominence: f64, separation: f64, snap: usize) -> Extrema {
+    // (root, prominence, basin number)
+    let mut cand: Vec<(u32, f64, u32)> = (0..s.roots.len())
+        .filter(|&k| s.prominence[k] >= prominence && s.prominence[k] > 0.0 && inner[s.roots[k] as usize])
+        .map(|k| (s.roots[k], s.prominence[k], k as u32))
+        .collect();
     cand.sort_by(|a, b| numpy_order(-a.1, -b.1).then(a.0.cmp(&b.0)));
 
     if separation > 0.0 && cand.len() > 1 {
@@ -34,13 +37,13 @@ pub fn select(z: &[f64], sign: f64, inner: &[bool], root: &[u32], s: &Summits, g
 
     let mut out = Extrema::default();
     let mut taken = FastSet::default();
-    for &(p, prom) in &cand {
+    for &(p, prom, k) in &cand {
         let (r, c) = (p as usize / g.w, p as usize % g.w);
         let mut best: Option<(usize, f64)> = None;
         for rr in r.saturating_sub(snap)..(r + snap + 1).min(g.h) {
             for cc in c.saturating_sub(snap)..(c + snap + 1).min(g.w) {
                 let i = rr * g.w + cc;
-                if root[i] != p || !inner[i] {
+                if basin[i] != k || !inner[i] {
                     continue;
                 }
                 // np.argmax: the first of the largest (a NaN counts as the largest).
@@ -64,19 +67,19 @@ pub fn select(z: &[f64], sign: f64, inner: &[bool], root: &[u32], s: &Summits, g
 /// The candidates (in order) not closer than `separation` to an earlier kept one. "Closer":
 /// squared distance at most (separation·(1 − 1e-12))², as the k-d tree's closed ball shrunk by
 /// a hair decided it (integer squared distances are exact).
-fn separate(cand: &[(u32, f64)], g: Grid, separation: f64) -> Vec<(u32, f64)> {
+fn separate<T: Copy>(cand: &[(u32, f64, T)], g: Grid, separation: f64) -> Vec<(u32, f64, T)> {
     let r = separation * (1.0 - 1e-12);
     let r2 = r * r;
     // Buckets of side ≥ r (and not too many): a ball meets at most 3×3 of them.
     let side = (r.ceil().max(16.0)).min(g.w.max(g.h) as f64) as usize;
     let (bw, bh) = (g.w.div_ceil(side), g.h.div_ceil(side));
     let mut bucket: Vec<Vec<usize>> = vec![Vec::new(); bw * bh];
-    for (k, &(p, _)) in cand.iter().enumerate() {
+    for (k, &(p, _, _)) in cand.iter().enumerate() {
         let (y, x) = (p as usize / g.w, p as usize % g.w);
         bucket[(y / side) * bw + x / side].push(k);
     }
     let mut dropped = vec![false; cand.len()];
-    for (i, &(p, _)) in cand.iter().enumerate() {
+    for (i, &(p, _, _)) in cand.iter().enumerate() {
         if dropped[i] {
             continue;
         }

@@ -123,8 +123,9 @@ fn cycle(i: usize) -> Error {
 /// path once (the samples met on the way are finished on the way back).
 fn down_the_paths(parent: &[u32], at_root: impl Fn(u32) -> u32, step: impl Fn(u32) -> u32) -> Result<Vec<u32>> {
     check(parent)?;
-    const TODO: u32 = NONE;
-    const ON_PATH: u32 = NONE - 1;
+    // Markers below NONE, which stays a value (no basin); values are below these.
+    const TODO: u32 = NONE - 1;
+    const ON_PATH: u32 = NONE - 2;
     let mut out = vec![TODO; parent.len()];
     let mut path = Vec::new();
     for i in 0..parent.len() {
@@ -154,6 +155,14 @@ fn down_the_paths(parent: &[u32], at_root: impl Fn(u32) -> u32, step: impl Fn(u3
 /// The root each sample's path ends in.
 pub fn roots(parent: &[u32]) -> Result<Vec<u32>> {
     down_the_paths(parent, |r| r, |v| v)
+}
+
+/// The valid roots (ascending) and each sample's basin: the position in that list of the root
+/// its path ends in (NONE for nodata, which is a root of its own).
+pub fn basins(parent: &[u32], valid: &[bool]) -> Result<(Vec<u32>, Vec<u32>)> {
+    let peaks: Vec<u32> = (0..parent.len() as u32).filter(|&i| parent[i as usize] == i && valid[i as usize]).collect();
+    let basin = down_the_paths(parent, |r| peaks.binary_search(&r).map_or(NONE, |k| k as u32), |v| v)?;
+    Ok((peaks, basin))
 }
 
 /// Number of steps from each sample to its root.
@@ -257,10 +266,10 @@ fn differences(x: &[u32], y: &[u32], out: &mut Vec<u32>) {
 }
 
 /// Per pair of touching basins (a < b, basins numbered by their roots), keyed (a, b): its
-/// saddle. `basin`: each sample's basin number (NONE for nodata). Rows are scanned in parallel
+/// saddle on `sign · f`. `basin`: each sample's basin number. Rows are scanned in parallel
 /// chunks, each keeping its best saddle per pair; the chunks' bests are merged by the same
 /// rule, so the result does not depend on the chunking.
-fn basin_saddles(f: &[f64], basin: &[u32], g: Grid) -> Vec<((u32, u32), Saddle)> {
+fn basin_saddles(f: &[f64], sign: f64, valid: &[bool], basin: &[u32], g: Grid) -> Vec<((u32, u32), Saddle)> {
     use rayon::prelude::*;
     const DIRS: [(usize, isize); 4] = [(0, 1), (1, 0), (1, 1), (1, -1)];
     const ROWS: usize = 64;
@@ -286,15 +295,15 @@ fn basin_saddles(f: &[f64], basin: &[u32], g: Grid) -> Vec<((u32, u32), Saddle)>
                 differences(here, there, &mut at);
                 for &c in &at {
                     let (na, nb) = (here[c as usize], there[c as usize]);
-                    if na == NONE || nb == NONE {
-                        continue;
-                    }
                     let a = r * g.w + c0 + c as usize;
                     let b = a + step;
+                    if na == NONE || nb == NONE || !valid[a] || !valid[b] {
+                        continue;
+                    }
                     let seq = (d as u8, a as u32); // numpy's order: direction, then row-major
                     let (a, b, na, nb) = if na > nb { (b, a, nb, na) } else { (a, b, na, nb) };
                     let key = (na as u64) << 32 | nb as u64;
-                    let s = Saddle { height: f[a].min(f[b]), seq, a: a as u32, b: b as u32 };
+                    let s = Saddle { height: (sign * f[a]).min(sign * f[b]), seq, a: a as u32, b: b as u32 };
                     match &mut last {
                         Some((k, held)) if *k == key => *held = held.better(s),
                         _ => {
@@ -323,25 +332,17 @@ fn basin_saddles(f: &[f64], basin: &[u32], g: Grid) -> Vec<((u32, u32), Saddle)>
     out
 }
 
-/// Every valid root of `parent` (whose roots are `root`) and its prominence on the surface
-/// `f`, with the key saddles (see [`Summits`]).
-pub fn summits(f: &[f64], valid: &[bool], parent: &[u32], root: &[u32], g: Grid) -> Summits {
-    let peaks: Vec<u32> = (0..g.len() as u32).filter(|&i| parent[i as usize] == i && valid[i as usize]).collect();
+/// The prominence of every valid root (`peaks`, ascending, and each sample's `basin`, as
+/// [`basins`] gives them) on the surface `sign · f`, with the key saddles (see [`Summits`]).
+pub fn summits(f: &[f64], sign: f64, valid: &[bool], peaks: &[u32], basin: &[u32], g: Grid) -> Summits {
+    let peaks = peaks.to_vec();
     let mut prom = vec![0.0f64; peaks.len()];
     let mut merges = Vec::new();
     if peaks.is_empty() {
         return Summits { roots: peaks, prominence: prom, merges };
     }
-    // Each sample's basin, numbered by root (NONE: nodata, or a root that is not a valid one).
-    let mut node = vec![NONE; g.len()];
-    for (k, &p) in peaks.iter().enumerate() {
-        node[p as usize] = k as u32;
-    }
-    let basin: Vec<u32> = root.iter().zip(valid).map(|(&r, &v)| if v { node[r as usize] } else { NONE }).collect();
-    drop(node);
     let t0 = std::time::Instant::now();
-    let mut edges = basin_saddles(f, &basin, g);
-    drop(basin);
+    let mut edges = basin_saddles(f, sign, valid, basin, g);
     if std::env::var_os("TINFIT_LAP").is_some() {
         eprintln!("   saddles {:?} edges {}", t0.elapsed(), edges.len());
     }
@@ -349,7 +350,7 @@ pub fn summits(f: &[f64], valid: &[bool], parent: &[u32], root: &[u32], g: Grid)
     // two regions are the maximum spanning forest of the basin graph, and where two regions
     // meet, the lower top ends there.
     edges.sort_by(|x, y| numpy_order(-x.1.height, -y.1.height));
-    let height: Vec<f64> = peaks.iter().map(|&p| f[p as usize]).collect();
+    let height: Vec<f64> = peaks.iter().map(|&p| sign * f[p as usize]).collect();
     let mut top: Vec<usize> = (0..peaks.len()).collect();
     let mut merged = vec![false; peaks.len()];
     fn find(top: &mut [usize], mut i: usize) -> usize {
@@ -380,7 +381,7 @@ pub fn summits(f: &[f64], valid: &[bool], parent: &[u32], root: &[u32], g: Grid)
     }
     // The top of each connected region of valid samples: its height above the region's bottom.
     if valid.iter().all(|&v| v) {
-        let lowest = f.iter().fold(f64::INFINITY, |m, &v| if v < m { v } else { m });
+        let lowest = f.iter().fold(f64::INFINITY, |m, &v| if sign * v < m { sign * v } else { m });
         for k in (0..peaks.len()).filter(|&k| !merged[k]) {
             prom[k] = height[k] - lowest;
         }
@@ -388,8 +389,8 @@ pub fn summits(f: &[f64], valid: &[bool], parent: &[u32], root: &[u32], g: Grid)
         let (labels, n) = label(valid, g, Connectivity::Eight);
         let mut lowest = vec![f64::INFINITY; n as usize + 1];
         for i in 0..g.len() {
-            if valid[i] && f[i] < lowest[labels[i] as usize] {
-                lowest[labels[i] as usize] = f[i];
+            if valid[i] && sign * f[i] < lowest[labels[i] as usize] {
+                lowest[labels[i] as usize] = sign * f[i];
             }
         }
         for k in (0..peaks.len()).filter(|&k| !merged[k]) {
@@ -404,9 +405,15 @@ pub fn summits(f: &[f64], valid: &[bool], parent: &[u32], root: &[u32], g: Grid)
 /// sample points across to the higher side. Merges come highest saddle first, so a lower
 /// root's own minor roots were rerouted into it.
 pub fn breach(parent: &[u32], s: &Summits, threshold: f64) -> Result<Vec<u32>> {
-    let n = parent.len();
-    let minor: FastSet<u32> = s.roots.iter().zip(&s.prominence).filter(|&(_, &p)| p < threshold || p <= 0.0).map(|(&r, _)| r).collect();
     let mut up = parent.to_vec();
+    breach_in_place(&mut up, s, threshold)?;
+    Ok(up)
+}
+
+/// [`breach`] on the forest itself.
+pub fn breach_in_place(up: &mut [u32], s: &Summits, threshold: f64) -> Result<()> {
+    let n = up.len();
+    let minor: FastSet<u32> = s.roots.iter().zip(&s.prominence).filter(|&(_, &p)| p < threshold || p <= 0.0).map(|(&r, _)| r).collect();
     for &[root, near, across] in &s.merges {
         if !minor.contains(&root) {
             continue;
@@ -434,8 +441,7 @@ pub fn breach(parent: &[u32], s: &Summits, threshold: f64) -> Result<Vec<u32>> {
             }
         }
     }
-    debug_assert!(up.iter().all(|&p| p != NONE));
-    Ok(up)
+    Ok(())
 }
 
 #[cfg(test)]
@@ -451,7 +457,10 @@ mod tests {
         let root = roots(&up).unwrap();
         assert!(root.iter().all(|&r| r == 12));
         assert_eq!(down[12], 7); // the first of the steepest, in offset order
-        let s = summits(&f, &valid, &up, &root, g);
+        let (peaks, basin) = basins(&up, &valid).unwrap();
+        assert_eq!(peaks, vec![12]);
+        assert!(basin.iter().all(|&b| b == 0));
+        let s = summits(&f, 1.0, &valid, &peaks, &basin, g);
         assert_eq!(s.roots, vec![12]);
         assert_eq!(s.prominence, vec![2.0]);
         let acc = accumulation(&up, &valid).unwrap();
@@ -472,8 +481,8 @@ mod tests {
         let f = [0.0, 3.0, 1.0, 2.0, 0.0];
         let valid = [true; 5];
         let (up, _) = trees(&f, &valid, g);
-        let root = roots(&up).unwrap();
-        let s = summits(&f, &valid, &up, &root, g);
+        let (peaks, basin) = basins(&up, &valid).unwrap();
+        let s = summits(&f, 1.0, &valid, &peaks, &basin, g);
         assert_eq!(s.roots, vec![1, 3]);
         assert_eq!(s.prominence, vec![3.0, 1.0]);
         assert_eq!(s.merges, vec![[3, 3, 2]]);

@@ -13,12 +13,13 @@ pub struct Grid {
 }
 
 impl Grid {
-    /// A raster of at least one sample and fewer than 2^32 − 1 (indices are `u32`, `NONE` apart).
+    /// A raster of at least one sample, small enough for `u32` indices even with a border of
+    /// one sample around it (fewer than 2^32 − 1 samples, `NONE` apart).
     pub fn new(h: usize, w: usize) -> Result<Grid> {
         if h == 0 || w == 0 {
             return Err(Error::Raster(format!("expected a raster of at least 1×1 samples, got {h}×{w}")));
         }
-        match h.checked_mul(w) {
+        match (h + 2).checked_mul(w + 2) {
             Some(n) if n < NONE as usize => Ok(Grid { w, h }),
             _ => Err(Error::Raster(format!("expected fewer than 2^32 − 1 samples, got {h}×{w}"))),
         }

@@ -9,7 +9,7 @@
 //!    with two chains joining them ([`prune`]).
 //! 3. Douglas–Peucker within `segment_tol` keeps a subset of each chain's samples.
 
-use super::grid::{reduceat_sum, FastMap, Grid};
+use super::grid::{reduceat_sum, Grid};
 use super::skeleton;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -33,6 +33,9 @@ pub fn network(parent: &[u32], eligible: &[bool], ridge: &[f64], sign: f64, acc:
 /// Euclidean length of each chain, in samples, summed as numpy summed it (the steps of a
 /// chain and a zero after its last sample, by `np.add.reduceat`).
 pub fn lengths(chains: &[Vec<u32>], w: usize) -> Vec<f64> {
+    // Most steps go to a neighbour: their hypot once, from the table.
+    let near: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| (i as f64 - 1.0).hypot(j as f64 - 1.0)));
+    let w = w as i64;
     let mut steps = Vec::new();
     chains
         .iter()
@@ -40,7 +43,12 @@ pub fn lengths(chains: &[Vec<u32>], w: usize) -> Vec<f64> {
             steps.clear();
             steps.extend(c.windows(2).map(|p| {
                 let (a, b) = (p[0] as i64, p[1] as i64);
-                ((b % w as i64 - a % w as i64) as f64).hypot((b / w as i64 - a / w as i64) as f64)
+                let (dx, dy) = (b % w - a % w, b / w - a / w);
+                if dx.abs() <= 1 && dy.abs() <= 1 {
+                    near[(dx + 1) as usize][(dy + 1) as usize]
+                } else {
+                    (dx as f64).hypot(dy as f64)
+                }
             }));
             steps.push(0.0);
             reduceat_sum(&steps)
@@ -63,82 +71,124 @@ impl Ord for Length {
 /// not in `keep_ends`, sorted) joins them into one, which may then be long enough to stay.
 /// Chains are numbered in creation order and returned in that order.
 pub fn prune(chains: Vec<Vec<u32>>, w: usize, min_length: f64, keep_ends: &[u32]) -> Vec<Vec<u32>> {
+    let chains: Vec<Vec<u32>> = chains.into_iter().filter(|c| !c.is_empty()).collect();
+    let lens = lengths(&chains, w);
+    // The nodes are the chains' ends: a join's chain ends where the two it joins did, so no
+    // node is ever added and no node ever holds more chains than at the start.
+    let mut nodes: Vec<u32> = chains.iter().flat_map(|c| [c[0], c[c.len() - 1]]).collect();
+    nodes.sort_unstable();
+    nodes.dedup();
+    let id = |v: u32| nodes.binary_search(&v).unwrap_or(0);
+    let ends_of = |c: &[u32]| (id(c[0]), id(c[c.len() - 1]));
+    let mut start = vec![0usize; nodes.len() + 1];
+    for c in &chains {
+        let (a, b) = ends_of(c);
+        start[a + 1] += 1;
+        if b != a {
+            start[b + 1] += 1;
+        }
+    }
+    for k in 0..nodes.len() {
+        start[k + 1] += start[k];
+    }
+    let keep: Vec<bool> = nodes.iter().map(|v| keep_ends.binary_search(v).is_ok()).collect();
+
     struct State {
         alive: Vec<Option<Vec<u32>>>,
         length: Vec<f64>,
-        at: FastMap<u32, Vec<u32>>, // node -> chains ending there (a set, ascending)
+        ends: Vec<(usize, usize)>,
+        // Node k's chains (ascending): slots[start[k] .. start[k] + count[k]].
+        start: Vec<usize>,
+        count: Vec<usize>,
+        slots: Vec<u32>,
         heap: BinaryHeap<Reverse<(Length, u32)>>,
     }
     impl State {
-        fn add(&mut self, c: Vec<u32>, ln: f64) -> u32 {
-            let i = self.alive.len() as u32;
-            for v in [c[0], c[c.len() - 1]] {
-                let s = self.at.entry(v).or_default();
-                if let Err(k) = s.binary_search(&i) {
-                    s.insert(k, i);
+        fn at(&self, v: usize) -> &[u32] {
+            &self.slots[self.start[v]..self.start[v] + self.count[v]]
+        }
+        fn add(&mut self, c: Vec<u32>, ends: (usize, usize), ln: f64) -> u32 {
+            let i = self.alive.len() as u32; // the largest so far: sets stay sorted
+            for v in [ends.0, ends.1] {
+                if self.at(v).last() != Some(&i) {
+                    self.slots[self.start[v] + self.count[v]] = i;
+                    self.count[v] += 1;
                 }
             }
             self.alive.push(Some(c));
             self.length.push(ln);
+            self.ends.push(ends);
             i
         }
         fn remove(&mut self, i: u32) -> Vec<u32> {
             let c = self.alive[i as usize].take().unwrap_or_default();
-            if let (Some(&first), Some(&last)) = (c.first(), c.last()) {
-                for v in [first, last] {
-                    if let Some(s) = self.at.get_mut(&v) {
-                        s.retain(|&x| x != i);
-                    }
+            let (a, b) = self.ends[i as usize];
+            for v in [a, b] {
+                let (s, n) = (self.start[v], self.count[v]);
+                if let Some(k) = self.slots[s..s + n].iter().position(|&x| x == i) {
+                    self.slots.copy_within(s + k + 1..s + n, s + k);
+                    self.count[v] -= 1;
                 }
             }
             c
         }
-        fn degree(&self, v: u32) -> usize {
-            self.at.get(&v).map_or(0, |s| s.len())
-        }
         fn is_loop(&self, i: u32) -> bool {
-            self.alive[i as usize].as_ref().is_some_and(|c| c[0] == c[c.len() - 1])
+            let (a, b) = self.ends[i as usize];
+            a == b
         }
-        fn join(&mut self, v: u32, keep_ends: &[u32]) {
-            if self.degree(v) != 2 || keep_ends.binary_search(&v).is_ok() {
+        fn join(&mut self, v: usize, nodes: &[u32], keep: &[bool]) {
+            if self.count[v] != 2 || keep[v] {
                 return;
             }
-            let (j, k) = (self.at[&v][0], self.at[&v][1]);
+            let (j, k) = (self.at(v)[0], self.at(v)[1]);
             if self.is_loop(j) || self.is_loop(k) {
                 return; // a loop stays as it is
             }
+            let node = nodes[v];
+            let (ej, ek) = (self.ends[j as usize], self.ends[k as usize]);
             let (mut a, mut b) = (self.remove(j), self.remove(k));
-            if a[a.len() - 1] != v {
+            let first = if a[a.len() - 1] != node {
                 a.reverse();
-            }
-            if b[0] != v {
+                ej.1
+            } else {
+                ej.0
+            };
+            let last = if b[0] != node {
                 b.reverse();
-            }
+                ek.0
+            } else {
+                ek.1
+            };
             a.extend_from_slice(&b[1..]);
             let ln = self.length[j as usize] + self.length[k as usize];
-            let i = self.add(a, ln);
+            let i = self.add(a, (first, last), ln);
             self.heap.push(Reverse((Length(ln), i)));
         }
         fn free(&self, i: u32) -> bool {
-            let c = self.alive[i as usize].as_ref().expect("alive");
-            c[0] == c[c.len() - 1] || self.degree(c[0]) == 1 || self.degree(c[c.len() - 1]) == 1
+            let (a, b) = self.ends[i as usize];
+            a == b || self.count[a] == 1 || self.count[b] == 1
         }
     }
 
-    let lens = lengths(&chains, w);
-    let mut s = State { alive: Vec::new(), length: Vec::new(), at: FastMap::default(), heap: BinaryHeap::new() };
+    let total = start[nodes.len()];
+    let mut s = State {
+        alive: Vec::with_capacity(2 * chains.len()),
+        length: Vec::with_capacity(2 * chains.len()),
+        ends: Vec::with_capacity(2 * chains.len()),
+        start,
+        count: vec![0; nodes.len()],
+        slots: vec![0; total],
+        heap: BinaryHeap::with_capacity(2 * chains.len()),
+    };
     for (c, ln) in chains.into_iter().zip(lens) {
-        if c.is_empty() {
-            continue;
-        }
-        let i = s.add(c, ln);
+        let e = ends_of(&c);
+        let i = s.add(c, e, ln);
         s.heap.push(Reverse((Length(ln), i)));
     }
-    let mut nodes: Vec<u32> = s.at.keys().copied().collect();
-    nodes.sort_unstable();
-    for v in nodes {
-        s.join(v, keep_ends);
+    for v in 0..nodes.len() {
+        s.join(v, &nodes, &keep);
     }
+    let mut there = Vec::new();
     while let Some(Reverse((Length(ln), i))) = s.heap.pop() {
         if ln >= min_length {
             break;
@@ -146,19 +196,21 @@ pub fn prune(chains: Vec<Vec<u32>>, w: usize, min_length: f64, keep_ends: &[u32]
         if s.alive[i as usize].is_none() || !s.free(i) {
             continue; // a bridge between junctions is looked at again if it becomes free
         }
-        let c = s.remove(i);
-        let (first, last) = (c[0], c[c.len() - 1]);
-        let ends: &[u32] = if first == last {
-            &[first]
-        } else if first < last {
-            &[first, last]
+        let (a, b) = s.ends[i as usize];
+        s.remove(i);
+        // Node ids ascend with the nodes: this is numpy's `sorted({c[0], c[-1]})`.
+        let ends: &[usize] = if a == b {
+            &[a]
+        } else if a < b {
+            &[a, b]
         } else {
-            &[last, first]
+            &[b, a]
         };
         for &v in ends {
-            s.join(v, keep_ends);
-            let there = s.at.get(&v).cloned().unwrap_or_default();
-            for j in there {
+            s.join(v, &nodes, &keep);
+            there.clear();
+            there.extend_from_slice(s.at(v));
+            for &j in &there {
                 // Chains there may now have a free end.
                 s.heap.push(Reverse((Length(s.length[j as usize]), j)));
             }
@@ -218,39 +270,27 @@ pub struct Shape {
 }
 
 /// Simplified (column, row) polylines of the ridge edges `child → parent[child]`, sorted by
-/// (first row, first column, last row, last column, vertex count). `height`: the surface a
-/// junction is met at the highest sample of; `eligible`: where a line may run.
-pub fn polylines(parent: &[u32], child: &[u32], height: &[f64], eligible: &[bool], g: Grid, shape: Shape) -> Vec<Vec<[i64; 2]>> {
-    let mut mask = vec![false; g.len()];
+/// (first row, first column, last row, last column, vertex count). `sign · height`: the surface
+/// a junction is met at the highest sample of; `eligible`: where a line may run.
+#[allow(clippy::too_many_arguments)]
+pub fn polylines(parent: &[u32], child: &[u32], height: &[f64], sign: f64, eligible: &[bool], g: Grid, shape: Shape) -> Vec<Vec<[i64; 2]>> {
+    let mut set = skeleton::Canvas::new(g);
     for &c in child {
-        mask[c as usize] = true;
-        mask[parent[c as usize] as usize] = true;
+        set.insert(c as usize);
+        set.insert(parent[c as usize] as usize);
     }
     // Gaps between paths running side by side are holes to thinning (it would keep each as a
     // loop): fill the small ones first, over eligible samples only.
-    let t = std::time::Instant::now();
-    let lap = |name: &str| {
-        if std::env::var_os("TINFIT_LAP").is_some() {
-            eprintln!("   {name} {:.4}", t.elapsed().as_secs_f64())
-        }
-    };
-    let filled = skeleton::fill_holes(&mask, g, shape.min_length * shape.min_length / 4.0);
-    lap("fill");
-    let mask: Vec<bool> = filled.iter().zip(&mask).zip(eligible).map(|((&f, &m), &e)| f && (e || m)).collect();
+    set.fill_holes(shape.min_length * shape.min_length / 4.0, |i| eligible[i]);
+    set.thin();
     // A piece of fewer than min_length/√2 + 1 samples cannot hold a chain of min_length.
-    let min_samples = ((shape.min_length / std::f64::consts::SQRT_2) as usize).saturating_add(1);
-    let th = skeleton::thin(&mask, g);
-    lap("thin");
-    let skel = skeleton::drop_small(&th, g, min_samples);
-    lap("drop");
+    set.drop_small(((shape.min_length / std::f64::consts::SQRT_2) as usize).saturating_add(1));
     // Summits (forest roots) end chains: two crests meeting at a summit are two ridges.
     let mut summits: Vec<u32> = child.iter().map(|&c| parent[c as usize]).filter(|&p| parent[p as usize] == p).collect();
     summits.sort_unstable();
     summits.dedup();
-    let chains = skeleton::trace(&skel, g, &summits, Some(height));
-    lap("trace");
+    let chains = set.trace(&summits, |i| sign * height[i as usize]);
     let chains = prune(chains, g.w, shape.min_length, &summits);
-    lap("prune");
     let mut xy = Vec::new();
     let mut starts = vec![0];
     for c in &chains {

@@ -13,8 +13,10 @@
 //! more neighbours; a cluster of adjacent junction samples is one node, met at its
 //! representative) and the samples in `breaks`. A closed curve without nodes is a closed chain.
 //!
-//! The padded raster has one row and column of background on each side: padded index
-//! `(r + 1)·(w + 2) + c + 1`.
+//! The steps run on a [`Canvas`]: the raster padded with one row and column of background on
+//! each side (padded index `(r + 1)·(w + 2) + c + 1`), a byte of flags per sample, and the
+//! list of the samples in the set — so each step costs what the set holds, not the raster.
+//! The functions on masks ([`thin`], [`fill_holes`], [`drop_small`], [`trace`]) wrap them.
 
 use super::grid::{Grid, NONE};
 
@@ -75,23 +77,406 @@ const fn tables() -> Tables {
 
 static TABLES: Tables = tables();
 
-/// The mask with one row and column of background on each side.
-fn pad(mask: &[bool], g: Grid) -> Vec<bool> {
-    let pw = g.w + 2;
-    let mut m = vec![false; pw * (g.h + 2)];
-    for r in 0..g.h {
-        m[(r + 1) * pw + 1..(r + 1) * pw + 1 + g.w].copy_from_slice(&mask[r * g.w..(r + 1) * g.w]);
-    }
-    m
+/// Flags of a canvas sample.
+const IN: u8 = 1; // in the set
+const OUTSIDE: u8 = 2; // the padding
+const SEEN: u8 = 4; // fill_holes: in the current search; drop_small: reached
+const DONE: u8 = 8; // fill_holes: background searched, not filled
+const LIST_A: u8 = 16; // thin: in the first work list
+const LIST_B: u8 = 32; // thin: in the second work list
+const NODE: u8 = 64; // trace: a node sample
+const EDGE: u8 = 128; // on the raster's edge
+const MARK: u8 = SEEN;
+
+/// A set of samples of a raster, on the raster padded by one sample of background.
+pub struct Canvas {
+    g: Grid,
+    pw: usize,
+    bits: Vec<u8>,
+    /// The padded indices of the set (in no particular order).
+    list: Vec<usize>,
 }
 
-fn unpad(m: &[bool], g: Grid) -> Vec<bool> {
-    let pw = g.w + 2;
-    let mut out = Vec::with_capacity(g.len());
-    for r in 0..g.h {
-        out.extend_from_slice(&m[(r + 1) * pw + 1..(r + 1) * pw + 1 + g.w]);
+impl Canvas {
+    /// The empty set.
+    pub fn new(g: Grid) -> Canvas {
+        let pw = g.w + 2;
+        let mut bits = vec![OUTSIDE; pw * (g.h + 2)];
+        for r in 0..g.h {
+            let row = &mut bits[(r + 1) * pw + 1..(r + 1) * pw + 1 + g.w];
+            row.fill(if r == 0 || r + 1 == g.h { EDGE } else { 0 });
+            row[0] = EDGE;
+            row[g.w - 1] = EDGE;
+        }
+        Canvas { g, pw, bits, list: Vec::new() }
     }
-    out
+
+    /// The samples where `mask` holds.
+    pub fn from_mask(mask: &[bool], g: Grid) -> Canvas {
+        let mut c = Canvas::new(g);
+        for (i, _) in mask.iter().enumerate().filter(|&(_, &m)| m) {
+            c.insert(i);
+        }
+        c
+    }
+
+    /// The set as a mask of the raster.
+    pub fn to_mask(&self) -> Vec<bool> {
+        let mut out = vec![false; self.g.len()];
+        for &p in &self.list {
+            out[self.unpad(p)] = true;
+        }
+        out
+    }
+
+    // (Divisions in u32: the padded raster has fewer than 2^32 samples, as the raster.)
+    #[inline(always)]
+    fn pad(&self, i: usize) -> usize {
+        let (i, w) = (i as u32, self.g.w as u32);
+        ((i / w + 1) as usize) * self.pw + (i % w) as usize + 1
+    }
+
+    #[inline(always)]
+    fn unpad(&self, p: usize) -> usize {
+        let (p, pw) = (p as u32, self.pw as u32);
+        ((p / pw - 1) as usize) * self.g.w + (p % pw - 1) as usize
+    }
+
+    /// Adds raster sample `i` (once).
+    pub fn insert(&mut self, i: usize) {
+        let p = self.pad(i);
+        if self.bits[p] & IN == 0 {
+            self.bits[p] |= IN;
+            self.list.push(p);
+        }
+    }
+
+    #[inline(always)]
+    fn code(&self, p: usize, ring: &[isize; 8]) -> usize {
+        let mut c = 0;
+        for (k, &o) in ring.iter().enumerate() {
+            c |= ((self.bits[p.wrapping_add_signed(o)] & IN) as usize) << k;
+        }
+        c
+    }
+
+    /// Adds the holes of the set (4-connected background not reaching the raster's edge) of at
+    /// most `max_area` samples, where `eligible` (a raster index) allows: thinning keeps every
+    /// hole as a loop, and small ones are only the gaps between parallel lines.
+    ///
+    /// A hole touches the set, so the search starts beside its samples; it stops as soon as the
+    /// background it explores is too large, reaches the edge or meets background already known
+    /// to be so: every sample is explored once.
+    pub fn fill_holes(&mut self, max_area: f64, eligible: impl Fn(usize) -> bool) {
+        let pw = self.pw as isize;
+        let four = [-pw, -1, 1, pw];
+        let (mut stack, mut found) = (Vec::new(), Vec::new());
+        let members = self.list.len();
+        for k in 0..members {
+            let m = self.list[k];
+            for &o in &four {
+                let start = m.wrapping_add_signed(o);
+                if self.bits[start] & (IN | OUTSIDE | SEEN | DONE) != 0 {
+                    continue;
+                }
+                stack.clear();
+                found.clear();
+                self.bits[start] |= SEEN;
+                stack.push(start);
+                let mut large = false;
+                while let Some(v) = stack.pop() {
+                    found.push(v);
+                    if self.bits[v] & EDGE != 0 || found.len() as f64 > max_area {
+                        large = true;
+                        break;
+                    }
+                    for &o in &four {
+                        let u = v.wrapping_add_signed(o);
+                        let b = self.bits[u];
+                        if b & (IN | SEEN | DONE) == 0 {
+                            self.bits[u] |= SEEN;
+                            stack.push(u);
+                        } else if b & DONE != 0 {
+                            large = true; // background known to be large (holes are closed)
+                        }
+                    }
+                    if large {
+                        break;
+                    }
+                }
+                for &v in found.iter().chain(&stack) {
+                    self.bits[v] &= !SEEN;
+                    if !large && eligible(self.unpad(v)) {
+                        self.bits[v] |= IN;
+                        self.list.push(v);
+                    } else {
+                        self.bits[v] |= DONE;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Thins the set to one-sample-wide curves with the same connectivity.
+    ///
+    /// Only samples whose neighbourhood changed since a test last kept them are tested again (a
+    /// work list per test): the same samples go as when every sample is tested every time.
+    pub fn thin(&mut self) {
+        let ring = ring(self.pw);
+        self.list.sort_unstable();
+        // Guo–Hall: work lists of the two subiterations.
+        let mut todo = [self.list.clone(), self.list.clone()];
+        let flag = [LIST_A, LIST_B];
+        for &p in &self.list {
+            self.bits[p] |= LIST_A | LIST_B;
+        }
+        let mut gone = Vec::new();
+        loop {
+            let mut removed = 0;
+            for (t, table) in [&TABLES.first, &TABLES.second].into_iter().enumerate() {
+                gone.clear();
+                for p in std::mem::take(&mut todo[t]) {
+                    self.bits[p] &= !flag[t];
+                    if self.bits[p] & IN != 0 && table[self.code(p, &ring)] {
+                        gone.push(p);
+                    }
+                }
+                // Every sample of the subiteration was decided on the set before it.
+                gone.iter().for_each(|&p| self.bits[p] &= !IN);
+                removed += gone.len();
+                for &p in &gone {
+                    for &o in &ring {
+                        let q = p.wrapping_add_signed(o);
+                        if self.bits[q] & IN != 0 {
+                            for (tt, list) in todo.iter_mut().enumerate() {
+                                if self.bits[q] & flag[tt] == 0 {
+                                    self.bits[q] |= flag[tt];
+                                    list.push(q);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            if removed == 0 {
+                break;
+            }
+        }
+        for list in &todo {
+            list.iter().for_each(|&p| self.bits[p] &= !(LIST_A | LIST_B));
+        }
+        let bits = &self.bits;
+        self.list.retain(|&p| bits[p] & IN != 0);
+        // Guo–Hall keeps a sample sitting in the corner of two others (a tip, to its tests):
+        // remove simple samples that are not ends, one subfield (padded row % 2, column % 2) at
+        // a time — samples of a subfield are never neighbours, so each is decided on the set as
+        // the subfield found it — until a round removes none. L-steps become diagonal steps.
+        let pw = self.pw;
+        let subfield = |p: usize| ((p / pw) % 2) * 2 + (p % pw) % 2;
+        let mut todo: [Vec<usize>; 4] = Default::default();
+        for &p in &self.list {
+            todo[subfield(p)].push(p);
+            self.bits[p] |= LIST_A;
+        }
+        loop {
+            let mut removed = 0;
+            for sub in 0..4 {
+                for p in std::mem::take(&mut todo[sub]) {
+                    self.bits[p] &= !LIST_A;
+                    if self.bits[p] & IN != 0 && TABLES.simple[self.code(p, &ring)] {
+                        self.bits[p] &= !IN;
+                        removed += 1;
+                        for &o in &ring {
+                            let q = p.wrapping_add_signed(o);
+                            if self.bits[q] & (IN | LIST_A) == IN {
+                                self.bits[q] |= LIST_A;
+                                todo[subfield(q)].push(q);
+                            }
+                        }
+                    }
+                }
+            }
+            if removed == 0 {
+                break;
+            }
+        }
+        let bits = &self.bits;
+        self.list.retain(|&p| bits[p] & IN != 0);
+    }
+
+    /// Removes the 8-connected pieces of fewer than `min_samples` samples.
+    pub fn drop_small(&mut self, min_samples: usize) {
+        let ring = ring(self.pw);
+        let (mut stack, mut piece) = (Vec::new(), Vec::new());
+        for k in 0..self.list.len() {
+            let s = self.list[k];
+            if self.bits[s] & MARK != 0 {
+                continue;
+            }
+            self.bits[s] |= MARK;
+            stack.push(s);
+            piece.clear();
+            while let Some(v) = stack.pop() {
+                piece.push(v);
+                for &o in &ring {
+                    let u = v.wrapping_add_signed(o);
+                    if self.bits[u] & (IN | MARK) == IN {
+                        self.bits[u] |= MARK;
+                        stack.push(u);
+                    }
+                }
+            }
+            if piece.len() < min_samples {
+                piece.iter().for_each(|&v| self.bits[v] &= !IN);
+            }
+        }
+        for &p in &self.list {
+            self.bits[p] &= !MARK;
+        }
+        let bits = &self.bits;
+        self.list.retain(|&p| bits[p] & IN != 0);
+    }
+
+    /// Chains of flat indices covering the curves of the set, each from node to node (its ends
+    /// are the representative samples of the node clusters it meets: the one of highest `rank`,
+    /// then the first), or closed loops (first sample repeated at the end). `breaks`: samples
+    /// that are nodes wherever they lie on the curves. Chains of one sample are left out.
+    pub fn trace(&mut self, breaks: &[u32], rank: impl Fn(u32) -> f64) -> Vec<Vec<u32>> {
+        let ring = ring(self.pw);
+        self.list.sort_unstable();
+        let at = std::mem::take(&mut self.list);
+        for &p in &at {
+            if TABLES.count[self.code(p, &ring)] >= 3 {
+                self.bits[p] |= NODE;
+            }
+        }
+        for &b in breaks {
+            if (b as usize) < self.g.len() {
+                let p = self.pad(b as usize);
+                if self.bits[p] & IN != 0 {
+                    self.bits[p] |= NODE;
+                }
+            }
+        }
+        // `slot`: a node's cluster label (1, 2, …) or another sample's position in `pix`.
+        let mut slot = vec![0u32; self.bits.len()];
+        // Clusters of adjacent node samples, each met at its representative.
+        let mut rep: Vec<usize> = vec![0]; // per cluster label: the padded sample
+        let mut stack = Vec::new();
+        let key = |p: usize| rank(self.unpad(p) as u32);
+        for &s in &at {
+            if self.bits[s] & NODE == 0 || slot[s] != 0 {
+                continue;
+            }
+            let l = rep.len() as u32;
+            slot[s] = l;
+            stack.push(s);
+            let (mut best, mut best_key) = (s, key(s));
+            while let Some(v) = stack.pop() {
+                let k = key(v);
+                // The highest rank, then the smallest index (a NaN rank sorts above all, as in numpy).
+                let better = if best_key.is_nan() { k.is_nan() && v < best } else { k > best_key || k.is_nan() || (k == best_key && v < best) };
+                if better {
+                    best = v;
+                    best_key = k;
+                }
+                for &o in &ring {
+                    let u = v.wrapping_add_signed(o);
+                    if self.bits[u] & NODE != 0 && slot[u] == 0 {
+                        slot[u] = l;
+                        stack.push(u);
+                    }
+                }
+            }
+            rep.push(best);
+        }
+        // The rest is paths and loops: none of its samples has more than two neighbours. Each
+        // keeps its two neighbours on the curve (as positions in `pix`) and up to two nodes.
+        let pix: Vec<usize> = at.iter().copied().filter(|&p| self.bits[p] & NODE == 0).collect();
+        for (k, &p) in pix.iter().enumerate() {
+            slot[p] = k as u32;
+        }
+        let mut n1 = vec![NONE; pix.len()];
+        let mut n2 = vec![NONE; pix.len()];
+        let mut a1 = vec![NONE; pix.len()];
+        let mut a2 = vec![NONE; pix.len()];
+        for (k, &p) in pix.iter().enumerate() {
+            for &o in &ring {
+                let u = p.wrapping_add_signed(o);
+                let b = self.bits[u];
+                if b & IN == 0 {
+                    continue;
+                }
+                if b & NODE == 0 {
+                    if n1[k] != NONE {
+                        n2[k] = slot[u];
+                    } else {
+                        n1[k] = slot[u];
+                    }
+                } else {
+                    let r = self.unpad(rep[slot[u] as usize]) as u32;
+                    if r != a1[k] {
+                        if a1[k] == NONE {
+                            a1[k] = r;
+                        } else if a2[k] == NONE {
+                            a2[k] = r;
+                        }
+                    }
+                }
+            }
+        }
+        for &p in &at {
+            self.bits[p] &= !NODE;
+        }
+        self.list = at;
+        let mut seen = vec![false; pix.len()];
+        let walk = |start: usize, seen: &mut [bool]| -> Vec<usize> {
+            let mut path = vec![start];
+            seen[start] = true;
+            let (mut prev, mut v) = (NONE, start as u32);
+            loop {
+                let k = v as usize;
+                let nxt = if n1[k] != prev { n1[k] } else { n2[k] };
+                if nxt == NONE || seen[nxt as usize] {
+                    return path;
+                }
+                seen[nxt as usize] = true;
+                path.push(nxt as usize);
+                prev = v;
+                v = nxt;
+            }
+        };
+        let mut chains = Vec::new();
+        for e in 0..pix.len() {
+            // Ends first: fewer than two neighbours on the curve.
+            if n2[e] != NONE || seen[e] {
+                continue;
+            }
+            let path = walk(e, &mut seen);
+            let (head, tail) = (path[0], path[path.len() - 1]);
+            let (first, last) = if path.len() == 1 { (a1[head], a2[head]) } else { (a1[head], a1[tail]) };
+            let mut c = Vec::with_capacity(path.len() + 2);
+            if first != NONE {
+                c.push(first);
+            }
+            c.extend(path.iter().map(|&k| self.unpad(pix[k]) as u32));
+            if last != NONE {
+                c.push(last);
+            }
+            chains.push(c);
+        }
+        for v in 0..pix.len() {
+            // What is left is closed loops that meet no node.
+            if !seen[v] {
+                let path = walk(v, &mut seen);
+                let mut c: Vec<u32> = path.iter().map(|&k| self.unpad(pix[k]) as u32).collect();
+                c.push(self.unpad(pix[v]) as u32);
+                chains.push(c);
+            }
+        }
+        chains.retain(|c| c.len() >= 2);
+        chains
+    }
 }
 
 /// Flat offsets of the ring in the padded raster.
@@ -99,327 +484,31 @@ fn ring(pw: usize) -> [isize; 8] {
     RING.map(|(dr, dc)| dr * pw as isize + dc)
 }
 
-#[inline(always)]
-fn code(m: &[bool], p: usize, ring: &[isize; 8]) -> usize {
-    let mut c = 0;
-    for (k, &o) in ring.iter().enumerate() {
-        c |= (m[p.wrapping_add_signed(o)] as usize) << k;
-    }
-    c
-}
-
 /// The mask thinned to one-sample-wide curves with the same connectivity.
-///
-/// Only samples whose neighbourhood changed since a test last kept them are tested again (a
-/// work list per test): the same samples go as when every sample is tested every time.
 pub fn thin(mask: &[bool], g: Grid) -> Vec<bool> {
-    let pw = g.w + 2;
-    let ring = ring(pw);
-    let mut m = pad(mask, g);
-    let alive: Vec<usize> = (0..m.len()).filter(|&p| m[p]).collect();
-    // Guo–Hall: work lists of the two subiterations; bit t of `listed` says "in list t".
-    let mut listed = vec![0u8; m.len()];
-    alive.iter().for_each(|&p| listed[p] = 3);
-    let mut todo = [alive.clone(), alive];
-    let mut gone = Vec::new();
-    loop {
-        let mut removed = 0;
-        for (t, table) in [&TABLES.first, &TABLES.second].into_iter().enumerate() {
-            gone.clear();
-            for p in std::mem::take(&mut todo[t]) {
-                listed[p] &= !(1 << t);
-                if m[p] && table[code(&m, p, &ring)] {
-                    gone.push(p);
-                }
-            }
-            // Every sample of the subiteration was decided on the mask before it.
-            gone.iter().for_each(|&p| m[p] = false);
-            removed += gone.len();
-            for &p in &gone {
-                for &o in &ring {
-                    let q = p.wrapping_add_signed(o);
-                    if m[q] {
-                        for (tt, list) in todo.iter_mut().enumerate() {
-                            if listed[q] & (1 << tt) == 0 {
-                                listed[q] |= 1 << tt;
-                                list.push(q);
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        if removed == 0 {
-            break;
-        }
-    }
-    // Guo–Hall keeps a sample sitting in the corner of two others (a tip, to its tests): remove
-    // simple samples that are not ends, one subfield (padded row % 2, column % 2) at a time —
-    // samples of a subfield are never neighbours, so each is decided on the mask as the
-    // subfield found it — until a round removes none. L-steps become diagonal steps.
-    let subfield = |p: usize| ((p / pw) % 2) * 2 + (p % pw) % 2;
-    let mut todo: [Vec<usize>; 4] = Default::default();
-    for p in (0..m.len()).filter(|&p| m[p]) {
-        todo[subfield(p)].push(p);
-    }
-    let mut listed: Vec<bool> = m.clone();
-    loop {
-        let mut removed = 0;
-        for sub in 0..4 {
-            let mut list = std::mem::take(&mut todo[sub]);
-            list.sort_unstable();
-            for p in list {
-                listed[p] = false;
-                if m[p] && TABLES.simple[code(&m, p, &ring)] {
-                    m[p] = false;
-                    removed += 1;
-                    for &o in &ring {
-                        let q = p.wrapping_add_signed(o);
-                        if m[q] && !listed[q] {
-                            listed[q] = true;
-                            todo[subfield(q)].push(q);
-                        }
-                    }
-                }
-            }
-        }
-        if removed == 0 {
-            return unpad(&m, g);
-        }
-    }
+    let mut c = Canvas::from_mask(mask, g);
+    c.thin();
+    c.to_mask()
 }
 
 /// The mask with its holes (4-connected background not reaching the raster's edge) of at most
-/// `max_area` samples filled: thinning keeps every hole as a loop, and small ones are only the
-/// gaps between parallel lines.
-///
-/// A hole touches the mask, so the search starts beside mask samples; it stops as soon as the
-/// background it explores is too large, reaches the edge or meets background already known
-/// to be so (which it then joins): every sample is explored once.
+/// `max_area` samples filled.
 pub fn fill_holes(mask: &[bool], g: Grid, max_area: f64) -> Vec<bool> {
-    const OPEN: u8 = 0;
-    const MASK: u8 = 1;
-    const SEEN: u8 = 2;
-    const LARGE: u8 = 3;
-    let mut state: Vec<u8> = mask.iter().map(|&v| if v { MASK } else { OPEN }).collect();
-    let mut out = mask.to_vec();
-    let (mut stack, mut found) = (Vec::new(), Vec::new());
-    let four = |v: usize| {
-        let (r, c) = (v / g.w, v % g.w);
-        [(r > 0).then(|| v - g.w), (c > 0).then(|| v - 1), (c + 1 < g.w).then(|| v + 1), (r + 1 < g.h).then(|| v + g.w)]
-    };
-    for m in (0..g.len()).filter(|&i| mask[i]) {
-        for start in four(m).into_iter().flatten() {
-            if state[start] != OPEN {
-                continue;
-            }
-            stack.clear();
-            found.clear();
-            state[start] = SEEN;
-            stack.push(start);
-            let mut large = false;
-            while let Some(v) = stack.pop() {
-                found.push(v);
-                let (r, c) = (v / g.w, v % g.w);
-                if r == 0 || c == 0 || r + 1 == g.h || c + 1 == g.w || found.len() as f64 > max_area {
-                    large = true;
-                    break;
-                }
-                for u in four(v).into_iter().flatten() {
-                    match state[u] {
-                        OPEN => {
-                            state[u] = SEEN;
-                            stack.push(u);
-                        }
-                        LARGE => large = true,
-                        _ => {}
-                    }
-                }
-                if large {
-                    break;
-                }
-            }
-            for &v in found.iter().chain(&stack) {
-                state[v] = if large { LARGE } else { MASK };
-                out[v] |= !large;
-            }
-        }
-    }
-    out
+    let mut c = Canvas::from_mask(mask, g);
+    c.fill_holes(max_area, |_| true);
+    c.to_mask()
 }
 
 /// The skeleton without its 8-connected pieces of fewer than `min_samples` samples.
 pub fn drop_small(skel: &[bool], g: Grid, min_samples: usize) -> Vec<bool> {
-    let mut out = vec![false; g.len()];
-    let mut seen = vec![false; g.len()];
-    let (mut stack, mut piece) = (Vec::new(), Vec::new());
-    for s in (0..g.len()).filter(|&i| skel[i]) {
-        if seen[s] {
-            continue;
-        }
-        seen[s] = true;
-        stack.push(s);
-        piece.clear();
-        while let Some(v) = stack.pop() {
-            piece.push(v);
-            let (r, c) = (v / g.w, v % g.w);
-            for (dr, dc) in super::flow::OFFSETS {
-                if let Some(u) = g.step(r, c, dr, dc) {
-                    if skel[u] && !seen[u] {
-                        seen[u] = true;
-                        stack.push(u);
-                    }
-                }
-            }
-        }
-        if piece.len() >= min_samples {
-            piece.iter().for_each(|&v| out[v] = true);
-        }
-    }
-    out
+    let mut c = Canvas::from_mask(skel, g);
+    c.drop_small(min_samples);
+    c.to_mask()
 }
 
-/// Chains of flat indices covering the curves of `skel`, each from node to node (its ends are
-/// the representative samples of the node clusters it meets: the one of highest `rank`, then
-/// the first), or closed loops (first sample repeated at the end). `breaks`: samples that are
-/// nodes wherever they lie on the curves. Chains of one sample are left out.
-pub fn trace(skel: &[bool], g: Grid, breaks: &[u32], rank: Option<&[f64]>) -> Vec<Vec<u32>> {
-    let pw = g.w + 2;
-    let ring = ring(pw);
-    let m = pad(skel, g);
-    let padded = |i: usize| (i / g.w + 1) * pw + i % g.w + 1;
-    let unpadded = |p: usize| ((p / pw - 1) * g.w + (p % pw - 1)) as u32;
-    let at: Vec<usize> = (0..m.len()).filter(|&p| m[p]).collect();
-    if at.is_empty() {
-        return Vec::new();
-    }
-    let mut node = vec![false; m.len()];
-    for &p in &at {
-        if TABLES.count[code(&m, p, &ring)] >= 3 {
-            node[p] = true;
-        }
-    }
-    for &b in breaks {
-        if (b as usize) < g.len() {
-            let p = padded(b as usize);
-            if m[p] {
-                node[p] = true;
-            }
-        }
-    }
-    // Clusters of adjacent node samples, each met at its representative.
-    let mut nlab = vec![0u32; m.len()];
-    let mut rep: Vec<usize> = vec![0]; // per cluster label (1, 2, …): the padded sample
-    let mut stack = Vec::new();
-    let key = |p: usize| rank.map_or(0.0, |r| r[unpadded(p) as usize]);
-    for &s in &at {
-        if !node[s] || nlab[s] != 0 {
-            continue;
-        }
-        let l = rep.len() as u32;
-        nlab[s] = l;
-        stack.push(s);
-        let (mut best, mut best_key) = (s, key(s));
-        while let Some(v) = stack.pop() {
-            let k = key(v);
-            // The highest rank, then the smallest index (a NaN rank sorts above all, as in numpy).
-            let better = if best_key.is_nan() { false } else { k > best_key || k.is_nan() || (k == best_key && v < best) };
-            let tie_nan = best_key.is_nan() && k.is_nan() && v < best;
-            if better || tie_nan {
-                best = v;
-                best_key = k;
-            }
-            for &o in &ring {
-                let u = v.wrapping_add_signed(o);
-                if node[u] && nlab[u] == 0 {
-                    nlab[u] = l;
-                    stack.push(u);
-                }
-            }
-        }
-        rep.push(best);
-    }
-    // The rest is paths and loops: none of its samples has more than two neighbours. Each
-    // keeps its two neighbours on the curve (as positions in `pix`) and up to two nodes.
-    let pix: Vec<usize> = at.iter().copied().filter(|&p| !node[p]).collect();
-    let mut pos = vec![NONE; m.len()];
-    for (k, &p) in pix.iter().enumerate() {
-        pos[p] = k as u32;
-    }
-    let mut n1 = vec![NONE; pix.len()];
-    let mut n2 = vec![NONE; pix.len()];
-    let mut a1 = vec![NONE; pix.len()];
-    let mut a2 = vec![NONE; pix.len()];
-    for (k, &p) in pix.iter().enumerate() {
-        for &o in &ring {
-            let u = p.wrapping_add_signed(o);
-            let on = pos[u];
-            if on != NONE {
-                if n1[k] != NONE {
-                    n2[k] = on;
-                } else {
-                    n1[k] = on;
-                }
-            }
-            if nlab[u] > 0 {
-                let r = unpadded(rep[nlab[u] as usize]);
-                if r != a1[k] {
-                    if a1[k] == NONE {
-                        a1[k] = r;
-                    } else if a2[k] == NONE {
-                        a2[k] = r;
-                    }
-                }
-            }
-        }
-    }
-    let mut seen = vec![false; pix.len()];
-    let walk = |start: usize, seen: &mut [bool]| -> Vec<usize> {
-        let mut path = vec![start];
-        seen[start] = true;
-        let (mut prev, mut v) = (NONE, start as u32);
-        loop {
-            let k = v as usize;
-            let nxt = if n1[k] != prev { n1[k] } else { n2[k] };
-            if nxt == NONE || seen[nxt as usize] {
-                return path;
-            }
-            seen[nxt as usize] = true;
-            path.push(nxt as usize);
-            prev = v;
-            v = nxt;
-        }
-    };
-    let mut chains = Vec::new();
-    for e in 0..pix.len() {
-        // Ends first: fewer than two neighbours on the curve.
-        if n2[e] != NONE || seen[e] {
-            continue;
-        }
-        let path = walk(e, &mut seen);
-        let (head, tail) = (path[0], path[path.len() - 1]);
-        let (first, last) = if path.len() == 1 { (a1[head], a2[head]) } else { (a1[head], a1[tail]) };
-        let mut c = Vec::with_capacity(path.len() + 2);
-        if first != NONE {
-            c.push(first);
-        }
-        c.extend(path.iter().map(|&k| unpadded(pix[k])));
-        if last != NONE {
-            c.push(last);
-        }
-        chains.push(c);
-    }
-    for v in 0..pix.len() {
-        // What is left is closed loops that meet no node.
-        if !seen[v] {
-            let path = walk(v, &mut seen);
-            let mut c: Vec<u32> = path.iter().map(|&k| unpadded(pix[k])).collect();
-            c.push(unpadded(pix[v]));
-            chains.push(c);
-        }
-    }
-    chains.retain(|c| c.len() >= 2);
-    chains
+/// The chains of the curves of `skel` (see [`Canvas::trace`]).
+pub fn trace(skel: &[bool], g: Grid, breaks: &[u32], rank: impl Fn(u32) -> f64) -> Vec<Vec<u32>> {
+    Canvas::from_mask(skel, g).trace(breaks, rank)
 }
 
 #[cfg(test)]
@@ -443,7 +532,7 @@ mod tests {
         assert!(t.iter().zip(&mask).all(|(&a, &b)| !a || b));
         let rows: std::collections::BTreeSet<usize> = (0..g.len()).filter(|&i| t[i]).map(|i| i / 12).collect();
         assert_eq!(rows.len(), 1);
-        let chains = trace(&t, g, &[], None);
+        let chains = trace(&t, g, &[], |_| 0.0);
         assert_eq!(chains.len(), 1);
     }
 
@@ -453,7 +542,7 @@ mod tests {
         let g = Grid::new(5, 5).unwrap();
         let ring = [2, 6, 8, 10, 14, 16, 18, 22];
         let mask: Vec<bool> = (0..25).map(|i| ring.contains(&i)).collect();
-        let chains = trace(&mask, g, &[], None);
+        let chains = trace(&mask, g, &[], |_| 0.0);
         assert_eq!(chains.len(), 1);
         assert_eq!(chains[0].len(), 9);
         assert_eq!(chains[0].first(), chains[0].last());

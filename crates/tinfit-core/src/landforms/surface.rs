@@ -10,69 +10,102 @@
 //!   symmetric correlation (centre, then the pairs of samples from the farthest in), down the
 //!   columns and then along the rows, row by row on all threads.
 
-use super::grid::{interior, pairwise_sum, Grid};
+use super::grid::{pairwise_sum, Grid};
 
 /// σ / median|x| of a normal variable.
 const MAD: f64 = 1.482602218505602;
 
-/// Standard deviation of the white noise in `z` (Immerkær 1996, median form); `z` holds 0 (or
-/// anything finite) on nodata. 0 on rasters narrower than 3 samples or without a valid window.
-pub fn noise_sigma(z: &[f64], valid: &[bool], g: Grid) -> f64 {
+/// Per row r of the raster's inside (1 ≤ r < h − 1), the samples c whose 3×3 window is all
+/// valid: `f(r, c)` for each, in row-major order, collected on all threads.
+fn over_whole_windows(valid: &[bool], g: Grid, f: impl Fn(usize, &[bool], &mut Vec<f64>) + Sync) -> Vec<f64> {
+    use rayon::prelude::*;
     if g.h < 3 || g.w < 3 {
-        return 0.0;
+        return Vec::new();
     }
+    let rows: Vec<Vec<f64>> = (1..g.h - 1)
+        .into_par_iter()
+        .map(|r| {
+            // whole[c]: the window around (r, c) is valid (c = 1 … w − 2).
+            let v = |rr: usize, c: usize| valid[rr * g.w + c];
+            let col: Vec<bool> = (0..g.w).map(|c| v(r - 1, c) && v(r, c) && v(r + 1, c)).collect();
+            let whole: Vec<bool> = (0..g.w).map(|c| c > 0 && c + 1 < g.w && col[c - 1] && col[c] && col[c + 1]).collect();
+            let mut out = Vec::new();
+            f(r, &whole, &mut out);
+            out
+        })
+        .collect();
+    rows.concat()
+}
+
+/// Standard deviation of the white noise in `z` (Immerkær 1996, median form); heights of
+/// nodata samples are never read. 0 on rasters narrower than 3 samples or without a valid window.
+pub fn noise_sigma(z: &[f64], valid: &[bool], g: Grid) -> f64 {
     const M: [[f64; 3]; 3] = [[1.0, -2.0, 1.0], [-2.0, 4.0, -2.0], [1.0, -2.0, 1.0]]; // ‖M‖ = 6
-    let whole = interior(valid, g);
-    let mut resp: Vec<f64> = Vec::new();
-    for r in 1..g.h - 1 {
-        for c in 1..g.w - 1 {
-            if !whole[r * g.w + c] {
-                continue;
-            }
-            // scipy.ndimage.correlate: the weights in row-major order, summed from 0.
-            let mut t = 0.0;
-            for (i, row) in M.iter().enumerate() {
-                for (j, &m) in row.iter().enumerate() {
-                    t += z[(r + i - 1) * g.w + c + j - 1] * m;
+    let mut resp = over_whole_windows(valid, g, |r, whole, out| {
+        // scipy.ndimage.correlate: the weights in row-major order, summed from 0, for the
+        // whole row at once (so it vectorises), then kept where the window is valid.
+        let w = g.w;
+        let mut t = vec![0.0f64; w - 2];
+        for (i, mrow) in M.iter().enumerate() {
+            let zr = &z[(r + i - 1) * w..(r + i) * w];
+            for (j, &m) in mrow.iter().enumerate() {
+                for (tc, &v) in t.iter_mut().zip(&zr[j..j + w - 2]) {
+                    *tc += v * m;
                 }
             }
-            resp.push(t.abs());
         }
-    }
+        out.extend(t.iter().zip(&whole[1..w - 1]).filter(|&(_, &ok)| ok).map(|(v, _)| v.abs()));
+    });
     if resp.is_empty() {
         return 0.0;
     }
     MAD * median(&mut resp) / 6.0
 }
 
-/// np.median: the middle value, or the mean of the two middle ones.
+/// np.median of values ≥ 0 (or NaN, which makes it NaN): the middle value, or the mean of the
+/// two middle ones. Non-negative floats order as their bits do.
 fn median(v: &mut [f64]) -> f64 {
+    if v.iter().any(|x| x.is_nan()) {
+        return f64::NAN;
+    }
     let n = v.len();
-    let cmp = |a: &f64, b: &f64| a.total_cmp(b);
-    let (_, &mut hi, _) = v.select_nth_unstable_by(n / 2, cmp);
+    let mut bits: Vec<u64> = v.iter().map(|x| x.to_bits()).collect();
+    let (_, &mut hi, _) = bits.select_nth_unstable(n / 2);
+    let hi = f64::from_bits(hi);
     if n % 2 == 1 {
         return hi;
     }
-    let lo = v[..n / 2].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let lo = f64::from_bits(bits[..n / 2].iter().copied().max().unwrap_or(0));
     (lo + hi) / 2.0
 }
 
-/// `np.round(f / quantum) * quantum` (round half to even).
+/// `np.round(f / quantum) * quantum` (round half to even: below 2^52, adding and taking away
+/// 2^52 rounds |x| so; rint is odd, and larger floats are integers already).
 pub fn quantize(f: &mut [f64], quantum: f64) {
-    f.iter_mut().for_each(|v| *v = (*v / quantum).round_ties_even() * quantum);
+    use rayon::prelude::*;
+    const BIG: f64 = 4503599627370496.0; // 2^52
+    f.par_chunks_mut(1 << 14).for_each(|part| {
+        for v in part.iter_mut() {
+            let x = *v / quantum;
+            let a = x.abs();
+            let r = if a < BIG { ((a + BIG) - BIG).copysign(x) } else { x };
+            *v = r * quantum;
+        }
+    });
 }
 
-/// Mean of |∇f| (central differences of f, 0 on nodata) over the valid samples whose 8
-/// neighbours are valid; 0 if there are none.
+/// Mean of |∇f| (central differences of f) over the valid samples whose 8 neighbours are
+/// valid; 0 if there are none.
 pub fn mean_slope(f: &[f64], valid: &[bool], g: Grid) -> f64 {
-    let inner = interior(valid, g);
-    let at = |i: usize| if valid[i] { f[i] } else { 0.0 };
-    let mut s = Vec::new();
-    for (i, _) in inner.iter().enumerate().filter(|&(_, &v)| v) {
-        let gy = (at(i + g.w) - at(i - g.w)) / 2.0;
-        let gx = (at(i + 1) - at(i - 1)) / 2.0;
-        s.push(gx.hypot(gy));
-    }
+    let s = over_whole_windows(valid, g, |r, whole, out| {
+        let w = g.w;
+        for c in (1..w - 1).filter(|&c| whole[c]) {
+            let i = r * w + c;
+            let gy = (f[i + w] - f[i - w]) / 2.0;
+            let gx = (f[i + 1] - f[i - 1]) / 2.0;
+            out.push(gx.hypot(gy));
+        }
+    });
     if s.is_empty() {
         0.0
     } else {
