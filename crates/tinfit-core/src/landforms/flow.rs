@@ -27,6 +27,18 @@ pub const OFFSETS: [(isize, isize); 8] = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (
 pub fn trees(f: &[f64], valid: &[bool], g: Grid) -> (Vec<u32>, Vec<u32>) {
     use rayon::prelude::*;
     const ROWS: usize = 32;
+    let mut up = vec![0u32; g.len()];
+    let mut down = vec![0u32; g.len()];
+    up.par_chunks_mut(ROWS * g.w)
+        .zip(down.par_chunks_mut(ROWS * g.w))
+        .enumerate()
+        .for_each(|(chunk, (u, d))| super::grid::simd!(tree_rows(f, valid, g, chunk * ROWS, u, d)));
+    (up, down)
+}
+
+/// [`trees`] for the rows from `r0` on (as many as `u` and `d` hold).
+#[inline(always)]
+fn tree_rows(f: &[f64], valid: &[bool], g: Grid, r0: usize, u: &mut [u32], d: &mut [u32]) {
     let (w, pw) = (g.w, g.w + 2);
     let inv: [f64; 8] = OFFSETS.map(|(dr, dc)| 1.0 / (dr as f64).hypot(dc as f64));
     let off: [isize; 9] = [-(w as isize) - 1, -(w as isize), -(w as isize) + 1, -1, 1, w as isize - 1, w as isize, w as isize + 1, 0];
@@ -40,43 +52,37 @@ pub fn trees(f: &[f64], valid: &[bool], g: Grid) -> (Vec<u32>, Vec<u32>) {
             }
         }
     };
-    let mut up = vec![0u32; g.len()];
-    let mut down = vec![0u32; g.len()];
-    up.par_chunks_mut(ROWS * w).zip(down.par_chunks_mut(ROWS * w)).enumerate().for_each(|(chunk, (u, d))| {
-        let mut rows = vec![0.0f64; 3 * pw]; // rows r − 1, r, r + 1
-        let (mut bu, mut bd, mut ku, mut kd) = (vec![0.0f64; w], vec![0.0f64; w], vec![0.0f64; w], vec![0.0f64; w]);
-        let r0 = chunk * ROWS;
-        padded(r0 as isize - 1, &mut rows[..pw]);
-        padded(r0 as isize, &mut rows[pw..2 * pw]);
-        for (rr, (u, d)) in u.chunks_mut(w).zip(d.chunks_mut(w)).enumerate() {
-            let r = r0 + rr;
-            if rr > 0 {
-                rows.copy_within(pw.., 0);
-            }
-            padded(r as isize + 1, &mut rows[2 * pw..]);
-            bu.fill(-1.0);
-            bd.fill(-1.0);
-            ku.fill(8.0);
-            kd.fill(8.0);
-            let center = &rows[pw + 1..pw + 1 + w];
-            for (k, &(dr, dc)) in OFFSETS.iter().enumerate() {
-                let start = (1 + dr) as usize * pw + (1 + dc) as usize;
-                let nbr = &rows[start..start + w];
-                let best = (&mut bu[..], &mut bd[..], &mut ku[..], &mut kd[..]);
-                if k < 4 {
-                    offset::<true>(center, nbr, inv[k], k as f64, best);
-                } else {
-                    offset::<false>(center, nbr, inv[k], k as f64, best);
-                }
-            }
-            let base = r * w;
-            for c in 0..w {
-                u[c] = (base + c).wrapping_add_signed(off[ku[c] as usize]) as u32;
-                d[c] = (base + c).wrapping_add_signed(off[kd[c] as usize]) as u32;
+    let mut rows = vec![0.0f64; 3 * pw]; // rows r − 1, r, r + 1
+    let (mut bu, mut bd, mut ku, mut kd) = (vec![0.0f64; w], vec![0.0f64; w], vec![0.0f64; w], vec![0.0f64; w]);
+    padded(r0 as isize - 1, &mut rows[..pw]);
+    padded(r0 as isize, &mut rows[pw..2 * pw]);
+    for (rr, (u, d)) in u.chunks_mut(w).zip(d.chunks_mut(w)).enumerate() {
+        let r = r0 + rr;
+        if rr > 0 {
+            rows.copy_within(pw.., 0);
+        }
+        padded(r as isize + 1, &mut rows[2 * pw..]);
+        bu.fill(-1.0);
+        bd.fill(-1.0);
+        ku.fill(8.0);
+        kd.fill(8.0);
+        let center = &rows[pw + 1..pw + 1 + w];
+        for (k, &(dr, dc)) in OFFSETS.iter().enumerate() {
+            let start = (1 + dr) as usize * pw + (1 + dc) as usize;
+            let nbr = &rows[start..start + w];
+            let best = (&mut bu[..], &mut bd[..], &mut ku[..], &mut kd[..]);
+            if k < 4 {
+                offset::<true>(center, nbr, inv[k], k as f64, best);
+            } else {
+                offset::<false>(center, nbr, inv[k], k as f64, best);
             }
         }
-    });
-    (up, down)
+        let base = r * w;
+        for c in 0..w {
+            u[c] = (base + c).wrapping_add_signed(off[ku[c] as usize]) as u32;
+            d[c] = (base + c).wrapping_add_signed(off[kd[c] as usize]) as u32;
+        }
+    }
 }
 
 /// One offset over a row: where the neighbour is higher (lower) and steeper than the best so
@@ -106,9 +112,12 @@ fn offset<const BEFORE: bool>(center: &[f64], nbr: &[f64], inv: f64, k: f64, bes
     }
 }
 
-/// Checks that every parent lies in the forest.
+/// Checks that every parent lies in the forest (of fewer than 2^32 − 2 samples).
 fn check(parent: &[u32]) -> Result<()> {
     let n = parent.len();
+    if n >= (NONE - 1) as usize {
+        return Err(Error::Parameter(format!("parent: expected fewer than 2^32 − 2 samples, got {n}")));
+    }
     match parent.iter().position(|&p| p as usize >= n) {
         Some(i) => Err(Error::Parameter(format!("parent: sample {i} points to {}, outside the raster of {n} samples", parent[i]))),
         None => Ok(()),
@@ -119,31 +128,39 @@ fn cycle(i: usize) -> Error {
     Error::Parameter(format!("parent: not a forest (sample {i} lies on a cycle)"))
 }
 
-/// For each sample, `f(value of its parent)` with a root's value `at_root(root)`, walking each
-/// path once (the samples met on the way are finished on the way back).
+/// For each sample, `step(value of its parent)`, a root's value being `at_root(root)`: each
+/// path is walked up once, to a root or a sample already done, and its samples are finished on
+/// the way back. A walk longer than the forest has samples is a cycle.
 fn down_the_paths(parent: &[u32], at_root: impl Fn(u32) -> u32, step: impl Fn(u32) -> u32) -> Result<Vec<u32>> {
     check(parent)?;
-    // Markers below NONE, which stays a value (no basin); values are below these.
+    // A marker below NONE, which stays a value (no basin); values are below it.
     const TODO: u32 = NONE - 1;
-    const ON_PATH: u32 = NONE - 2;
-    let mut out = vec![TODO; parent.len()];
-    let mut path = Vec::new();
-    for i in 0..parent.len() {
+    let n = parent.len();
+    let mut out = vec![TODO; n];
+    let mut path: Vec<u32> = Vec::with_capacity(256);
+    for i in 0..n {
+        if out[i] != TODO {
+            continue;
+        }
         let mut v = i as u32;
-        while out[v as usize] == TODO {
+        let value = loop {
+            let o = out[v as usize];
+            if o != TODO {
+                break o;
+            }
             let p = parent[v as usize];
             if p == v {
-                out[v as usize] = at_root(v);
-                break;
+                let r = at_root(v);
+                out[v as usize] = r;
+                break r;
             }
-            out[v as usize] = ON_PATH;
             path.push(v);
+            if path.len() > n {
+                return Err(cycle(v as usize));
+            }
             v = p;
-        }
-        if out[v as usize] == ON_PATH {
-            return Err(cycle(v as usize));
-        }
-        let mut value = out[v as usize];
+        };
+        let mut value = value;
         while let Some(u) = path.pop() {
             value = step(value);
             out[u as usize] = value;
@@ -174,38 +191,60 @@ pub fn depths(parent: &[u32]) -> Result<Vec<u32>> {
 /// sample passing its count up once all its children have.
 pub fn accumulation(parent: &[u32], valid: &[bool]) -> Result<Vec<u32>> {
     check(parent)?;
-    let n = parent.len();
-    let mut waiting = vec![0u32; n]; // children not yet passed up
+    // Children still to pass their count up: a forest of 8-neighbour links has at most 8, so
+    // bytes do, unless a sample has 255 or more (then u32).
+    let mut waiting = vec![0u8; parent.len()];
+    let mut wide = false;
     for (i, &p) in parent.iter().enumerate() {
         if p as usize != i {
-            waiting[p as usize] += 1;
+            let w = &mut waiting[p as usize];
+            wide |= *w == u8::MAX;
+            *w = w.wrapping_add(1);
         }
     }
+    if wide {
+        let mut waiting = vec![0u32; parent.len()];
+        for (i, &p) in parent.iter().enumerate() {
+            if p as usize != i {
+                waiting[p as usize] += 1;
+            }
+        }
+        return pass_up(parent, valid, waiting, u32::MAX);
+    }
+    pass_up(parent, valid, waiting, u8::MAX)
+}
+
+/// The walks of [`accumulation`]; `passed`: a count no sample waits for (marks the samples that
+/// passed their count up).
+fn pass_up<W: Copy + PartialEq + From<u8> + std::ops::SubAssign>(parent: &[u32], valid: &[bool], mut waiting: Vec<W>, passed: W) -> Result<Vec<u32>> {
+    let (zero, one) = (W::from(0), W::from(1));
     let mut acc: Vec<u32> = valid.iter().map(|&v| v as u32).collect();
     let mut done = 0usize;
-    for i in 0..n {
-        if waiting[i] != 0 {
+    for i in 0..parent.len() {
+        if waiting[i] != zero {
             continue;
         }
+        // A leaf, or a sample all of whose children have passed: walk up while each sample
+        // reached has heard from all its children.
         let mut v = i;
         loop {
             done += 1;
-            waiting[v] = NONE; // passed up
+            waiting[v] = passed;
             let p = parent[v] as usize;
             if p == v {
                 break;
             }
             acc[p] += acc[v];
-            waiting[p] -= 1;
-            if waiting[p] != 0 {
+            waiting[p] -= one;
+            if waiting[p] != zero {
                 break;
             }
             v = p;
         }
     }
-    if done < n {
-        // Samples on a cycle never see all their children pass.
-        return Err(cycle(waiting.iter().position(|&w| w != NONE).unwrap_or(0)));
+    if done < parent.len() {
+        // Samples on a cycle never hear from all their children.
+        return Err(cycle(waiting.iter().position(|&w| w != passed).unwrap_or(0)));
     }
     Ok(acc)
 }

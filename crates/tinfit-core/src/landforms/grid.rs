@@ -189,6 +189,34 @@ pub fn reduceat_sum(a: &[f64]) -> f64 {
     }
 }
 
+/// Calls `f(args…)` — a function marked `#[inline(always)]`, so it is compiled into each caller
+/// — through a copy built for AVX2 when the CPU has it (checked once, at run time), else
+/// directly. Both copies do the same IEEE operations in the same order (no fused multiply–add:
+/// Rust never contracts), only more of them at once: the same bits either way.
+macro_rules! simd {
+    ($f:ident($($arg:expr),* $(,)?)) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2")]
+            #[allow(clippy::too_many_arguments)]
+            unsafe fn avx2<A, R>(f: impl FnOnce(A) -> R, a: A) -> R {
+                f(a)
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2, checked just above.
+                unsafe { avx2(|()| $f($($arg),*), ()) }
+            } else {
+                $f($($arg),*)
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            $f($($arg),*)
+        }
+    }};
+}
+pub(crate) use simd;
+
 /// A fast, fixed (so deterministic) hash for integer keys (FxHash's multiply–rotate); the
 /// code never depends on a map's iteration order anyway.
 #[derive(Clone, Copy, Default)]

@@ -16,16 +16,16 @@ use super::grid::{pairwise_sum, Grid};
 const MAD: f64 = 1.482602218505602;
 
 /// Per row r of the raster's inside (1 ≤ r < h − 1), the samples c whose 3×3 window is all
-/// valid: `f(r, c)` for each, in row-major order, collected on all threads.
-fn over_whole_windows(valid: &[bool], g: Grid, f: impl Fn(usize, &[bool], &mut Vec<f64>) + Sync) -> Vec<f64> {
+/// valid: `f(r, whole, out)` pushes row r's values (`whole[c]`: the window around (r, c) is
+/// valid), in row-major order; the rows' lists, computed on all threads.
+fn over_whole_windows(valid: &[bool], g: Grid, f: impl Fn(usize, &[bool], &mut Vec<f64>) + Sync) -> Vec<Vec<f64>> {
     use rayon::prelude::*;
     if g.h < 3 || g.w < 3 {
         return Vec::new();
     }
-    let rows: Vec<Vec<f64>> = (1..g.h - 1)
+    (1..g.h - 1)
         .into_par_iter()
         .map(|r| {
-            // whole[c]: the window around (r, c) is valid (c = 1 … w − 2).
             let v = |rr: usize, c: usize| valid[rr * g.w + c];
             let col: Vec<bool> = (0..g.w).map(|c| v(r - 1, c) && v(r, c) && v(r + 1, c)).collect();
             let whole: Vec<bool> = (0..g.w).map(|c| c > 0 && c + 1 < g.w && col[c - 1] && col[c] && col[c + 1]).collect();
@@ -33,15 +33,14 @@ fn over_whole_windows(valid: &[bool], g: Grid, f: impl Fn(usize, &[bool], &mut V
             f(r, &whole, &mut out);
             out
         })
-        .collect();
-    rows.concat()
+        .collect()
 }
 
 /// Standard deviation of the white noise in `z` (Immerkær 1996, median form); heights of
 /// nodata samples are never read. 0 on rasters narrower than 3 samples or without a valid window.
 pub fn noise_sigma(z: &[f64], valid: &[bool], g: Grid) -> f64 {
     const M: [[f64; 3]; 3] = [[1.0, -2.0, 1.0], [-2.0, 4.0, -2.0], [1.0, -2.0, 1.0]]; // ‖M‖ = 6
-    let mut resp = over_whole_windows(valid, g, |r, whole, out| {
+    let rows = over_whole_windows(valid, g, |r, whole, out| {
         // scipy.ndimage.correlate: the weights in row-major order, summed from 0, for the
         // whole row at once (so it vectorises), then kept where the window is valid.
         let w = g.w;
@@ -56,27 +55,64 @@ pub fn noise_sigma(z: &[f64], valid: &[bool], g: Grid) -> f64 {
         }
         out.extend(t.iter().zip(&whole[1..w - 1]).filter(|&(_, &ok)| ok).map(|(v, _)| v.abs()));
     });
-    if resp.is_empty() {
-        return 0.0;
+    match median(&rows) {
+        Some(m) => MAD * m / 6.0,
+        None => 0.0,
     }
-    MAD * median(&mut resp) / 6.0
 }
 
-/// np.median of values ≥ 0 (or NaN, which makes it NaN): the middle value, or the mean of the
-/// two middle ones. Non-negative floats order as their bits do.
-fn median(v: &mut [f64]) -> f64 {
-    if v.iter().any(|x| x.is_nan()) {
-        return f64::NAN;
+/// np.median of values ≥ 0 given in parts (NaN makes it NaN; None if there are none): the
+/// middle value, or the mean of the two middle ones. Non-negative floats order as their bits
+/// do, so a histogram of the top 16 bits finds the buckets of the middle ones, and only those
+/// are sorted.
+fn median(parts: &[Vec<f64>]) -> Option<f64> {
+    use rayon::prelude::*;
+    let n: usize = parts.iter().map(Vec::len).sum();
+    if n == 0 {
+        return None;
     }
-    let n = v.len();
-    let mut bits: Vec<u64> = v.iter().map(|x| x.to_bits()).collect();
-    let (_, &mut hi, _) = bits.select_nth_unstable(n / 2);
-    let hi = f64::from_bits(hi);
+    if parts.par_iter().any(|p| p.iter().any(|x| x.is_nan())) {
+        return Some(f64::NAN);
+    }
+    const SHIFT: u32 = 48;
+    let hist = parts
+        .par_iter()
+        .fold(
+            || vec![0usize; 1 << 16],
+            |mut h, p| {
+                p.iter().for_each(|x| h[(x.to_bits() >> SHIFT) as usize] += 1);
+                h
+            },
+        )
+        .reduce(
+            || vec![0usize; 1 << 16],
+            |mut a, b| {
+                a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
+                a
+            },
+        );
+    // The k-th smallest (0-based): its bucket and its rank within the bucket.
+    let locate = |k: usize| {
+        let mut below = 0;
+        for (b, &c) in hist.iter().enumerate() {
+            if below + c > k {
+                return (b as u64, k - below);
+            }
+            below += c;
+        }
+        (hist.len() as u64 - 1, 0)
+    };
+    let kth = |k: usize| {
+        let (bucket, rank) = locate(k);
+        let mut v: Vec<u64> = parts.iter().flatten().map(|x| x.to_bits()).filter(|&b| b >> SHIFT == bucket).collect();
+        let (_, &mut x, _) = v.select_nth_unstable(rank);
+        f64::from_bits(x)
+    };
+    let hi = kth(n / 2);
     if n % 2 == 1 {
-        return hi;
+        return Some(hi);
     }
-    let lo = f64::from_bits(bits[..n / 2].iter().copied().max().unwrap_or(0));
-    (lo + hi) / 2.0
+    Some((kth(n / 2 - 1) + hi) / 2.0)
 }
 
 /// `np.round(f / quantum) * quantum` (round half to even: below 2^52, adding and taking away
@@ -97,7 +133,7 @@ pub fn quantize(f: &mut [f64], quantum: f64) {
 /// Mean of |∇f| (central differences of f) over the valid samples whose 8 neighbours are
 /// valid; 0 if there are none.
 pub fn mean_slope(f: &[f64], valid: &[bool], g: Grid) -> f64 {
-    let s = over_whole_windows(valid, g, |r, whole, out| {
+    let rows = over_whole_windows(valid, g, |r, whole, out| {
         let w = g.w;
         for c in (1..w - 1).filter(|&c| whole[c]) {
             let i = r * w + c;
@@ -106,6 +142,7 @@ pub fn mean_slope(f: &[f64], valid: &[bool], g: Grid) -> f64 {
             out.push(gx.hypot(gy));
         }
     });
+    let s = rows.concat();
     if s.is_empty() {
         0.0
     } else {
@@ -125,29 +162,31 @@ pub fn gaussian(x: &[f64], ph: usize, pw: usize, weights: &[f64]) -> Vec<f64> {
     if h == 0 || w == 0 || x.len() != ph * pw {
         return out;
     }
-    out.par_chunks_mut(w).enumerate().for_each_init(
-        || vec![0.0; pw],
-        |col, (i, row)| {
-            // Down the columns: output row i is padded row i + r.
-            let centre = &x[(i + r) * pw..(i + r + 1) * pw];
-            col.iter_mut().zip(centre).for_each(|(c, &v)| *c = v * weights[r]);
-            for t in (1..=r).rev() {
-                let (above, below) = (&x[(i + r - t) * pw..][..pw], &x[(i + r + t) * pw..][..pw]);
-                let wt = weights[r - t];
-                for ((c, &a), &b) in col.iter_mut().zip(above).zip(below) {
-                    *c += (a + b) * wt;
-                }
-            }
-            // Along the row.
-            row.iter_mut().zip(&col[r..r + w]).for_each(|(o, &v)| *o = v * weights[r]);
-            for t in (1..=r).rev() {
-                let (left, right) = (&col[r - t..r - t + w], &col[r + t..r + t + w]);
-                let wt = weights[r - t];
-                for ((o, &a), &b) in row.iter_mut().zip(left).zip(right) {
-                    *o += (a + b) * wt;
-                }
-            }
-        },
-    );
+    out.par_chunks_mut(w).enumerate().for_each_init(|| vec![0.0; pw], |col, (i, row)| super::grid::simd!(gaussian_row(x, pw, weights, i, col, row)));
     out
+}
+
+/// Output row `i` of [`gaussian`]: down the columns into `col` (padded row i + r and the pairs
+/// around it, the farthest first), then along it into `row`.
+#[inline(always)]
+fn gaussian_row(x: &[f64], pw: usize, weights: &[f64], i: usize, col: &mut [f64], row: &mut [f64]) {
+    let r = weights.len() / 2;
+    let w = row.len();
+    let centre = &x[(i + r) * pw..(i + r + 1) * pw];
+    col.iter_mut().zip(centre).for_each(|(c, &v)| *c = v * weights[r]);
+    for t in (1..=r).rev() {
+        let (above, below) = (&x[(i + r - t) * pw..][..pw], &x[(i + r + t) * pw..][..pw]);
+        let wt = weights[r - t];
+        for ((c, &a), &b) in col.iter_mut().zip(above).zip(below) {
+            *c += (a + b) * wt;
+        }
+    }
+    row.iter_mut().zip(&col[r..r + w]).for_each(|(o, &v)| *o = v * weights[r]);
+    for t in (1..=r).rev() {
+        let (left, right) = (&col[r - t..r - t + w], &col[r + t..r + t + w]);
+        let wt = weights[r - t];
+        for ((o, &a), &b) in row.iter_mut().zip(left).zip(right) {
+            *o += (a + b) * wt;
+        }
+    }
 }
