@@ -113,7 +113,7 @@ def ridge_ness(f: np.ndarray, valid: np.ndarray, sigma: float) -> np.ndarray:
 def noise_sigma(z: np.ndarray, valid: np.ndarray) -> float:
     """Standard deviation of the white noise in ``z`` (Immerkær 1996, median form): the 3×3
     difference of Laplacians (‖·‖ = 6) over the windows of valid samples, |·|'s median × 1.4826 / 6.
-    Nodata heights are never read."""
+    Nodata heights are never read; the heights are taken as float64."""
     return float(_core.landform_noise(_f64(z), _bool(valid)))
 
 
