@@ -96,10 +96,16 @@ def _stub():
 
 
 def _bindings() -> set[str]:
-    """The names the extension's module function adds (``crates/tinfit-py/src/lib.rs``): the
-    source the extension is built from, so a stale build does not hide a new binding."""
-    src = (REPO / "crates" / "tinfit-py" / "src" / "lib.rs").read_text()
-    body = src[src.index("#[pymodule]") :]
+    """The names the extension's module function adds (``crates/tinfit-py/src/lib.rs``), and
+    the ``register`` functions of the other binding files it calls: the source the extension
+    is built from, so a stale build does not hide a new binding."""
+    src = REPO / "crates" / "tinfit-py" / "src"
+    lib = (src / "lib.rs").read_text()
+    bodies = [lib[lib.index("#[pymodule]") :]]
+    for module in re.findall(r"(\w+)::register\(m\)", bodies[0]):
+        text = (src / f"{module}.rs").read_text()
+        bodies.append(text[text.index("pub fn register") :])
+    body = "\n".join(bodies)
     return set(re.findall(r"wrap_pyfunction!\((\w+)", body)) | set(re.findall(r"add_class::<(\w+)>", body)) | set(re.findall(r'\.add\("(\w+)"', body))
 
 

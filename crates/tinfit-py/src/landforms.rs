@@ -15,6 +15,10 @@ use tinfit_core::landforms::lines::Shape;
 use tinfit_core::landforms::{extract, extrema, flow, lines, seeds, skeleton, surface, Grid};
 use tinfit_core::{Error, Result};
 
+/// A flat int64 (float64) array handed to Python.
+type Int64<'py> = Bound<'py, PyArray1<i64>>;
+type Float64<'py> = Bound<'py, PyArray1<f64>>;
+
 /// Runs `work` without the GIL; a panic comes back as InternalError naming `function`.
 fn detached<T: Send>(py: Python<'_>, function: &'static str, work: impl FnOnce() -> Result<T> + Send) -> PyResult<T> {
     let out = py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)));
@@ -53,7 +57,7 @@ fn indices(a: &PyReadonlyArray1<'_, i64>, n: usize, name: &str) -> PyResult<Vec<
     Ok(v.iter().map(|&x| x as u32).collect())
 }
 
-fn flat(py: Python<'_>, v: Vec<u32>) -> Bound<'_, PyArray1<i64>> {
+fn flat(py: Python<'_>, v: Vec<u32>) -> Int64<'_> {
     v.into_iter().map(i64::from).collect::<Vec<_>>().into_pyarray(py)
 }
 
@@ -69,7 +73,7 @@ fn polylines_out<T: Copy + Into<i64>, const K: usize>(py: Python<'_>, lines: Vec
 }
 
 /// Polylines of flat indices as (indices (N,) int64 end to end, offsets (L + 1,) int64).
-fn chains_out(py: Python<'_>, chains: Vec<Vec<u32>>) -> (Bound<'_, PyArray1<i64>>, Bound<'_, PyArray1<i64>>) {
+fn chains_out(py: Python<'_>, chains: Vec<Vec<u32>>) -> (Int64<'_>, Int64<'_>) {
     let mut offsets = vec![0i64];
     let mut all = Vec::with_capacity(chains.iter().map(Vec::len).sum());
     for c in chains {
@@ -80,7 +84,7 @@ fn chains_out(py: Python<'_>, chains: Vec<Vec<u32>>) -> (Bound<'_, PyArray1<i64>
 }
 
 /// Offsets (L + 1,) into `n` items: non-decreasing, from 0 to `n`.
-fn offsets(a: &PyReadonlyArray1<'_, i64>, n: usize, name: &str) -> PyResult<Vec<usize>> {
+fn checked_offsets(a: &PyReadonlyArray1<'_, i64>, n: usize, name: &str) -> PyResult<Vec<usize>> {
     let v: Vec<i64> = a.as_array().to_vec();
     let ok = v.first() == Some(&0) && v.last() == Some(&(n as i64)) && v.windows(2).all(|w| w[0] <= w[1]);
     if !ok {
@@ -92,11 +96,7 @@ fn offsets(a: &PyReadonlyArray1<'_, i64>, n: usize, name: &str) -> PyResult<Vec<
 /// The steepest-ascent and steepest-descent forests of `f` (H, W) float64 over `valid` (H, W)
 /// bool: each sample's parent, flat int64.
 #[pyfunction]
-fn landform_trees<'py>(
-    py: Python<'py>,
-    f: PyReadonlyArray2<'py, f64>,
-    valid: PyReadonlyArray2<'py, bool>,
-) -> PyResult<(Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>)> {
+fn landform_trees<'py>(py: Python<'py>, f: PyReadonlyArray2<'py, f64>, valid: PyReadonlyArray2<'py, bool>) -> PyResult<(Int64<'py>, Int64<'py>)> {
     let (g, fs) = raster(&f, "f")?;
     let vs = same(&valid, "valid", g)?;
     let (up, down) = detached(py, "landforms::flow::trees", || Ok(flow::trees(fs, vs, g)))?;
@@ -105,21 +105,21 @@ fn landform_trees<'py>(
 
 /// The root of each sample of a forest (flat int64 parents).
 #[pyfunction]
-fn landform_roots<'py>(py: Python<'py>, parent: PyReadonlyArray1<'py, i64>) -> PyResult<Bound<'py, PyArray1<i64>>> {
+fn landform_roots<'py>(py: Python<'py>, parent: PyReadonlyArray1<'py, i64>) -> PyResult<Int64<'py>> {
     let p = indices(&parent, parent.as_array().len(), "parent")?;
     Ok(flat(py, detached(py, "landforms::flow::roots", || flow::roots(&p))?))
 }
 
 /// The number of steps from each sample of a forest to its root.
 #[pyfunction]
-fn landform_depths<'py>(py: Python<'py>, parent: PyReadonlyArray1<'py, i64>) -> PyResult<Bound<'py, PyArray1<i64>>> {
+fn landform_depths<'py>(py: Python<'py>, parent: PyReadonlyArray1<'py, i64>) -> PyResult<Int64<'py>> {
     let p = indices(&parent, parent.as_array().len(), "parent")?;
     Ok(flat(py, detached(py, "landforms::flow::depths", || flow::depths(&p))?))
 }
 
 /// Valid samples whose path passes through each sample (float64, as counts).
 #[pyfunction]
-fn landform_accumulation<'py>(py: Python<'py>, parent: PyReadonlyArray1<'py, i64>, valid: PyReadonlyArray1<'py, bool>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+fn landform_accumulation<'py>(py: Python<'py>, parent: PyReadonlyArray1<'py, i64>, valid: PyReadonlyArray1<'py, bool>) -> PyResult<Float64<'py>> {
     let p = indices(&parent, parent.as_array().len(), "parent")?;
     let v = valid.as_slice().map_err(|_| TinfitError::new_err("valid: expected a C-contiguous array"))?;
     if v.len() != p.len() {
@@ -173,7 +173,7 @@ fn landform_summits<'py>(
     valid: PyReadonlyArray2<'py, bool>,
     parent: PyReadonlyArray1<'py, i64>,
     root: PyReadonlyArray1<'py, i64>,
-) -> PyResult<(Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>, Py<PyAny>)> {
+) -> PyResult<(Int64<'py>, Float64<'py>, Py<PyAny>)> {
     let (g, fs) = raster(&f, "f")?;
     let vs = same(&valid, "valid", g)?;
     let (p, r) = (indices(&parent, g.len(), "parent")?, indices(&root, g.len(), "root")?);
@@ -198,7 +198,7 @@ fn landform_breach<'py>(
     prominence: PyReadonlyArray1<'py, f64>,
     merges: PyReadonlyArray2<'py, i64>,
     threshold: f64,
-) -> PyResult<Bound<'py, PyArray1<i64>>> {
+) -> PyResult<Int64<'py>> {
     let p = indices(&parent, parent.as_array().len(), "parent")?;
     let g = Grid::new(1, p.len().max(1)).map_err(to_py)?;
     let s = summits_in(g, &roots, &prominence, Some(&merges))?;
@@ -226,7 +226,7 @@ fn landform_select<'py>(
     min_prominence: f64,
     separation: f64,
     snap: usize,
-) -> PyResult<(Py<PyAny>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<(Py<PyAny>, Float64<'py>, Float64<'py>)> {
     let (g, zs) = raster(&z, "z")?;
     let vs = same(&valid, "valid", g)?;
     let r = indices(&root, g.len(), "root")?;
@@ -252,7 +252,7 @@ fn landform_network<'py>(
     acc: PyReadonlyArray1<'py, f64>,
     threshold: f64,
     min_accumulation: f64,
-) -> PyResult<Bound<'py, PyArray1<i64>>> {
+) -> PyResult<Int64<'py>> {
     let (g, el) = raster(&eligible, "eligible")?;
     let t = same(&ridge, "ridge", g)?;
     let p = indices(&parent, g.len(), "parent")?;
@@ -314,7 +314,7 @@ fn landform_trace<'py>(
     skel: PyReadonlyArray2<'py, bool>,
     breaks: PyReadonlyArray1<'py, i64>,
     rank: Option<PyReadonlyArray2<'py, f64>>,
-) -> PyResult<(Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>)> {
+) -> PyResult<(Int64<'py>, Int64<'py>)> {
     let (g, m) = raster(&skel, "skel")?;
     let b = indices(&breaks, g.len(), "breaks")?;
     let r = match &rank {
@@ -330,14 +330,14 @@ fn landform_trace<'py>(
 fn landform_prune<'py>(
     py: Python<'py>,
     chains: PyReadonlyArray1<'py, i64>,
-    offsets_: PyReadonlyArray1<'py, i64>,
+    offsets: PyReadonlyArray1<'py, i64>,
     width: usize,
     min_length: f64,
     keep_ends: PyReadonlyArray1<'py, i64>,
-) -> PyResult<(Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>)> {
+) -> PyResult<(Int64<'py>, Int64<'py>)> {
     let n = (u32::MAX - 1) as usize;
     let flat_chains = indices(&chains, n, "chains")?;
-    let o = offsets(&offsets_, flat_chains.len(), "offsets")?;
+    let o = checked_offsets(&offsets, flat_chains.len(), "offsets")?;
     if width == 0 {
         return Err(TinfitError::new_err("width: expected a positive raster width"));
     }
@@ -362,7 +362,7 @@ fn landform_douglas_peucker<'py>(
         return Err(TinfitError::new_err("xy: expected an (N, 2) array"));
     }
     let pts: Vec<[f64; 2]> = a.rows().into_iter().map(|r| [r[0], r[1]]).collect();
-    let s = offsets(&starts, pts.len(), "starts")?;
+    let s = checked_offsets(&starts, pts.len(), "starts")?;
     Ok(detached(py, "landforms::lines::douglas_peucker", || Ok(lines::douglas_peucker(&pts, &s, tol)))?.into_pyarray(py))
 }
 
@@ -444,7 +444,7 @@ fn landform_gaussian<'py>(py: Python<'py>, x: PyReadonlyArray2<'py, f64>, weight
     let (g, xs) = raster(&x, "x")?;
     let wt = weights.as_array().to_vec();
     let r = wt.len() / 2;
-    if wt.len() % 2 == 0 || g.h <= 2 * r || g.w <= 2 * r {
+    if wt.len().is_multiple_of(2) || g.h <= 2 * r || g.w <= 2 * r {
         return Err(TinfitError::new_err(format!("weights: expected an odd kernel shorter than the padded array, got {} for {}×{}", wt.len(), g.h, g.w)));
     }
     let out = detached(py, "landforms::surface::gaussian", || Ok(surface::gaussian(xs, g.h, g.w, &wt)))?;
@@ -459,7 +459,7 @@ fn section44<'py>(
     py: Python<'py>,
     extrema: PyReadonlyArray2<'py, i64>,
     vertices: PyReadonlyArray2<'py, i64>,
-    offsets_: PyReadonlyArray1<'py, i64>,
+    offsets: PyReadonlyArray1<'py, i64>,
     kinds: PyReadonlyArray1<'py, u8>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let pairs = |a: &PyReadonlyArray2<'py, i64>, name: &str| -> PyResult<Vec<[i64; 2]>> {
@@ -470,7 +470,7 @@ fn section44<'py>(
         Ok(v.rows().into_iter().map(|r| [r[0], r[1]]).collect())
     };
     let (e, v) = (pairs(&extrema, "extrema")?, pairs(&vertices, "vertices")?);
-    let o = offsets(&offsets_, v.len(), "offsets")?;
+    let o = checked_offsets(&offsets, v.len(), "offsets")?;
     let k = kinds.as_array().to_vec();
     if k.len() + 1 != o.len() {
         return Err(TinfitError::new_err("kinds: expected one kind per polyline"));

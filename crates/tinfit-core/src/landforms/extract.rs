@@ -59,37 +59,20 @@ pub fn extract(s: &Surface, o: &ExtremaOptions, lines: Option<&LineOptions>) -> 
         g.check("ridge", l.ridge.len())?;
         g.check("eligible", l.eligible.len())?;
     }
-    let t0 = std::time::Instant::now();
     let (up, down) = flow::trees(s.f, s.valid, g);
     let inner = interior(s.valid, g);
-    if std::env::var_os("TINFIT_LAP").is_some() {
-        eprintln!("trees {:.4}", t0.elapsed().as_secs_f64());
-    }
     let side = |sign: f64, mut parent: Vec<u32>| -> Result<Side> {
-        let t = std::time::Instant::now();
-        let lap = |name: &str| {
-            if std::env::var_os("TINFIT_LAP").is_some() {
-                eprintln!("{sign} {name} {:.4}", t.elapsed().as_secs_f64())
-            }
-        };
         let (peaks, basin) = flow::basins(&parent, s.valid)?;
-        lap("roots");
         let summits = flow::summits(s.f, sign, s.valid, &peaks, &basin, g);
-        lap("summits");
         let found = extrema::select(s.z, sign, &inner, &basin, &summits, g, o.prominence, o.separation, o.snap);
-        lap("select");
         drop(basin);
         let mut out = Side { extrema: found, lines: Vec::new() };
         if let Some(l) = lines {
             flow::breach_in_place(&mut parent, &summits, o.prominence)?;
-            lap("breach");
             let acc = flow::accumulation(&parent, s.valid)?;
-            lap("acc");
             let child = lines::network(&parent, l.eligible, l.ridge, sign, &acc, l.threshold, l.min_accumulation);
             drop(acc);
-            lap("network");
             out.lines = lines::polylines(&parent, &child, s.f, sign, l.eligible, g, l.shape);
-            lap("polylines");
         }
         Ok(out)
     };

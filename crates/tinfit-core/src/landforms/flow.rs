@@ -380,11 +380,7 @@ pub fn summits(f: &[f64], sign: f64, valid: &[bool], peaks: &[u32], basin: &[u32
     if peaks.is_empty() {
         return Summits { roots: peaks, prominence: prom, merges };
     }
-    let t0 = std::time::Instant::now();
     let mut edges = basin_saddles(f, sign, valid, basin, g);
-    if std::env::var_os("TINFIT_LAP").is_some() {
-        eprintln!("   saddles {:?} edges {}", t0.elapsed(), edges.len());
-    }
     // Kruskal from the highest saddle down (ties: the smaller basin pair): the edges that join
     // two regions are the maximum spanning forest of the basin graph, and where two regions
     // meet, the lower top ends there.
@@ -414,9 +410,6 @@ pub fn summits(f: &[f64], sign: f64, valid: &[bool], peaks: &[u32], basin: &[u32
         top[j] = i;
         merged[j] = true;
         merges.push([peaks[j], lo_side, hi_side]);
-    }
-    if std::env::var_os("TINFIT_LAP").is_some() {
-        eprintln!("   kruskal {:?}", t0.elapsed());
     }
     // The top of each connected region of valid samples: its height above the region's bottom.
     if valid.iter().all(|&v| v) {

@@ -120,13 +120,12 @@ pub fn label(mask: &[bool], g: Grid, conn: Connectivity) -> (Vec<u32>, u32) {
     let mut lab = vec![0u32; g.len()];
     let mut number = vec![0u32; runs.len()];
     let mut n = 0u32;
-    for i in 0..runs.len() {
+    for (i, &(s, e)) in runs.iter().enumerate() {
         let root = find(&mut up, i as u32) as usize;
         if number[root] == 0 {
             n += 1;
             number[root] = n;
         }
-        let (s, e) = runs[i];
         lab[s as usize..e as usize].fill(number[root]);
     }
     (lab, n)

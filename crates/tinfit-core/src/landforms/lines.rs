@@ -57,9 +57,19 @@ pub fn lengths(chains: &[Vec<u32>], w: usize) -> Vec<f64> {
 }
 
 /// A length in the heap: lengths are finite and never −0, so the total order is numpy's.
-#[derive(Clone, Copy, PartialEq, PartialOrd)]
+#[derive(Clone, Copy)]
 struct Length(f64);
+impl PartialEq for Length {
+    fn eq(&self, o: &Self) -> bool {
+        self.0.total_cmp(&o.0).is_eq()
+    }
+}
 impl Eq for Length {}
+impl PartialOrd for Length {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
 impl Ord for Length {
     fn cmp(&self, o: &Self) -> std::cmp::Ordering {
         self.0.total_cmp(&o.0)
