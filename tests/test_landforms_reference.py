@@ -335,10 +335,10 @@ def test_filters_noise_and_rounding_are_scipys_and_numpys_to_the_bit():
         inner = ref_extrema.interior(valid)
         assert surface.mean_slope(f, valid) == (float(np.mean(np.hypot(gx, gy)[inner])) if inner.any() else 0.0)
         for q in (1e-9, 1e-3, 0.5, 3.0):
-            assert same_array(surface.quantize(f, q), np.round(f / q) * q)
+            assert same_array(surface.quantize(f.copy(), q), np.round(f / q) * q)
     assert surface.noise_gain("gaussian", 1.5) == ref_surface.noise_gain("gaussian", 1.5)
     ties = np.array([[-2.5, -1.5, -0.5, 0.5, 1.5, 2.5, -0.2, 0.2, 2.0**53, -(2.0**52) - 1, np.inf, np.nan]])
-    assert same_array(surface.quantize(ties, 1.0), np.round(ties))
+    assert same_array(surface.quantize(ties.copy(), 1.0), np.round(ties))
 
 
 # --- Section 4.4 ------------------------------------------------------------------------------------

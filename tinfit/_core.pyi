@@ -217,14 +217,17 @@ def landform_noise(z: npt.NDArray[np.float64], valid: npt.NDArray[np.bool_]) -> 
 def landform_mean_slope(f: npt.NDArray[np.float64], valid: npt.NDArray[np.bool_]) -> float:
     """Mean |∇f| over the samples whose 8 neighbours are valid."""
 
-def landform_quantize(f: npt.NDArray[np.float64], quantum: float) -> npt.NDArray[np.float64]:
-    """np.round(f / quantum) * quantum, (H, W)."""
+def landform_quantize(f: npt.NDArray[np.float64], quantum: float) -> None:
+    """f = np.round(f / quantum) * quantum, in place ((H, W), C-contiguous)."""
 
 def landform_gaussian(
-    x: npt.NDArray[np.float64],  # (H + 2r, W + 2r)
+    x: npt.NDArray[np.float64],  # (H + 2r, W + 2r), or (H, W) with pad
     weights: npt.NDArray[np.float64],  # (2r + 1,)
+    *,
+    pad: bool = False,
 ) -> npt.NDArray[np.float64]:
-    """scipy.ndimage.gaussian_filter of the padded array for scipy's kernel, cropped: (H, W)."""
+    """scipy.ndimage.gaussian_filter of the padded array for scipy's kernel, cropped: (H, W).
+    pad: x is the raster itself, padded here as np.pad(x, r, "reflect", reflect_type="odd")."""
 
 def section44(
     extrema: npt.NDArray[np.int64],  # (P, 2)

@@ -26,6 +26,11 @@ The method, step by step (modules in brackets):
    ``min_length``, and simplified by Douglas–Peucker (vertices stay samples) within
    ``segment_tol``. Pits and valleys: the same on the negated surface.
 
+Steps 1 (the Gaussian, the noise estimate, the rounding) and 2–4 (one call, both surfaces on
+their own threads) run in the Rust core, computed as the numpy implementation computed them, so
+the features are the same to the last bit; the Wiener filter and the distance to nodata are
+scipy's.
+
 Why this ridge detector. Tried on data_synth's pyramid, cone, ridged and fBm terrains and on
 matplotlib's jacksboro and topobathy DEMs: (a) curvature (the Hessian's most negative eigenvalue,
 non-maximum suppression across it) gives crests as broken, often two-sample-wide fragments that
@@ -166,9 +171,10 @@ def extract(
         for name, v in (("prominence", prominence), ("ridge_strength", ridge_strength), ("min_accumulation", min_accumulation))
     )
 
-    z64 = np.where(valid, z.astype(np.float64), np.nan)
-    noise = _surface.noise_sigma(z64, valid)
     everywhere = bool(valid.all())
+    # The heights as float64, NaN on nodata (read only: with every sample valid, z itself).
+    z64 = np.ascontiguousarray(z, dtype=np.float64) if everywhere else np.where(valid, z.astype(np.float64), np.nan)
+    noise = _surface.noise_sigma(z64, valid)
     zv = z64 if everywhere else z64[valid]
     lo, hi = float(zv.min()), float(zv.max())
     span = hi - lo

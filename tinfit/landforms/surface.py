@@ -67,9 +67,12 @@ def gaussian(z: np.ndarray, valid: np.ndarray, sigma: float) -> np.ndarray:
     full = bool(valid.all())
     # Odd reflection needs a height at every edge sample: nodata takes its nearest valid one
     # (with zero weight below, so the value only shapes the reflection).
-    zp = _pad(fill_nodata(z, valid), r)
+    zf = fill_nodata(z, valid)
     if full:
-        return _filter(zp, weights)
+        if r < min(zf.shape):  # one reflection: padded in the core, as numpy pads
+            return _core.landform_gaussian(np.ascontiguousarray(zf, dtype=np.float64), weights, pad=True)
+        return _filter(_pad(zf, r), weights)
+    zp = _pad(zf, r)
     wp = np.pad(valid.astype(np.float64), r, mode="reflect")  # a mask pads evenly
     num = _filter(zp * wp, weights)
     den = _filter(wp, weights)
@@ -107,7 +110,7 @@ def smooth(z: np.ndarray, valid: np.ndarray, filter: str, sigma: float, noise: f
 
 def ridge_ness(f: np.ndarray, valid: np.ndarray, sigma: float) -> np.ndarray:
     """Height above the Gaussian mean at scale RIDGE_SCALE·sigma (NaN on nodata)."""
-    return f - gaussian(np.where(valid, f, 0.0), valid, RIDGE_SCALE * sigma)
+    return f - gaussian(f if valid.all() else np.where(valid, f, 0.0), valid, RIDGE_SCALE * sigma)
 
 
 def noise_sigma(z: np.ndarray, valid: np.ndarray) -> float:
@@ -124,8 +127,11 @@ def mean_slope(f: np.ndarray, valid: np.ndarray) -> float:
 
 
 def quantize(f: np.ndarray, quantum: float) -> np.ndarray:
-    """``np.round(f / quantum) * quantum`` (half to even)."""
-    return _core.landform_quantize(_f64(f), float(quantum))
+    """``np.round(f / quantum) * quantum`` (half to even), written into ``f`` when it is a
+    C-contiguous float64 array (else into a copy); returns the result."""
+    out = f if f.dtype == np.float64 and f.flags.c_contiguous and f.flags.writeable else np.ascontiguousarray(f, dtype=np.float64).copy()
+    _core.landform_quantize(out, float(quantum))
+    return out
 
 
 def _f64(a: np.ndarray) -> np.ndarray:

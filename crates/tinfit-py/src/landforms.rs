@@ -424,31 +424,42 @@ fn landform_mean_slope<'py>(py: Python<'py>, f: PyReadonlyArray2<'py, f64>, vali
     detached(py, "landforms::surface::mean_slope", || Ok(surface::mean_slope(fs, vs, g)))
 }
 
-/// `np.round(f / quantum) * quantum`, as a new (H, W) array.
+/// `f = np.round(f / quantum) * quantum`, in place (a C-contiguous float64 array).
 #[pyfunction]
-fn landform_quantize<'py>(py: Python<'py>, f: PyReadonlyArray2<'py, f64>, quantum: f64) -> PyResult<Py<PyAny>> {
-    let (g, fs) = raster(&f, "f")?;
-    let mut out = fs.to_vec();
+fn landform_quantize(py: Python<'_>, mut f: numpy::PyReadwriteArray2<'_, f64>, quantum: f64) -> PyResult<()> {
+    let fs = f.as_slice_mut().map_err(|_| TinfitError::new_err("f: expected a C-contiguous array"))?;
     detached(py, "landforms::surface::quantize", || {
-        surface::quantize(&mut out, quantum);
+        surface::quantize(fs, quantum);
         Ok(())
-    })?;
-    let a = Array2::from_shape_vec((g.h, g.w), out).map_err(|e| InternalError::new_err(e.to_string()))?;
-    Ok(a.into_pyarray(py).into_any().unbind())
+    })
 }
 
 /// `scipy.ndimage.gaussian_filter(x, sigma)[r:-r, r:-r]` of a padded (H + 2r, W + 2r) float64
-/// array, for scipy's kernel `weights` (2r + 1 values) of that sigma: (H, W) float64.
+/// array, for scipy's kernel `weights` (2r + 1 values) of that sigma: (H, W) float64. With
+/// `pad`, `x` is the (H, W) raster, padded here as `np.pad(x, r, "reflect", reflect_type="odd")`
+/// pads it (r < H and r < W).
 #[pyfunction]
-fn landform_gaussian<'py>(py: Python<'py>, x: PyReadonlyArray2<'py, f64>, weights: PyReadonlyArray1<'py, f64>) -> PyResult<Py<PyAny>> {
+#[pyo3(signature = (x, weights, *, pad=false))]
+fn landform_gaussian<'py>(py: Python<'py>, x: PyReadonlyArray2<'py, f64>, weights: PyReadonlyArray1<'py, f64>, pad: bool) -> PyResult<Py<PyAny>> {
     let (g, xs) = raster(&x, "x")?;
     let wt = weights.as_array().to_vec();
     let r = wt.len() / 2;
-    if wt.len().is_multiple_of(2) || g.h <= 2 * r || g.w <= 2 * r {
-        return Err(TinfitError::new_err(format!("weights: expected an odd kernel shorter than the padded array, got {} for {}×{}", wt.len(), g.h, g.w)));
+    if wt.len().is_multiple_of(2) {
+        return Err(TinfitError::new_err(format!("weights: expected an odd number of weights, got {}", wt.len())));
     }
-    let out = detached(py, "landforms::surface::gaussian", || Ok(surface::gaussian(xs, g.h, g.w, &wt)))?;
-    let a = Array2::from_shape_vec((g.h - 2 * r, g.w - 2 * r), out).map_err(|e| InternalError::new_err(e.to_string()))?;
+    let (ph, pw) = if pad { (g.h + 2 * r, g.w + 2 * r) } else { (g.h, g.w) };
+    if ph <= 2 * r || pw <= 2 * r || (pad && (r >= g.h || r >= g.w)) {
+        return Err(TinfitError::new_err(format!("weights: {} weights are too many for a {}×{} array", wt.len(), g.h, g.w)));
+    }
+    let out = detached(py, "landforms::surface::gaussian", || {
+        Ok(if pad {
+            let padded = surface::odd_pad(xs, g.h, g.w, r).unwrap_or_default();
+            surface::gaussian(&padded, ph, pw, &wt)
+        } else {
+            surface::gaussian(xs, ph, pw, &wt)
+        })
+    })?;
+    let a = Array2::from_shape_vec((ph - 2 * r, pw - 2 * r), out).map_err(|e| InternalError::new_err(e.to_string()))?;
     Ok(a.into_pyarray(py).into_any().unbind())
 }
 

@@ -285,23 +285,18 @@ impl Saddle {
     }
 }
 
-/// The positions c where `x[c] != y[c]` (into `out`), skipping equal blocks of 8 at once.
+/// The positions c where `x[c] != y[c]`, into `out`: written at every c and kept where they
+/// differ (no branch to mispredict where a fifth of the positions differ).
 fn differences(x: &[u32], y: &[u32], out: &mut Vec<u32>) {
-    out.clear();
     let n = x.len().min(y.len());
-    let mut c = 0;
-    while c + 8 <= n {
-        let (xb, yb) = (&x[c..c + 8], &y[c..c + 8]);
-        if xb.iter().zip(yb).fold(0, |m, (p, q)| m | (p ^ q)) != 0 {
-            for j in 0..8 {
-                if xb[j] != yb[j] {
-                    out.push((c + j) as u32);
-                }
-            }
-        }
-        c += 8;
+    out.clear();
+    out.resize(n + 1, 0);
+    let mut k = 0;
+    for c in 0..n {
+        out[k] = c as u32;
+        k += (x[c] != y[c]) as usize;
     }
-    out.extend((c..n).filter(|&j| x[j] != y[j]).map(|j| j as u32));
+    out.truncate(k);
 }
 
 /// Per pair of touching basins (a < b, basins numbered by their roots), keyed (a, b): its

@@ -166,6 +166,37 @@ pub fn gaussian(x: &[f64], ph: usize, pw: usize, weights: &[f64]) -> Vec<f64> {
     out
 }
 
+/// `np.pad(x, r, mode="reflect", reflect_type="odd")` of an `h × w` raster, for r < h and
+/// r < w (one reflection; numpy reflects again for wider pads): down the columns first, then
+/// along the rows of the result, each padded sample 2·edge − mirror, as numpy computes it.
+pub fn odd_pad(x: &[f64], h: usize, w: usize, r: usize) -> Option<Vec<f64>> {
+    use rayon::prelude::*;
+    if r >= h || r >= w || x.len() != h * w {
+        return None;
+    }
+    let pw = w + 2 * r;
+    let mut p = vec![0.0; pw * (h + 2 * r)];
+    p.par_chunks_mut(pw).enumerate().for_each(|(pr, row)| {
+        // Padded row pr holds raster row pr − r, or its odd reflection about the edge row.
+        let mid = &mut row[r..r + w];
+        if pr < r {
+            let (edge, mirror) = (&x[..w], &x[(r - pr) * w..(r - pr + 1) * w]);
+            mid.iter_mut().zip(edge.iter().zip(mirror)).for_each(|(o, (&e, &m))| *o = 2.0 * e - m);
+        } else if pr >= r + h {
+            let k = pr - (r + h - 1);
+            let (edge, mirror) = (&x[(h - 1) * w..h * w], &x[(h - 1 - k) * w..(h - k) * w]);
+            mid.iter_mut().zip(edge.iter().zip(mirror)).for_each(|(o, (&e, &m))| *o = 2.0 * e - m);
+        } else {
+            mid.copy_from_slice(&x[(pr - r) * w..(pr - r + 1) * w]);
+        }
+        for k in 1..=r {
+            row[r - k] = 2.0 * row[r] - row[r + k];
+            row[r + w - 1 + k] = 2.0 * row[r + w - 1] - row[r + w - 1 - k];
+        }
+    });
+    Some(p)
+}
+
 /// Output row `i` of [`gaussian`]: down the columns into `col` (padded row i + r and the pairs
 /// around it, the farthest first), then along it into `row`.
 #[inline(always)]
