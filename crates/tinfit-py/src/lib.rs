@@ -14,6 +14,7 @@ use tinfit_core::raster::{Height, Raster};
 use tinfit_core::refine::{refine, Params, Progress};
 use tinfit_core::Error;
 
+mod landforms;
 mod obj_text;
 use obj_text::{obj_face_rows, obj_float_rows};
 
@@ -349,6 +350,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(obj_float_rows, m)?)?;
     m.add_function(wrap_pyfunction!(obj_face_rows, m)?)?;
     m.add_class::<FitProgress>()?;
+    landforms::register(m)?;
     m.add("BORDER_BAND", tinfit_core::border::BAND)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

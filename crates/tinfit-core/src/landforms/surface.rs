@@ -1,0 +1,223 @@
+//! The figures of the surface the features' defaults are derived from, computed as the numpy
+//! implementation computed them (the same operations in the same order, so the same bits):
+//!
+//! - [`noise_sigma`]: Immerkær's estimate of white noise (the 3×3 difference of Laplacians,
+//!   blind to planes), robust by the median, over the 3×3 windows of valid samples only;
+//! - [`quantize`]: heights rounded to a multiple of a quantum (half to even);
+//! - [`mean_slope`]: the mean gradient magnitude (central differences) over the samples whose
+//!   8 neighbours are valid;
+//! - [`gaussian`]: `scipy.ndimage.gaussian_filter` of a padded raster, cropped: the same
+//!   symmetric correlation (centre, then the pairs of samples from the farthest in), down the
+//!   columns and then along the rows, row by row on all threads.
+
+use super::grid::{pairwise_sum, Grid};
+
+/// σ / median|x| of a normal variable.
+const MAD: f64 = 1.482602218505602;
+
+/// Per row r of the raster's inside (1 ≤ r < h − 1), the samples c whose 3×3 window is all
+/// valid: `f(r, whole, out)` pushes row r's values (`whole[c]`: the window around (r, c) is
+/// valid), in row-major order; the rows' lists, computed on all threads.
+fn over_whole_windows(valid: &[bool], g: Grid, f: impl Fn(usize, &[bool], &mut Vec<f64>) + Sync) -> Vec<Vec<f64>> {
+    use rayon::prelude::*;
+    if g.h < 3 || g.w < 3 {
+        return Vec::new();
+    }
+    (1..g.h - 1)
+        .into_par_iter()
+        .map(|r| {
+            let v = |rr: usize, c: usize| valid[rr * g.w + c];
+            let col: Vec<bool> = (0..g.w).map(|c| v(r - 1, c) && v(r, c) && v(r + 1, c)).collect();
+            let whole: Vec<bool> = (0..g.w).map(|c| c > 0 && c + 1 < g.w && col[c - 1] && col[c] && col[c + 1]).collect();
+            let mut out = Vec::new();
+            f(r, &whole, &mut out);
+            out
+        })
+        .collect()
+}
+
+/// Standard deviation of the white noise in `z` (Immerkær 1996, median form); heights of
+/// nodata samples are never read. 0 on rasters narrower than 3 samples or without a valid window.
+pub fn noise_sigma(z: &[f64], valid: &[bool], g: Grid) -> f64 {
+    const M: [[f64; 3]; 3] = [[1.0, -2.0, 1.0], [-2.0, 4.0, -2.0], [1.0, -2.0, 1.0]]; // ‖M‖ = 6
+    let rows = over_whole_windows(valid, g, |r, whole, out| {
+        // scipy.ndimage.correlate: the weights in row-major order, summed from 0, for the
+        // whole row at once (so it vectorises), then kept where the window is valid.
+        let w = g.w;
+        let mut t = vec![0.0f64; w - 2];
+        for (i, mrow) in M.iter().enumerate() {
+            let zr = &z[(r + i - 1) * w..(r + i) * w];
+            for (j, &m) in mrow.iter().enumerate() {
+                for (tc, &v) in t.iter_mut().zip(&zr[j..j + w - 2]) {
+                    *tc += v * m;
+                }
+            }
+        }
+        out.extend(t.iter().zip(&whole[1..w - 1]).filter(|&(_, &ok)| ok).map(|(v, _)| v.abs()));
+    });
+    match median(&rows) {
+        Some(m) => MAD * m / 6.0,
+        None => 0.0,
+    }
+}
+
+/// np.median of values ≥ 0 given in parts (NaN makes it NaN; None if there are none): the
+/// middle value, or the mean of the two middle ones. Non-negative floats order as their bits
+/// do, so a histogram of the top 16 bits finds the buckets of the middle ones, and only those
+/// are sorted.
+fn median(parts: &[Vec<f64>]) -> Option<f64> {
+    use rayon::prelude::*;
+    let n: usize = parts.iter().map(Vec::len).sum();
+    if n == 0 {
+        return None;
+    }
+    if parts.par_iter().any(|p| p.iter().any(|x| x.is_nan())) {
+        return Some(f64::NAN);
+    }
+    const SHIFT: u32 = 48;
+    let hist = parts
+        .par_iter()
+        .fold(
+            || vec![0usize; 1 << 16],
+            |mut h, p| {
+                p.iter().for_each(|x| h[(x.to_bits() >> SHIFT) as usize] += 1);
+                h
+            },
+        )
+        .reduce(
+            || vec![0usize; 1 << 16],
+            |mut a, b| {
+                a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
+                a
+            },
+        );
+    // The k-th smallest (0-based): its bucket and its rank within the bucket.
+    let locate = |k: usize| {
+        let mut below = 0;
+        for (b, &c) in hist.iter().enumerate() {
+            if below + c > k {
+                return (b as u64, k - below);
+            }
+            below += c;
+        }
+        (hist.len() as u64 - 1, 0)
+    };
+    let kth = |k: usize| {
+        let (bucket, rank) = locate(k);
+        let mut v: Vec<u64> = parts.iter().flatten().map(|x| x.to_bits()).filter(|&b| b >> SHIFT == bucket).collect();
+        let (_, &mut x, _) = v.select_nth_unstable(rank);
+        f64::from_bits(x)
+    };
+    let hi = kth(n / 2);
+    if n % 2 == 1 {
+        return Some(hi);
+    }
+    Some((kth(n / 2 - 1) + hi) / 2.0)
+}
+
+/// `np.round(f / quantum) * quantum` (round half to even: below 2^52, adding and taking away
+/// 2^52 rounds |x| so; rint is odd, and larger floats are integers already).
+pub fn quantize(f: &mut [f64], quantum: f64) {
+    use rayon::prelude::*;
+    const BIG: f64 = 4503599627370496.0; // 2^52
+    f.par_chunks_mut(1 << 14).for_each(|part| {
+        for v in part.iter_mut() {
+            let x = *v / quantum;
+            let a = x.abs();
+            let r = if a < BIG { ((a + BIG) - BIG).copysign(x) } else { x };
+            *v = r * quantum;
+        }
+    });
+}
+
+/// Mean of |∇f| (central differences of f) over the valid samples whose 8 neighbours are
+/// valid; 0 if there are none.
+pub fn mean_slope(f: &[f64], valid: &[bool], g: Grid) -> f64 {
+    let rows = over_whole_windows(valid, g, |r, whole, out| {
+        let w = g.w;
+        for c in (1..w - 1).filter(|&c| whole[c]) {
+            let i = r * w + c;
+            let gy = (f[i + w] - f[i - w]) / 2.0;
+            let gx = (f[i + 1] - f[i - 1]) / 2.0;
+            out.push(gx.hypot(gy));
+        }
+    });
+    let s = rows.concat();
+    if s.is_empty() {
+        0.0
+    } else {
+        pairwise_sum(&s) / s.len() as f64
+    }
+}
+
+/// The Gaussian filter of `x` (`ph × pw`, padded by r = `weights.len() / 2` on every side)
+/// with the symmetric kernel `weights` along both axes, cropped to the `(ph − 2r) × (pw − 2r)`
+/// inside: what `scipy.ndimage.gaussian_filter(x, sigma)[r:-r, r:-r]` gives for the kernel
+/// scipy builds for `sigma` (the crop never sees scipy's edge mode), to the last bit.
+pub fn gaussian(x: &[f64], ph: usize, pw: usize, weights: &[f64]) -> Vec<f64> {
+    use rayon::prelude::*;
+    let r = weights.len() / 2;
+    let (h, w) = (ph.saturating_sub(2 * r), pw.saturating_sub(2 * r));
+    let mut out = vec![0.0; h * w];
+    if h == 0 || w == 0 || x.len() != ph * pw {
+        return out;
+    }
+    out.par_chunks_mut(w).enumerate().for_each_init(|| vec![0.0; pw], |col, (i, row)| super::grid::simd!(gaussian_row(x, pw, weights, i, col, row)));
+    out
+}
+
+/// `np.pad(x, r, mode="reflect", reflect_type="odd")` of an `h × w` raster, for r < h and
+/// r < w (one reflection; numpy reflects again for wider pads): down the columns first, then
+/// along the rows of the result, each padded sample 2·edge − mirror, as numpy computes it.
+pub fn odd_pad(x: &[f64], h: usize, w: usize, r: usize) -> Option<Vec<f64>> {
+    use rayon::prelude::*;
+    if r >= h || r >= w || x.len() != h * w {
+        return None;
+    }
+    let pw = w + 2 * r;
+    let mut p = vec![0.0; pw * (h + 2 * r)];
+    p.par_chunks_mut(pw).enumerate().for_each(|(pr, row)| {
+        // Padded row pr holds raster row pr − r, or its odd reflection about the edge row.
+        let mid = &mut row[r..r + w];
+        if pr < r {
+            let (edge, mirror) = (&x[..w], &x[(r - pr) * w..(r - pr + 1) * w]);
+            mid.iter_mut().zip(edge.iter().zip(mirror)).for_each(|(o, (&e, &m))| *o = 2.0 * e - m);
+        } else if pr >= r + h {
+            let k = pr - (r + h - 1);
+            let (edge, mirror) = (&x[(h - 1) * w..h * w], &x[(h - 1 - k) * w..(h - k) * w]);
+            mid.iter_mut().zip(edge.iter().zip(mirror)).for_each(|(o, (&e, &m))| *o = 2.0 * e - m);
+        } else {
+            mid.copy_from_slice(&x[(pr - r) * w..(pr - r + 1) * w]);
+        }
+        for k in 1..=r {
+            row[r - k] = 2.0 * row[r] - row[r + k];
+            row[r + w - 1 + k] = 2.0 * row[r + w - 1] - row[r + w - 1 - k];
+        }
+    });
+    Some(p)
+}
+
+/// Output row `i` of [`gaussian`]: down the columns into `col` (padded row i + r and the pairs
+/// around it, the farthest first), then along it into `row`.
+#[inline(always)]
+fn gaussian_row(x: &[f64], pw: usize, weights: &[f64], i: usize, col: &mut [f64], row: &mut [f64]) {
+    let r = weights.len() / 2;
+    let w = row.len();
+    let centre = &x[(i + r) * pw..(i + r + 1) * pw];
+    col.iter_mut().zip(centre).for_each(|(c, &v)| *c = v * weights[r]);
+    for t in (1..=r).rev() {
+        let (above, below) = (&x[(i + r - t) * pw..][..pw], &x[(i + r + t) * pw..][..pw]);
+        let wt = weights[r - t];
+        for ((c, &a), &b) in col.iter_mut().zip(above).zip(below) {
+            *c += (a + b) * wt;
+        }
+    }
+    row.iter_mut().zip(&col[r..r + w]).for_each(|(o, &v)| *o = v * weights[r]);
+    for t in (1..=r).rev() {
+        let (left, right) = (&col[r - t..r - t + w], &col[r + t..r + t + w]);
+        let wt = weights[r - t];
+        for ((o, &a), &b) in row.iter_mut().zip(left).zip(right) {
+            *o += (a + b) * wt;
+        }
+    }
+}
