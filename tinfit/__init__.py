@@ -9,7 +9,8 @@ The package, one concept per module or sub-package, each importing only those ab
 this list (imports inside functions included; ``tests/test_layout.py`` checks it, and that no
 module imports this facade):
 
-    _core           the Rust extension (stubs in _core.pyi): refinement, Delaunay, borders
+    _core           the Rust extension (stubs in _core.pyi): refinement, Delaunay, borders,
+                    Section 4.4's features
     errors          TinfitError, InternalError, TinfitFileError
     validate        checks of user values, messages naming the keyword
     triangulation   delaunay, voronoi: exact triangulations of point sets

@@ -24,6 +24,7 @@ features are the same to the last bit (the numpy implementation is kept in
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -142,8 +143,10 @@ def _bool(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=bool)
 
 
+@functools.lru_cache(maxsize=64)
 def noise_gain(filter: str, sigma: float) -> tuple[float, float]:
-    """(σ of the filtered surface, σ of its ridge-ness) per unit of white noise in the input."""
+    """(σ of the filtered surface, σ of its ridge-ness) per unit of white noise in the input
+    (a fixed patch: the same figures every time, so they are kept)."""
     rng = np.random.default_rng(20240604)
     n = min(max(96, int(24 * RIDGE_SCALE * sigma)), 512)
     z = rng.standard_normal((n, n))

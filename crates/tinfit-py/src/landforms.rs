@@ -235,9 +235,8 @@ fn landform_select<'py>(
     }
     let s = summits_in(g, &roots, &prominence, None)?;
     let e = detached(py, "landforms::extrema::select", || {
-        let inner = tinfit_core::landforms::grid::interior(vs, g);
         let basin = basin_of(&r, &s.roots, vs, g);
-        Ok(extrema::select(zs, 1.0, &inner, &basin, &s, g, min_prominence, separation, snap))
+        Ok(extrema::select(zs, 1.0, vs, &basin, &s, g, min_prominence, separation, snap))
     })?;
     Ok((rows(py, e.at)?, e.height.into_pyarray(py), e.prominence.into_pyarray(py)))
 }

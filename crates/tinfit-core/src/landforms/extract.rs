@@ -4,7 +4,7 @@
 
 use super::extrema::{self, Extrema};
 use super::flow;
-use super::grid::{interior, Grid};
+use super::grid::Grid;
 use super::lines::{self, Shape};
 use crate::error::Result;
 
@@ -60,11 +60,10 @@ pub fn extract(s: &Surface, o: &ExtremaOptions, lines: Option<&LineOptions>) -> 
         g.check("eligible", l.eligible.len())?;
     }
     let (up, down) = flow::trees(s.f, s.valid, g);
-    let inner = interior(s.valid, g);
     let side = |sign: f64, mut parent: Vec<u32>| -> Result<Side> {
         let (peaks, basin) = flow::basins(&parent, s.valid)?;
         let summits = flow::summits(s.f, sign, s.valid, &peaks, &basin, g);
-        let found = extrema::select(s.z, sign, &inner, &basin, &summits, g, o.prominence, o.separation, o.snap);
+        let found = extrema::select(s.z, sign, s.valid, &basin, &summits, g, o.prominence, o.separation, o.snap);
         drop(basin);
         let mut out = Side { extrema: found, lines: Vec::new() };
         if let Some(l) = lines {

@@ -20,13 +20,14 @@ pub struct Extrema {
 }
 
 /// The peaks of `sign · z` among the roots of `s` (`basin`: each sample's basin, the position
-/// of its root in `s.roots`; `inner`: valid samples with 8 valid neighbours), most prominent
-/// first (ties: by row, then column); their heights are those of `z`.
+/// of its root in `s.roots`; only `valid` samples with 8 valid neighbours count), most
+/// prominent first (ties: by row, then column); their heights are those of `z`.
 #[allow(clippy::too_many_arguments)]
-pub fn select(z: &[f64], sign: f64, inner: &[bool], basin: &[u32], s: &Summits, g: Grid, prominence: f64, separation: f64, snap: usize) -> Extrema {
+pub fn select(z: &[f64], sign: f64, valid: &[bool], basin: &[u32], s: &Summits, g: Grid, prominence: f64, separation: f64, snap: usize) -> Extrema {
+    let inner = |i: usize| inner(valid, g, i);
     // (root, prominence, basin number)
     let mut cand: Vec<(u32, f64, u32)> = (0..s.roots.len())
-        .filter(|&k| s.prominence[k] >= prominence && s.prominence[k] > 0.0 && inner[s.roots[k] as usize])
+        .filter(|&k| s.prominence[k] >= prominence && s.prominence[k] > 0.0 && inner(s.roots[k] as usize))
         .map(|k| (s.roots[k], s.prominence[k], k as u32))
         .collect();
     cand.sort_by(|a, b| numpy_order(-a.1, -b.1).then(a.0.cmp(&b.0)));
@@ -43,7 +44,7 @@ pub fn select(z: &[f64], sign: f64, inner: &[bool], basin: &[u32], s: &Summits, 
         for rr in r.saturating_sub(snap)..(r + snap + 1).min(g.h) {
             for cc in c.saturating_sub(snap)..(c + snap + 1).min(g.w) {
                 let i = rr * g.w + cc;
-                if basin[i] != k || !inner[i] {
+                if basin[i] != k || !inner(i) {
                     continue;
                 }
                 // np.argmax: the first of the largest (a NaN counts as the largest).
@@ -62,6 +63,12 @@ pub fn select(z: &[f64], sign: f64, inner: &[bool], basin: &[u32], s: &Summits, 
         }
     }
     out
+}
+
+/// Sample i is valid and so are its 8 neighbours (all in the raster).
+fn inner(valid: &[bool], g: Grid, i: usize) -> bool {
+    let (r, c) = (i / g.w, i % g.w);
+    r > 0 && c > 0 && r + 1 < g.h && c + 1 < g.w && [i - g.w, i, i + g.w].iter().all(|&m| valid[m - 1] && valid[m] && valid[m + 1])
 }
 
 /// The candidates (in order) not closer than `separation` to an earlier kept one. "Closer":

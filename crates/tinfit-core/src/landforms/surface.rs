@@ -17,20 +17,26 @@ const MAD: f64 = 1.482602218505602;
 
 /// Per row r of the raster's inside (1 ≤ r < h − 1), the samples c whose 3×3 window is all
 /// valid: `f(r, whole, out)` pushes row r's values (`whole[c]`: the window around (r, c) is
-/// valid), in row-major order; the rows' lists, computed on all threads.
-fn over_whole_windows(valid: &[bool], g: Grid, f: impl Fn(usize, &[bool], &mut Vec<f64>) + Sync) -> Vec<Vec<f64>> {
+/// valid; None: all of the row's are), in row-major order; the rows' lists, computed on all
+/// threads.
+fn over_whole_windows(valid: &[bool], g: Grid, f: impl Fn(usize, Option<&[bool]>, &mut Vec<f64>) + Sync) -> Vec<Vec<f64>> {
     use rayon::prelude::*;
     if g.h < 3 || g.w < 3 {
         return Vec::new();
     }
+    let everywhere = valid.iter().all(|&v| v);
     (1..g.h - 1)
         .into_par_iter()
         .map(|r| {
-            let v = |rr: usize, c: usize| valid[rr * g.w + c];
-            let col: Vec<bool> = (0..g.w).map(|c| v(r - 1, c) && v(r, c) && v(r + 1, c)).collect();
-            let whole: Vec<bool> = (0..g.w).map(|c| c > 0 && c + 1 < g.w && col[c - 1] && col[c] && col[c + 1]).collect();
-            let mut out = Vec::new();
-            f(r, &whole, &mut out);
+            let mut out = Vec::with_capacity(g.w - 2);
+            if everywhere {
+                f(r, None, &mut out);
+            } else {
+                let v = |rr: usize, c: usize| valid[rr * g.w + c];
+                let col: Vec<bool> = (0..g.w).map(|c| v(r - 1, c) && v(r, c) && v(r + 1, c)).collect();
+                let whole: Vec<bool> = (0..g.w).map(|c| c > 0 && c + 1 < g.w && col[c - 1] && col[c] && col[c + 1]).collect();
+                f(r, Some(&whole), &mut out);
+            }
             out
         })
         .collect()
@@ -39,25 +45,31 @@ fn over_whole_windows(valid: &[bool], g: Grid, f: impl Fn(usize, &[bool], &mut V
 /// Standard deviation of the white noise in `z` (Immerkær 1996, median form); heights of
 /// nodata samples are never read. 0 on rasters narrower than 3 samples or without a valid window.
 pub fn noise_sigma(z: &[f64], valid: &[bool], g: Grid) -> f64 {
-    const M: [[f64; 3]; 3] = [[1.0, -2.0, 1.0], [-2.0, 4.0, -2.0], [1.0, -2.0, 1.0]]; // ‖M‖ = 6
-    let rows = over_whole_windows(valid, g, |r, whole, out| {
-        // scipy.ndimage.correlate: the weights in row-major order, summed from 0, for the
-        // whole row at once (so it vectorises), then kept where the window is valid.
-        let w = g.w;
-        let mut t = vec![0.0f64; w - 2];
-        for (i, mrow) in M.iter().enumerate() {
-            let zr = &z[(r + i - 1) * w..(r + i) * w];
-            for (j, &m) in mrow.iter().enumerate() {
-                for (tc, &v) in t.iter_mut().zip(&zr[j..j + w - 2]) {
-                    *tc += v * m;
-                }
-            }
-        }
-        out.extend(t.iter().zip(&whole[1..w - 1]).filter(|&(_, &ok)| ok).map(|(v, _)| v.abs()));
-    });
+    let rows = over_whole_windows(valid, g, |r, whole, out| super::grid::simd!(noise_row(z, g.w, r, whole, out)));
     match median(&rows) {
         Some(m) => MAD * m / 6.0,
         None => 0.0,
+    }
+}
+
+/// |response| of [`noise_sigma`]'s kernel along row r, where the window is valid.
+#[inline(always)]
+fn noise_row(z: &[f64], w: usize, r: usize, whole: Option<&[bool]>, out: &mut Vec<f64>) {
+    const M: [[f64; 3]; 3] = [[1.0, -2.0, 1.0], [-2.0, 4.0, -2.0], [1.0, -2.0, 1.0]]; // ‖M‖ = 6
+                                                                                      // scipy.ndimage.correlate: the weights in row-major order, summed from 0, for the whole
+                                                                                      // row at once (so it vectorises), then kept where the window is valid.
+    let mut t = vec![0.0f64; w - 2];
+    for (i, mrow) in M.iter().enumerate() {
+        let zr = &z[(r + i - 1) * w..(r + i) * w];
+        for (j, &m) in mrow.iter().enumerate() {
+            for (tc, &v) in t.iter_mut().zip(&zr[j..j + w - 2]) {
+                *tc += v * m;
+            }
+        }
+    }
+    match whole {
+        None => out.extend(t.iter().map(|v| v.abs())),
+        Some(whole) => out.extend(t.iter().zip(&whole[1..w - 1]).filter(|&(_, &ok)| ok).map(|(v, _)| v.abs())),
     }
 }
 
@@ -135,7 +147,7 @@ pub fn quantize(f: &mut [f64], quantum: f64) {
 pub fn mean_slope(f: &[f64], valid: &[bool], g: Grid) -> f64 {
     let rows = over_whole_windows(valid, g, |r, whole, out| {
         let w = g.w;
-        for c in (1..w - 1).filter(|&c| whole[c]) {
+        for c in (1..w - 1).filter(|&c| whole.is_none_or(|v| v[c])) {
             let i = r * w + c;
             let gy = (f[i + w] - f[i - w]) / 2.0;
             let gx = (f[i + 1] - f[i - 1]) / 2.0;
