@@ -225,9 +225,11 @@ def landform_gaussian(
     weights: npt.NDArray[np.float64],  # (2r + 1,)
     *,
     pad: bool = False,
+    subtract_from: npt.NDArray[np.float64] | None = None,  # (H, W)
 ) -> npt.NDArray[np.float64]:
     """scipy.ndimage.gaussian_filter of the padded array for scipy's kernel, cropped: (H, W).
-    pad: x is the raster itself, padded here as np.pad(x, r, "reflect", reflect_type="odd")."""
+    pad: x is the raster itself, padded here as np.pad(x, r, "reflect", reflect_type="odd");
+    subtract_from: the result is subtract_from − filtered."""
 
 def section44(
     extrema: npt.NDArray[np.int64],  # (P, 2)

@@ -61,8 +61,9 @@ def _filter(zp: np.ndarray, weights: np.ndarray) -> np.ndarray:
     return _core.landform_gaussian(np.ascontiguousarray(zp, dtype=np.float64), weights)
 
 
-def gaussian(z: np.ndarray, valid: np.ndarray, sigma: float) -> np.ndarray:
-    """Gaussian smoothing where nodata has no weight; planes stay planes up to the raster's edge."""
+def gaussian(z: np.ndarray, valid: np.ndarray, sigma: float, *, subtract_from: np.ndarray | None = None) -> np.ndarray:
+    """Gaussian smoothing where nodata has no weight; planes stay planes up to the raster's edge.
+    With ``subtract_from`` (every sample valid): ``subtract_from − smoothed``, in one pass."""
     r = int(4.0 * sigma + 0.5)  # scipy's kernel radius for truncate=4
     weights = kernel(sigma, r)
     full = bool(valid.all())
@@ -70,16 +71,18 @@ def gaussian(z: np.ndarray, valid: np.ndarray, sigma: float) -> np.ndarray:
     # (with zero weight below, so the value only shapes the reflection).
     zf = fill_nodata(z, valid)
     if full:
+        kw = {} if subtract_from is None else {"subtract_from": np.ascontiguousarray(subtract_from, dtype=np.float64)}
         if r < min(zf.shape):  # one reflection: padded in the core, as numpy pads
-            return _core.landform_gaussian(np.ascontiguousarray(zf, dtype=np.float64), weights, pad=True)
-        return _filter(_pad(zf, r), weights)
+            return _core.landform_gaussian(np.ascontiguousarray(zf, dtype=np.float64), weights, pad=True, **kw)
+        return _core.landform_gaussian(np.ascontiguousarray(_pad(zf, r), dtype=np.float64), weights, **kw)
     zp = _pad(zf, r)
     wp = np.pad(valid.astype(np.float64), r, mode="reflect")  # a mask pads evenly
     num = _filter(zp * wp, weights)
     den = _filter(wp, weights)
     with np.errstate(invalid="ignore", divide="ignore"):
         out = num / den
-    return np.where(valid, out, np.nan)
+    out = np.where(valid, out, np.nan)
+    return out if subtract_from is None else subtract_from - out
 
 
 def wiener(z: np.ndarray, valid: np.ndarray, sigma: float, noise: float) -> np.ndarray:
@@ -111,7 +114,9 @@ def smooth(z: np.ndarray, valid: np.ndarray, filter: str, sigma: float, noise: f
 
 def ridge_ness(f: np.ndarray, valid: np.ndarray, sigma: float) -> np.ndarray:
     """Height above the Gaussian mean at scale RIDGE_SCALE·sigma (NaN on nodata)."""
-    return f - gaussian(f if valid.all() else np.where(valid, f, 0.0), valid, RIDGE_SCALE * sigma)
+    if valid.all():
+        return gaussian(f, valid, RIDGE_SCALE * sigma, subtract_from=f)
+    return f - gaussian(np.where(valid, f, 0.0), valid, RIDGE_SCALE * sigma)
 
 
 def noise_sigma(z: np.ndarray, valid: np.ndarray) -> float:

@@ -436,10 +436,16 @@ fn landform_quantize(py: Python<'_>, mut f: numpy::PyReadwriteArray2<'_, f64>, q
 /// `scipy.ndimage.gaussian_filter(x, sigma)[r:-r, r:-r]` of a padded (H + 2r, W + 2r) float64
 /// array, for scipy's kernel `weights` (2r + 1 values) of that sigma: (H, W) float64. With
 /// `pad`, `x` is the (H, W) raster, padded here as `np.pad(x, r, "reflect", reflect_type="odd")`
-/// pads it (r < H and r < W).
+/// pads it (r < H and r < W). With `subtract_from` (H, W), the result is `subtract_from − filtered`.
 #[pyfunction]
-#[pyo3(signature = (x, weights, *, pad=false))]
-fn landform_gaussian<'py>(py: Python<'py>, x: PyReadonlyArray2<'py, f64>, weights: PyReadonlyArray1<'py, f64>, pad: bool) -> PyResult<Py<PyAny>> {
+#[pyo3(signature = (x, weights, *, pad=false, subtract_from=None))]
+fn landform_gaussian<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArray2<'py, f64>,
+    weights: PyReadonlyArray1<'py, f64>,
+    pad: bool,
+    subtract_from: Option<PyReadonlyArray2<'py, f64>>,
+) -> PyResult<Py<PyAny>> {
     let (g, xs) = raster(&x, "x")?;
     let wt = weights.as_array().to_vec();
     let r = wt.len() / 2;
@@ -450,12 +456,17 @@ fn landform_gaussian<'py>(py: Python<'py>, x: PyReadonlyArray2<'py, f64>, weight
     if ph <= 2 * r || pw <= 2 * r || (pad && (r >= g.h || r >= g.w)) {
         return Err(TinfitError::new_err(format!("weights: {} weights are too many for a {}×{} array", wt.len(), g.h, g.w)));
     }
+    let out_grid = Grid::new(ph - 2 * r, pw - 2 * r).map_err(to_py)?;
+    let from = match &subtract_from {
+        Some(a) => Some(same(a, "subtract_from", out_grid)?),
+        None => None,
+    };
     let out = detached(py, "landforms::surface::gaussian", || {
         Ok(if pad {
             let padded = surface::odd_pad(xs, g.h, g.w, r).unwrap_or_default();
-            surface::gaussian(&padded, ph, pw, &wt)
+            surface::gaussian_from(&padded, ph, pw, &wt, from)
         } else {
-            surface::gaussian(xs, ph, pw, &wt)
+            surface::gaussian_from(xs, ph, pw, &wt, from)
         })
     })?;
     let a = Array2::from_shape_vec((ph - 2 * r, pw - 2 * r), out).map_err(|e| InternalError::new_err(e.to_string()))?;

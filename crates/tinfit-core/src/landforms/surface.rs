@@ -145,16 +145,30 @@ pub fn quantize(f: &mut [f64], quantum: f64) {
 /// Mean of |∇f| (central differences of f) over the valid samples whose 8 neighbours are
 /// valid; 0 if there are none.
 pub fn mean_slope(f: &[f64], valid: &[bool], g: Grid) -> f64 {
-    let rows = over_whole_windows(valid, g, |r, whole, out| {
-        let w = g.w;
-        for c in (1..w - 1).filter(|&c| whole.is_none_or(|v| v[c])) {
-            let i = r * w + c;
-            let gy = (f[i + w] - f[i - w]) / 2.0;
-            let gx = (f[i + 1] - f[i - 1]) / 2.0;
-            out.push(gx.hypot(gy));
-        }
-    });
-    let s = rows.concat();
+    use rayon::prelude::*;
+    if g.h < 3 || g.w < 3 {
+        return 0.0;
+    }
+    let w = g.w;
+    let slope = |i: usize| {
+        let gy = (f[i + w] - f[i - w]) / 2.0;
+        let gx = (f[i + 1] - f[i - 1]) / 2.0;
+        gx.hypot(gy)
+    };
+    let s = if valid.iter().all(|&v| v) {
+        // Every inside sample counts: each row's slopes go straight to their place.
+        let mut s = vec![0.0; (g.h - 2) * (w - 2)];
+        s.par_chunks_mut(w - 2).enumerate().for_each(|(k, out)| {
+            let r = k + 1;
+            out.iter_mut().enumerate().for_each(|(j, o)| *o = slope(r * w + j + 1));
+        });
+        s
+    } else {
+        let rows = over_whole_windows(valid, g, |r, whole, out| {
+            out.extend((1..w - 1).filter(|&c| whole.is_none_or(|v| v[c])).map(|c| slope(r * w + c)));
+        });
+        rows.concat()
+    };
     if s.is_empty() {
         0.0
     } else {
@@ -167,14 +181,28 @@ pub fn mean_slope(f: &[f64], valid: &[bool], g: Grid) -> f64 {
 /// inside: what `scipy.ndimage.gaussian_filter(x, sigma)[r:-r, r:-r]` gives for the kernel
 /// scipy builds for `sigma` (the crop never sees scipy's edge mode), to the last bit.
 pub fn gaussian(x: &[f64], ph: usize, pw: usize, weights: &[f64]) -> Vec<f64> {
+    gaussian_from(x, ph, pw, weights, None)
+}
+
+/// [`gaussian`], or with `from` (of the output's size), `from − gaussian` (the subtraction
+/// numpy did after it).
+pub fn gaussian_from(x: &[f64], ph: usize, pw: usize, weights: &[f64], from: Option<&[f64]>) -> Vec<f64> {
     use rayon::prelude::*;
     let r = weights.len() / 2;
     let (h, w) = (ph.saturating_sub(2 * r), pw.saturating_sub(2 * r));
     let mut out = vec![0.0; h * w];
-    if h == 0 || w == 0 || x.len() != ph * pw {
+    if h == 0 || w == 0 || x.len() != ph * pw || from.is_some_and(|f| f.len() != h * w) {
         return out;
     }
-    out.par_chunks_mut(w).enumerate().for_each_init(|| vec![0.0; pw], |col, (i, row)| super::grid::simd!(gaussian_row(x, pw, weights, i, col, row)));
+    out.par_chunks_mut(w).enumerate().for_each_init(
+        || vec![0.0; pw],
+        |col, (i, row)| {
+            super::grid::simd!(gaussian_row(x, pw, weights, i, col, row));
+            if let Some(f) = from {
+                row.iter_mut().zip(&f[i * w..(i + 1) * w]).for_each(|(o, &v)| *o = v - *o);
+            }
+        },
+    );
     out
 }
 
