@@ -432,3 +432,18 @@ def test_bad_input_to_the_core_is_an_error_not_a_panic_or_a_hang():
         flow.breach(cycle, flow.Summits(np.array([3]), np.array([0.0]), np.array([[3, 0, 1]])), 1.0)
     with pytest.raises(tinfit.TinfitError, match="C-contiguous"):
         _core.landform_trees(np.zeros((4, 4))[:, ::2], np.ones((4, 2), bool))
+
+
+def test_every_binding_releases_the_gil_and_catches_panics():
+    """Each #[pyfunction] of the features' bindings runs its work through `detached` (the GIL
+    released, a panic turned into InternalError): read from the source the extension is built
+    from."""
+    import re
+    from pathlib import Path
+
+    src = (Path(__file__).resolve().parent.parent / "crates" / "tinfit-py" / "src" / "landforms.rs").read_text()
+    bodies = src.split("#[pyfunction]")[1:]
+    assert len(bodies) >= 20
+    for body in bodies:
+        name = re.search(r"fn (\w+)", body).group(1)
+        assert "detached(py, " in body.split("\n}\n")[0], name

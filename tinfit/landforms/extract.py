@@ -61,11 +61,11 @@ from typing import Any
 
 import numpy as np
 
+from tinfit import _core
 from tinfit.errors import TinfitError
 from tinfit.io.heights import HeightsLike, TransformLike, unwrap
 from tinfit.io.nodata import valid_mask
 from tinfit.io.transform import Transform, world_transform
-from tinfit import _core
 from tinfit.landforms import lines as _lines
 from tinfit.landforms import surface as _surface
 from tinfit.landforms.geojson import dumps as _dumps
@@ -209,7 +209,9 @@ def extract(
             segment_tol=segment_tol,
         )
     # Steps 2–4 in the core, on f and on −f at once (tinfit_core::landforms::extract).
-    found = _core.landform_extract(f, z64, np.ascontiguousarray(valid, dtype=bool), prominence=prominence, separation=separation, snap=max(1, math.ceil(sigma)), **line_options)
+    found = _core.landform_extract(
+        f, z64, np.ascontiguousarray(valid, dtype=bool), prominence=prominence, separation=separation, snap=max(1, math.ceil(sigma)), **line_options
+    )
     ridges, ridge_heights = _lines_and_heights(found["ridges"], z64)
     valleys, valley_heights = _lines_and_heights(found["valleys"], z64)
     return Features(

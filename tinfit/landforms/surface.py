@@ -63,7 +63,8 @@ def _filter(zp: np.ndarray, weights: np.ndarray) -> np.ndarray:
 
 def gaussian(z: np.ndarray, valid: np.ndarray, sigma: float, *, subtract_from: np.ndarray | None = None) -> np.ndarray:
     """Gaussian smoothing where nodata has no weight; planes stay planes up to the raster's edge.
-    With ``subtract_from`` (every sample valid): ``subtract_from − smoothed``, in one pass."""
+    With ``subtract_from``: ``subtract_from − smoothed`` (in the filter's own pass when every
+    sample is valid)."""
     r = int(4.0 * sigma + 0.5)  # scipy's kernel radius for truncate=4
     weights = kernel(sigma, r)
     full = bool(valid.all())
