@@ -68,9 +68,24 @@ pub fn extract(s: &Surface, o: &ExtremaOptions, lines: Option<&LineOptions>) -> 
         let mut out = Side { extrema: found, lines: Vec::new() };
         if let Some(l) = lines {
             flow::breach_in_place(&mut parent, &summits, o.prominence)?;
-            let acc = flow::accumulation(&parent, s.valid)?;
-            let child = lines::network(&parent, l.eligible, l.ridge, sign, &acc, l.threshold, l.min_accumulation);
-            drop(acc);
+            // The ridge edges are picked as the accumulation finishes each sample.
+            let mut child = Vec::new();
+            {
+                let edge = lines::RidgeEdge {
+                    parent: &parent,
+                    eligible: l.eligible,
+                    ridge: l.ridge,
+                    sign,
+                    threshold: l.threshold,
+                    min_accumulation: l.min_accumulation,
+                };
+                flow::accumulate(&parent, s.valid, |v, a| {
+                    if edge.holds(v, a) {
+                        child.push(v as u32);
+                    }
+                })?;
+            }
+            child.sort_unstable();
             out.lines = lines::polylines(&parent, &child, s.f, sign, l.eligible, g, l.shape);
         }
         Ok(out)

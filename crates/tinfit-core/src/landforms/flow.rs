@@ -190,6 +190,11 @@ pub fn depths(parent: &[u32]) -> Result<Vec<u32>> {
 /// Valid samples whose path passes through each sample (itself included): leaves first, each
 /// sample passing its count up once all its children have.
 pub fn accumulation(parent: &[u32], valid: &[bool]) -> Result<Vec<u32>> {
+    accumulate(parent, valid, |_, _| {})
+}
+
+/// [`accumulation`], calling `each(sample, count)` as each sample's count is final.
+pub fn accumulate(parent: &[u32], valid: &[bool], each: impl FnMut(usize, u32)) -> Result<Vec<u32>> {
     check(parent)?;
     // Children still to pass their count up: a forest of 8-neighbour links has at most 8, so
     // bytes do, unless a sample has 255 or more (then u32).
@@ -209,14 +214,20 @@ pub fn accumulation(parent: &[u32], valid: &[bool]) -> Result<Vec<u32>> {
                 waiting[p as usize] += 1;
             }
         }
-        return pass_up(parent, valid, waiting, u32::MAX);
+        return pass_up(parent, valid, waiting, u32::MAX, each);
     }
-    pass_up(parent, valid, waiting, u8::MAX)
+    pass_up(parent, valid, waiting, u8::MAX, each)
 }
 
-/// The walks of [`accumulation`]; `passed`: a count no sample waits for (marks the samples that
+/// The walks of [`accumulate`]; `passed`: a count no sample waits for (marks the samples that
 /// passed their count up).
-fn pass_up<W: Copy + PartialEq + From<u8> + std::ops::SubAssign>(parent: &[u32], valid: &[bool], mut waiting: Vec<W>, passed: W) -> Result<Vec<u32>> {
+fn pass_up<W: Copy + PartialEq + From<u8> + std::ops::SubAssign>(
+    parent: &[u32],
+    valid: &[bool],
+    mut waiting: Vec<W>,
+    passed: W,
+    mut each: impl FnMut(usize, u32),
+) -> Result<Vec<u32>> {
     let (zero, one) = (W::from(0), W::from(1));
     let mut acc: Vec<u32> = valid.iter().map(|&v| v as u32).collect();
     let mut done = 0usize;
@@ -230,6 +241,7 @@ fn pass_up<W: Copy + PartialEq + From<u8> + std::ops::SubAssign>(parent: &[u32],
         loop {
             done += 1;
             waiting[v] = passed;
+            each(v, acc[v]);
             let p = parent[v] as usize;
             if p == v {
                 break;

@@ -17,17 +17,30 @@ use std::collections::BinaryHeap;
 /// Children whose edge to their parent is a ridge edge (flat indices, ascending), on the
 /// ridge-ness `sign · ridge`.
 pub fn network(parent: &[u32], eligible: &[bool], ridge: &[f64], sign: f64, acc: &[u32], threshold: f64, min_accumulation: f64) -> Vec<u32> {
-    (0..parent.len())
-        .filter(|&i| {
-            if (acc[i] as f64) < min_accumulation {
-                return false; // most samples: quickly
-            }
-            let up = parent[i] as usize;
-            let (t, tu) = (sign * ridge[i], sign * ridge[up]);
-            eligible[i] && up != i && eligible[up] && t >= threshold && tu >= threshold && t > 0.0 && tu > 0.0
-        })
-        .map(|i| i as u32)
-        .collect()
+    let edge = RidgeEdge { parent, eligible, ridge, sign, threshold, min_accumulation };
+    (0..parent.len()).filter(|&i| edge.holds(i, acc[i])).map(|i| i as u32).collect()
+}
+
+/// The test of [`network`] for one child and its accumulation.
+pub struct RidgeEdge<'a> {
+    pub parent: &'a [u32],
+    pub eligible: &'a [bool],
+    pub ridge: &'a [f64],
+    pub sign: f64,
+    pub threshold: f64,
+    pub min_accumulation: f64,
+}
+
+impl RidgeEdge<'_> {
+    #[inline]
+    pub fn holds(&self, i: usize, acc: u32) -> bool {
+        if (acc as f64) < self.min_accumulation {
+            return false; // most samples: quickly
+        }
+        let up = self.parent[i] as usize;
+        let (t, tu) = (self.sign * self.ridge[i], self.sign * self.ridge[up]);
+        self.eligible[i] && up != i && self.eligible[up] && t >= self.threshold && tu >= self.threshold && t > 0.0 && tu > 0.0
+    }
 }
 
 /// Euclidean length of each chain, in samples, summed as numpy summed it (the steps of a
