@@ -41,8 +41,8 @@ pub fn select(z: &[f64], sign: f64, valid: &[bool], basin: &[u32], s: &Summits, 
     for &(p, prom, k) in &cand {
         let (r, c) = (p as usize / g.w, p as usize % g.w);
         let mut best: Option<(usize, f64)> = None;
-        for rr in r.saturating_sub(snap)..(r + snap + 1).min(g.h) {
-            for cc in c.saturating_sub(snap)..(c + snap + 1).min(g.w) {
+        for rr in r.saturating_sub(snap)..r.saturating_add(snap).saturating_add(1).min(g.h) {
+            for cc in c.saturating_sub(snap)..c.saturating_add(snap).saturating_add(1).min(g.w) {
                 let i = rr * g.w + cc;
                 if basin[i] != k || !inner(i) {
                     continue;
