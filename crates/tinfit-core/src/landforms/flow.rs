@@ -508,6 +508,23 @@ mod tests {
     }
 
     #[test]
+    fn the_avx2_copy_and_the_plain_one_give_the_same_forests() {
+        // Random heights with ties and holes; trees() takes the AVX2 copy where the CPU has it.
+        let g = Grid::new(37, 53).unwrap();
+        let mut x = 7u64;
+        let mut next = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (x >> 33) as f64 / (1u64 << 31) as f64
+        };
+        let f: Vec<f64> = (0..g.len()).map(|_| (next() * 6.0).floor() + next() * 1e-3 * (next() < 0.5) as u8 as f64).collect();
+        let valid: Vec<bool> = (0..g.len()).map(|_| next() > 0.1).collect();
+        let (up, down) = trees(&f, &valid, g);
+        let (mut u2, mut d2) = (vec![0u32; g.len()], vec![0u32; g.len()]);
+        tree_rows(&f, &valid, g, 0, &mut u2, &mut d2);
+        assert_eq!((up, down), (u2, d2));
+    }
+
+    #[test]
     fn a_cycle_is_an_error_not_a_hang() {
         assert!(roots(&[1, 0]).is_err());
         assert!(accumulation(&[1, 2, 0], &[true; 3]).is_err());

@@ -261,3 +261,69 @@ fn gaussian_row(x: &[f64], pw: usize, weights: &[f64], i: usize, col: &mut [f64]
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn kernel(sigma: f64, r: usize) -> Vec<f64> {
+        let phi: Vec<f64> = (0..=2 * r).map(|k| (-0.5 / (sigma * sigma) * ((k as f64 - r as f64).powi(2))).exp()).collect();
+        let sum: f64 = phi.iter().sum();
+        phi.iter().map(|p| p / sum).collect()
+    }
+
+    #[test]
+    fn odd_padding_continues_planes_and_the_filter_keeps_them() {
+        let (h, w) = (9, 11);
+        let plane: Vec<f64> = (0..h * w).map(|i| 3.0 * (i / w) as f64 - 2.0 * (i % w) as f64 + 0.5).collect();
+        let r = 4;
+        let p = odd_pad(&plane, h, w, r).unwrap();
+        let pw = w + 2 * r;
+        for pr in 0..h + 2 * r {
+            for pc in 0..pw {
+                assert_eq!(p[pr * pw + pc], 3.0 * (pr as f64 - r as f64) - 2.0 * (pc as f64 - r as f64) + 0.5);
+            }
+        }
+        assert!(odd_pad(&plane, h, w, 9).is_none());
+        let out = gaussian(&p, h + 2 * r, pw, &kernel(1.0, r));
+        for (o, v) in out.iter().zip(&plane) {
+            assert!((o - v).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn the_avx2_copy_and_the_plain_one_filter_alike() {
+        let (ph, pw) = (30, 41);
+        let x: Vec<f64> = (0..ph * pw).map(|i| ((i * 7919) % 1013) as f64 * 0.37 - 100.0).collect();
+        let weights = kernel(1.7, 7);
+        let out = gaussian(&x, ph, pw, &weights);
+        let w = pw - 14;
+        let mut col = vec![0.0; pw];
+        for i in 0..ph - 14 {
+            let mut row = vec![0.0; w];
+            gaussian_row(&x, pw, &weights, i, &mut col, &mut row);
+            assert_eq!(&out[i * w..(i + 1) * w], &row[..]);
+        }
+    }
+
+    #[test]
+    fn rounding_is_half_to_even_and_keeps_the_sign_of_zero() {
+        let mut v = vec![-2.5, -1.5, -0.5, 0.5, 1.5, 2.5, -0.2, 4503599627370497.0, f64::INFINITY];
+        quantize(&mut v, 1.0);
+        assert_eq!(v[..7], [-2.0, -2.0, -0.0, 0.0, 2.0, 2.0, -0.0]);
+        assert!(v[6].is_sign_negative());
+        assert_eq!(v[7], 4503599627370497.0);
+        assert_eq!(v[8], f64::INFINITY);
+    }
+
+    #[test]
+    fn the_median_of_parts_is_numpys() {
+        assert_eq!(median(&[vec![3.0, 1.0], vec![2.0]]), Some(2.0));
+        assert_eq!(median(&[vec![4.0, 1.0], vec![], vec![2.0, 3.0]]), Some(2.5));
+        assert_eq!(median(&[vec![], vec![]]), None);
+        assert!(median(&[vec![1.0, f64::NAN]]).unwrap().is_nan());
+        // Many values in one bucket of the histogram.
+        let v: Vec<f64> = (0..1001).map(|i| 1.0 + i as f64 * 1e-12).collect();
+        assert_eq!(median(&[v.clone()]), Some(v[500]));
+    }
+}
