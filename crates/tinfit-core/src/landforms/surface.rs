@@ -324,6 +324,6 @@ mod tests {
         assert!(median(&[vec![1.0, f64::NAN]]).unwrap().is_nan());
         // Many values in one bucket of the histogram.
         let v: Vec<f64> = (0..1001).map(|i| 1.0 + i as f64 * 1e-12).collect();
-        assert_eq!(median(&[v.clone()]), Some(v[500]));
+        assert_eq!(median(std::slice::from_ref(&v)), Some(v[500]));
     }
 }
