@@ -28,6 +28,12 @@ def test_the_block_grid_depends_on_the_size_alone():
     assert _core.fit_blocks(300, 300) == 1
     assert _core.fit_blocks(2000, 2) == 8
     assert _core.fit_blocks(2, 2) == 1
+    # Global options keep one loop; the report of a fit says what the core did.
+    assert _core.fit_blocks(1025, 1025, lock_border=True) == 1
+    assert _core.fit_blocks(1025, 1025, max_vertices=100) == _core.fit_blocks(1025, 1025, max_triangles=100) == 1
+    z = hf.fbm(520, seed=7)[:, :519]
+    assert tinfit.fit(z, tol=10.0).report.blocks == _core.fit_blocks(*z.shape) == 4
+    assert tinfit.fit(z, tol=10.0, fixed_border=True).report.blocks == 1
     with pytest.raises(tinfit.TinfitError):
         _core.fit_blocks(1, 5)
 
@@ -153,8 +159,33 @@ def _check_seeded(z, tol, seeds, segments, level):
     assert all(tuple(p) in verts for p in np.asarray(seeds).tolist()), "a seed is not a vertex"
     pairs = [(seeds[i], seeds[j]) for i, j in np.asarray(segments).tolist()]
     assert chain_breaks(tin, pairs) == []
-    assert non_delaunay_edges(tin, skip=tin.constrained.tolist()) == []
+    # The constrained edges, found without the core: the TIN's edges that lie on a segment.
+    along = _edges_along(tin, pairs)
+    assert {tuple(sorted(e)) for e in tin.constrained.tolist()} == along
+    assert non_delaunay_edges(tin, skip=sorted(along)) == []
     return tin
+
+
+def _edges_along(tin, pairs) -> set:
+    """The TIN's edges (u < v) whose two ends lie on one segment (exact integer tests)."""
+    cr = grid_coords(tin)
+    t = np.asarray(tin.triangles, dtype=np.int64)
+    e = np.unique(np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1), axis=0)
+    p, q = cr[e[:, 0]], cr[e[:, 1]]
+    found = np.zeros(len(e), bool)
+    for a, b in pairs:
+        a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
+        d = b - a
+        if not d.any():
+            continue
+
+        def on(x):
+            rel = x - a
+            t_along = rel @ d
+            return (d[0] * rel[:, 1] - d[1] * rel[:, 0] == 0) & (t_along >= 0) & (t_along <= d @ d)
+
+        found |= on(p) & on(q)
+    return {tuple(x) for x in e[found].tolist()}
 
 
 def _crosses_a_seam(a, b):

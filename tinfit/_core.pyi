@@ -31,9 +31,9 @@ class FitProgress:
 def build_profile() -> str:
     """The build profile, "release" or "debug" (a debug extension is many times slower)."""
 
-def fit_blocks(height: int, width: int) -> int:
-    """How many blocks a fit of a height × width raster is cut into (1: one refinement loop; a
-    fit with a locked border or a budget always uses one)."""
+def fit_blocks(height: int, width: int, *, lock_border: bool = False, max_vertices: int | None = None, max_triangles: int | None = None) -> int:
+    """How many blocks a fit of a height × width raster with these options is cut into (1: one
+    refinement loop; a fit with a locked border or a budget always uses one)."""
 
 def obj_float_rows(tag: str, values: npt.NDArray[np.float64]) -> bytes:
     """``tag v0 v1 …`` lines of an (N, K) float64 array, shortest round-trip floats."""

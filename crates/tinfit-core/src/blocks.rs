@@ -66,12 +66,12 @@ impl Plan {
     }
 }
 
-/// The block plan for a fit, or `None` when one loop refines the raster.
-pub fn plan<Z: Height>(raster: &Raster<Z>, params: &Params) -> Option<Plan> {
+/// The block plan for a fit of a `width × height` raster, or `None` when one loop refines it.
+pub fn plan(width: usize, height: usize, params: &Params) -> Option<Plan> {
     if params.lock_border || params.max_vertices.is_some() || params.max_triangles.is_some() {
         return None;
     }
-    let plan = Plan::for_size(raster.width, raster.height);
+    let plan = Plan::for_size(width, height);
     (plan.blocks() > 1).then_some(plan)
 }
 

@@ -46,7 +46,7 @@ fn refine_here<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
         return Err(Error::Raster("every sample is nodata".into()));
     }
     let zmax = height_bound(raster);
-    if let Some(plan) = blocks::plan(raster, params) {
+    if let Some(plan) = blocks::plan(raster.width, raster.height, params) {
         return blocks::refine_blocks(raster, params, zmax, valid_samples, &plan, started);
     }
 

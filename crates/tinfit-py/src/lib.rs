@@ -316,14 +316,16 @@ fn band_border<'py>(
     Ok(keep.into_iter().map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py))
 }
 
-/// How many blocks a fit of a `height × width` raster cuts it into (1: one refinement loop;
-/// a fit with a locked border or a budget always uses one).
+/// How many blocks a fit of a `height × width` raster with these options is cut into (1: one
+/// refinement loop): the core's own decision ([`tinfit_core::blocks::plan`]).
 #[pyfunction]
-fn fit_blocks(height: usize, width: usize) -> PyResult<usize> {
+#[pyo3(signature = (height, width, *, lock_border=false, max_vertices=None, max_triangles=None))]
+fn fit_blocks(height: usize, width: usize, lock_border: bool, max_vertices: Option<usize>, max_triangles: Option<usize>) -> PyResult<usize> {
     if height < 2 || width < 2 {
         return Err(TinfitError::new_err(format!("expected a raster of at least 2×2 samples, got {height}×{width}")));
     }
-    Ok(tinfit_core::blocks::Plan::for_size(width, height).blocks())
+    let params = Params { lock_border, max_vertices, max_triangles, ..Params::new(1.0) };
+    Ok(tinfit_core::blocks::plan(width, height, &params).map_or(1, |p| p.blocks()))
 }
 
 /// "release" or "debug": a debug extension is many times slower.
