@@ -1,6 +1,6 @@
 """Block-parallel refinement of one raster (crates/tinfit-core/src/blocks.rs).
 
-A raster big enough for two blocks of ~256² is cut into a fixed grid of blocks, fitted apart on
+A raster big enough for two blocks of ~128² is cut into a fixed grid of blocks, fitted apart on
 all threads and stitched. Proven here against the independent oracles: every valid sample
 within tol, the stitched TIN exactly Delaunay (and a closed triangulation of its rectangle), the
 same bytes for any thread count, on seams full of ties, nodata across and over whole blocks,
@@ -9,6 +9,7 @@ planes, flats, spikes on a seam and thin strips; and the vertex count against th
 
 from __future__ import annotations
 
+import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -23,19 +24,26 @@ from tinfit import _core
 
 
 def test_the_block_grid_depends_on_the_size_alone():
-    assert _core.fit_blocks(1025, 1025) == 16
-    assert _core.fit_blocks(344, 403) == 2  # jacksboro
-    assert _core.fit_blocks(300, 300) == 1
-    assert _core.fit_blocks(2000, 2) == 8
+    assert _core.fit_blocks(1025, 1025) == 64
+    assert _core.fit_blocks(344, 403) == 9  # jacksboro
+    assert _core.fit_blocks(150, 150) == 1
+    assert _core.fit_blocks(300, 300) == 4
+    assert _core.fit_blocks(2000, 2) == 16
     assert _core.fit_blocks(2, 2) == 1
     # Global options keep one loop; the report of a fit says what the core did.
     assert _core.fit_blocks(1025, 1025, lock_border=True) == 1
     assert _core.fit_blocks(1025, 1025, max_vertices=100) == _core.fit_blocks(1025, 1025, max_triangles=100) == 1
     z = hf.fbm(520, seed=7)[:, :519]
-    assert tinfit.fit(z, tol=10.0).report.blocks == _core.fit_blocks(*z.shape) == 4
+    assert tinfit.fit(z, tol=10.0).report.blocks == _core.fit_blocks(*z.shape) == 16
+    # `relocate` takes blocks twice as wide (its seam pass loses vertices to dense seams).
+    assert _core.fit_blocks(1025, 1025, optimize="relocate") == 16
+    assert _core.fit_blocks(344, 403, optimize="relocate") == 2
+    assert tinfit.fit(z, tol=10.0, optimize="relocate").report.blocks == _core.fit_blocks(*z.shape, optimize="relocate") == 4
     assert tinfit.fit(z, tol=10.0, fixed_border=True).report.blocks == 1
     with pytest.raises(tinfit.TinfitError):
         _core.fit_blocks(1, 5)
+    with pytest.raises(tinfit.TinfitError, match="optimize"):
+        _core.fit_blocks(5, 5, optimize="fast")
 
 
 def _ties(shape, seed):
@@ -79,7 +87,7 @@ CASES = {
 @pytest.mark.parametrize("level", OPTIMIZE_LEVELS)
 def test_blocks_keep_the_guarantee_delaunay_and_the_bytes_for_any_thread_count(name, level):
     z = CASES[name]()
-    assert _core.fit_blocks(*z.shape) > 1, "the case must be fitted by blocks"
+    assert _core.fit_blocks(*z.shape, optimize=level) > 1, "the case must be fitted by blocks"
     valid = np.isfinite(z)
     tol = tol_for(z, valid, 0.03)
     tins = [tinfit.fit(z, tol=tol, optimize=level, threads=n, strict=True) for n in (1, 2, 4)]
@@ -121,7 +129,8 @@ def test_blocks_cost_at_most_a_fraction_of_a_percent_of_vertices(level):
 
 # Section 4.4's seeds and segments go through the blocks too: seeds into every block that holds
 # them, segments into the block that holds both ends, segments across seams into the stitched
-# mesh. The plan of a 520×519 raster: seam column 259, seam row 259.
+# mesh. The plan of a 520×519 raster: seam columns 129, 259, 388, seam rows 129, 259, 389; the
+# tests below put their features about the middle ones.
 SEAM = 259
 
 
@@ -143,7 +152,7 @@ def _fit_seeded(z, tol, seeds, segments, level, threads):
     seeds = np.ascontiguousarray(seeds, dtype=np.uint32).reshape(-1, 2)
     segments = np.ascontiguousarray(segments, dtype=np.uint32).reshape(-1, 2)
     out = _core.refine_grid(np.ascontiguousarray(z, np.float32), tol=tol, seeds=seeds, segments=segments, optimize=level, threads=threads, strict=True)
-    assert out["report"]["blocks"] == 4, "the case must be fitted by blocks"
+    assert out["report"]["blocks"] == _core.fit_blocks(*z.shape, optimize=level) > 1, "the case must be fitted by blocks"
     return _GridTin(out, np.asarray(z, np.float32))
 
 
@@ -167,25 +176,27 @@ def _check_seeded(z, tol, seeds, segments, level):
 
 
 def _edges_along(tin, pairs) -> set:
-    """The TIN's edges (u < v) whose two ends lie on one segment (exact integer tests)."""
+    """The TIN's edges (u < v) whose two ends lie on one segment (exact integer tests): the
+    lattice points of each closed segment a→b are a + k·(b − a)/g for k = 0 … g, with g the gcd
+    of its coordinate differences, and every TIN vertex is a lattice point."""
     cr = grid_coords(tin)
+    vertex = {p: i for i, p in enumerate(map(tuple, cr.tolist()))}
     t = np.asarray(tin.triangles, dtype=np.int64)
-    e = np.unique(np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1), axis=0)
-    p, q = cr[e[:, 0]], cr[e[:, 1]]
-    found = np.zeros(len(e), bool)
+    e = np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1)
+    edges = set(map(tuple, e.tolist()))
+    found = set()
     for a, b in pairs:
-        a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
-        d = b - a
-        if not d.any():
+        (ax, ay), (bx, by) = (int(a[0]), int(a[1])), (int(b[0]), int(b[1]))
+        g = math.gcd(bx - ax, by - ay)
+        if g == 0:
             continue
-
-        def on(x):
-            rel = x - a
-            t_along = rel @ d
-            return (d[0] * rel[:, 1] - d[1] * rel[:, 0] == 0) & (t_along >= 0) & (t_along <= d @ d)
-
-        found |= on(p) & on(q)
-    return {tuple(x) for x in e[found].tolist()}
+        sx, sy = (bx - ax) // g, (by - ay) // g
+        on = [vertex[p] for k in range(g + 1) if (p := (ax + k * sx, ay + k * sy)) in vertex]
+        for i, u in enumerate(on):
+            for v in on[i + 1 :]:
+                if (min(u, v), max(u, v)) in edges:
+                    found.add((min(u, v), max(u, v)))
+    return found
 
 
 def _crosses_a_seam(a, b):
@@ -198,7 +209,7 @@ def test_ridge_features_by_blocks_keep_chains_cdt_guarantee_and_bytes(level):
     from tinfit.landforms.seeds import section44
 
     z = hf.ridged(520, seed=3)[:, :519].astype(np.float32)
-    assert _core.fit_blocks(*z.shape) == 4
+    assert _core.fit_blocks(*z.shape, optimize=level) == (4 if level == "relocate" else 16)
     tol = tol_for(z, np.isfinite(z), 0.02)
     seeds, segments = section44(extract(z))
     assert len(segments) > 20
@@ -206,7 +217,7 @@ def test_ridge_features_by_blocks_keep_chains_cdt_guarantee_and_bytes(level):
     _check_seeded(z, tol, seeds, segments, level)
     # Through the API as well (by blocks: the report says so): the blocks' TIN, the same for any thread count.
     tins = [tinfit.fit(z, tol=tol, features="ridges", optimize=level, threads=n) for n in (1, 2)]
-    assert tins[0].report.blocks == 4
+    assert tins[0].report.blocks == _core.fit_blocks(*z.shape, optimize=level)
     np.testing.assert_array_equal(tins[0].triangles, tins[1].triangles)
     np.testing.assert_array_equal(tins[0].extras["constrained"], tins[1].extras["constrained"])
 

@@ -31,7 +31,9 @@ class FitProgress:
 def build_profile() -> str:
     """The build profile, "release" or "debug" (a debug extension is many times slower)."""
 
-def fit_blocks(height: int, width: int, *, lock_border: bool = False, max_vertices: int | None = None, max_triangles: int | None = None) -> int:
+def fit_blocks(
+    height: int, width: int, *, lock_border: bool = False, max_vertices: int | None = None, max_triangles: int | None = None, optimize: str = "none"
+) -> int:
     """How many blocks a fit of a height × width raster with these options is cut into (1: one
     refinement loop; a fit with a locked border or a budget always uses one)."""
 

@@ -193,7 +193,7 @@ def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None
     then = f", then optimize {optimize}" if optimize != "none" else ""
     # The core counts the vertices inserted so far (never fewer: a big fit's blocks, fitted in
     # parallel, all add to it); its error is one loop's, which is shown while a single loop runs.
-    blocks = _core.fit_blocks(*z.shape, lock_border=lock_border, max_vertices=max_vertices, max_triangles=max_triangles)
+    blocks = _core.fit_blocks(*z.shape, lock_border=lock_border, max_vertices=max_vertices, max_triangles=max_triangles, optimize=optimize)
     unit = "vertices" if blocks == 1 else f"vertices ({blocks} blocks)"
 
     def poll():

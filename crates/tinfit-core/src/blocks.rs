@@ -2,7 +2,7 @@
 //! depends on the raster and the options alone, never on the thread count.
 //!
 //! The raster is cut into a fixed grid of blocks of about [`BLOCK`] samples a side (a function
-//! of its size only). Neighbouring blocks share a seam (a row or column of samples), and each
+//! of its size and the optimize level only). Neighbouring blocks share a seam (a row or column of samples), and each
 //! seam's vertices are decided first from the samples around it alone, by the tile borders'
 //! band rule ([`crate::border::band_vertices`]): every seam sample is then within tol of the
 //! polyline through them, and both neighbours see the same polyline. The blocks are then fitted
@@ -38,10 +38,17 @@ use crate::predicates::{IntKernel, Kernel};
 use crate::raster::{bbox, Height, Raster, Sides};
 
 /// The side of a block, in samples (blocks are as near this as the raster's size allows).
-/// Measured on 2 cores (medians of 7): 160 instead of 256 cuts jacksboro into 6 blocks rather
-/// than 2 and costs it 1.2–1.5× the time (the seams' work), and fBm 1025² (36 blocks rather
-/// than 16) 1.0–1.1×.
-pub const BLOCK: usize = 256;
+/// Measured on 2 cores (`benchmarks/fit.py` cells, interleaved, medians of 5–21): 128 instead of
+/// 256 cuts jacksboro (344×403) into 9 blocks rather than 2, which balances the two cores and
+/// keeps a block's mesh, queue and heights within a core's L2 cache: 0.89× the time on one
+/// thread and 0.92× on two for the greedy TIN, 0.92× for `remove`. On fBm 1025² and 2049² the
+/// two sizes are within noise (±5 %), and the TINs have a few vertices fewer.
+pub const BLOCK: usize = 128;
+
+/// The block side for `relocate`: its seam pass, which relocates only the vertices near the
+/// seams, falls further behind the one-loop fit the more seams there are (fBm 769² at 2 %:
+/// +0.65 % vertices with blocks of 128, within +0.5 % with 256).
+pub const RELOCATE_BLOCK: usize = 256;
 
 /// The block grid: the first and last column of each block column (`xs[i] ..= xs[i + 1]`,
 /// neighbours share their seam column), and likewise the rows.
@@ -52,10 +59,11 @@ pub struct Plan {
 }
 
 impl Plan {
-    /// The block grid of a `width × height` raster (one block when it is too small for two).
-    pub fn for_size(width: usize, height: usize) -> Plan {
+    /// The grid of blocks of about `side` samples a side of a `width × height` raster (one
+    /// block when it is too small for two).
+    pub fn for_size(width: usize, height: usize, side: usize) -> Plan {
         let cuts = |n: usize| -> Vec<usize> {
-            let k = (((n - 1) as f64 / BLOCK as f64).round() as usize).max(1);
+            let k = (((n - 1) as f64 / side as f64).round() as usize).max(1);
             (0..=k).map(|i| i * (n - 1) / k).collect()
         };
         Plan { xs: cuts(width), ys: cuts(height) }
@@ -66,12 +74,14 @@ impl Plan {
     }
 }
 
-/// The block plan for a fit of a `width × height` raster, or `None` when one loop refines it.
+/// The block plan for a fit of a `width × height` raster, or `None` when one loop refines it
+/// (a function of the size and the options, never of the thread count).
 pub fn plan(width: usize, height: usize, params: &Params) -> Option<Plan> {
     if params.lock_border || params.max_vertices.is_some() || params.max_triangles.is_some() {
         return None;
     }
-    let plan = Plan::for_size(width, height);
+    let side = if params.optimize == Optimize::Relocate { RELOCATE_BLOCK } else { BLOCK };
+    let plan = Plan::for_size(width, height, side);
     (plan.blocks() > 1).then_some(plan)
 }
 
@@ -410,8 +420,13 @@ fn stitch<Z: Height>(raster: &Raster<Z>, blocks: &[Block], parallel: bool) -> Re
     let real: Vec<usize> = blocks.iter().map(|b| (0..b.verts.len() / 3).filter(|&t| !b.verts[3 * t..3 * t + 3].contains(&GHOST)).count()).collect();
     let total: usize = real.iter().sum();
     let constrained = blocks.iter().any(|b| !b.fixed.is_empty());
-    let mut verts: Vec<u32> = vec![0; 3 * total];
-    let mut twins: Vec<u32> = vec![u32::MAX; 3 * total];
+    // Room for the ghosts that close the rectangle's boundary (at most one per boundary
+    // sample), so that adding them never moves the arrays.
+    let room = 3 * (total + 2 * (w1 + h1) as usize);
+    let mut verts: Vec<u32> = Vec::with_capacity(room);
+    verts.resize(3 * total, 0);
+    let mut twins: Vec<u32> = Vec::with_capacity(room);
+    twins.resize(3 * total, u32::MAX);
     let mut fixed: Vec<bool> = vec![false; if constrained { 3 * total } else { 0 }];
     let mut jobs = Vec::with_capacity(blocks.len());
     let (mut vs, mut ts, mut fs, mut base) = (&mut verts[..], &mut twins[..], &mut fixed[..], 0u32);

@@ -59,7 +59,14 @@ fn check_levels(z: &[f32], valid: Option<&[u8]>, w: usize, h: usize, tol: f64) -
         assert!(e <= tol * (1.0 + 1e-12), "{level:?} {w}×{h} tol {tol}: max error {e}");
         assert_eq!(uncovered, 0, "{level:?}: {uncovered} valid samples uncovered");
         assert!(f.report.vertices <= greedy.report.vertices, "{level:?} raised the vertex count");
-        assert_eq!(f.report.greedy_vertices, greedy.report.vertices);
+        if f.report.blocks == 1 && greedy.report.blocks == 1 {
+            assert_eq!(f.report.greedy_vertices, greedy.report.vertices);
+        } else {
+            // By blocks (`relocate`'s are larger): the blocks' greedy fits, seam vertices
+            // included, some of which the greedy TIN's seam clean-up removes.
+            let (g, t) = (f.report.greedy_vertices as f64, greedy.report.vertices as f64);
+            assert!((g - t).abs() <= 0.02 * t + 8.0, "{level:?}: greedy count {g} against the greedy TIN's {t}");
+        }
         counts.push(f.report.vertices);
     }
     counts

@@ -319,12 +319,13 @@ fn band_border<'py>(
 /// How many blocks a fit of a `height × width` raster with these options is cut into (1: one
 /// refinement loop): the core's own decision ([`tinfit_core::blocks::plan`]).
 #[pyfunction]
-#[pyo3(signature = (height, width, *, lock_border=false, max_vertices=None, max_triangles=None))]
-fn fit_blocks(height: usize, width: usize, lock_border: bool, max_vertices: Option<usize>, max_triangles: Option<usize>) -> PyResult<usize> {
+#[pyo3(signature = (height, width, *, lock_border=false, max_vertices=None, max_triangles=None, optimize="none"))]
+fn fit_blocks(height: usize, width: usize, lock_border: bool, max_vertices: Option<usize>, max_triangles: Option<usize>, optimize: &str) -> PyResult<usize> {
     if height < 2 || width < 2 {
         return Err(TinfitError::new_err(format!("expected a raster of at least 2×2 samples, got {height}×{width}")));
     }
-    let params = Params { lock_border, max_vertices, max_triangles, ..Params::new(1.0) };
+    let optimize = Optimize::parse(optimize).map_err(to_py)?;
+    let params = Params { lock_border, max_vertices, max_triangles, optimize, ..Params::new(1.0) };
     Ok(tinfit_core::blocks::plan(width, height, &params).map_or(1, |p| p.blocks()))
 }
 
