@@ -40,8 +40,8 @@ use crate::raster::{bbox, Height, Raster, Sides};
 /// The side of a block, in samples (blocks are as near this as the raster's size allows).
 /// Measured on 2 cores (`benchmarks/fit.py` cells, interleaved, medians of 5–21): 128 instead of
 /// 256 cuts jacksboro (344×403) into 9 blocks rather than 2, which balances the two cores and
-/// keeps a block's mesh, queue and heights within a core's L2 cache: 0.89× the time on one
-/// thread and 0.92× on two for the greedy TIN, 0.92× for `remove`. On fBm 1025² and 2049² the
+/// keeps a block's mesh, queue and heights within a core's L2 cache: 0.94× the time on one
+/// thread and 0.92× on two for the greedy TIN, 0.92–0.93× for `remove`. On fBm 1025² and 2049² the
 /// two sizes are within noise (±5 %), and the TINs have a few vertices fewer.
 pub const BLOCK: usize = 128;
 
