@@ -432,6 +432,17 @@ def test_bad_input_to_the_core_is_an_error_not_a_panic_or_a_hang():
         flow.breach(cycle, flow.Summits(np.array([3]), np.array([0.0]), np.array([[3, 0, 1]])), 1.0)
     with pytest.raises(tinfit.TinfitError, match="C-contiguous"):
         _core.landform_trees(np.zeros((4, 4))[:, ::2], np.ones((4, 2), bool))
+    # A per-sample array of the wrong length names itself and both lengths.
+    f, valid, ok = np.zeros((4, 5)), np.ones((4, 5), bool), np.zeros(20, np.int64)
+    for fn, args, name in [
+        (_core.landform_summits, (f, valid, ok[:19], ok), "parent"),
+        (_core.landform_summits, (f, valid, ok, ok[:3]), "root"),
+        (_core.landform_network, (ok, valid, f, np.zeros(7), 0.5, 1.0), "acc"),
+        (_core.landform_polylines, (ok[:5], ok[:0], f, valid), "parent"),
+    ]:
+        kw = {"min_length": 1.0, "segment_tol": 0.5} if fn is _core.landform_polylines else {}
+        with pytest.raises(tinfit.TinfitError, match=rf"^{name}: expected one value per sample \(20\), got \d+$"):
+            fn(*args, **kw)
 
 
 def test_every_binding_releases_the_gil_and_catches_panics():

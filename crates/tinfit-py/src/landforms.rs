@@ -57,6 +57,15 @@ fn indices(a: &PyReadonlyArray1<'_, i64>, n: usize, name: &str) -> PyResult<Vec<
     Ok(v.iter().map(|&x| x as u32).collect())
 }
 
+/// One flat index below the grid's size per sample of `g` (a forest's parents, roots, …).
+fn per_sample(a: &PyReadonlyArray1<'_, i64>, g: Grid, name: &str) -> PyResult<Vec<u32>> {
+    let v = indices(a, g.len(), name)?;
+    if v.len() != g.len() {
+        return Err(TinfitError::new_err(format!("{name}: expected one value per sample ({}), got {}", g.len(), v.len())));
+    }
+    Ok(v)
+}
+
 fn flat(py: Python<'_>, v: Vec<u32>) -> Int64<'_> {
     v.into_iter().map(i64::from).collect::<Vec<_>>().into_pyarray(py)
 }
@@ -176,10 +185,7 @@ fn landform_summits<'py>(
 ) -> PyResult<(Int64<'py>, Float64<'py>, Py<PyAny>)> {
     let (g, fs) = raster(&f, "f")?;
     let vs = same(&valid, "valid", g)?;
-    let (p, r) = (indices(&parent, g.len(), "parent")?, indices(&root, g.len(), "root")?);
-    if p.len() != g.len() || r.len() != g.len() {
-        return Err(TinfitError::new_err("parent, root: expected one value per sample"));
-    }
+    let (p, r) = (per_sample(&parent, g, "parent")?, per_sample(&root, g, "root")?);
     let s = detached(py, "landforms::flow::summits", || {
         let peaks: Vec<u32> = (0..g.len() as u32).filter(|&i| p[i as usize] == i && vs[i as usize]).collect();
         let basin = basin_of(&r, &peaks, vs, g);
@@ -229,10 +235,7 @@ fn landform_select<'py>(
 ) -> PyResult<(Py<PyAny>, Float64<'py>, Float64<'py>)> {
     let (g, zs) = raster(&z, "z")?;
     let vs = same(&valid, "valid", g)?;
-    let r = indices(&root, g.len(), "root")?;
-    if r.len() != g.len() {
-        return Err(TinfitError::new_err("root: expected one value per sample"));
-    }
+    let r = per_sample(&root, g, "root")?;
     let s = summits_in(g, &roots, &prominence, None)?;
     let e = detached(py, "landforms::extrema::select", || {
         let basin = basin_of(&r, &s.roots, vs, g);
@@ -254,10 +257,10 @@ fn landform_network<'py>(
 ) -> PyResult<Int64<'py>> {
     let (g, el) = raster(&eligible, "eligible")?;
     let t = same(&ridge, "ridge", g)?;
-    let p = indices(&parent, g.len(), "parent")?;
+    let p = per_sample(&parent, g, "parent")?;
     let a: Vec<u32> = acc.as_array().iter().map(|&v| v.clamp(0.0, u32::MAX as f64) as u32).collect();
-    if p.len() != g.len() || a.len() != g.len() {
-        return Err(TinfitError::new_err("parent, acc: expected one value per sample"));
+    if a.len() != g.len() {
+        return Err(TinfitError::new_err(format!("acc: expected one value per sample ({}), got {}", g.len(), a.len())));
     }
     Ok(flat(py, detached(py, "landforms::lines::network", || Ok(lines::network(&p, el, t, 1.0, &a, threshold, min_accumulation)))?))
 }
@@ -276,10 +279,7 @@ fn landform_polylines<'py>(
 ) -> PyResult<(Py<PyAny>, Py<PyAny>)> {
     let (g, hs) = raster(&height, "height")?;
     let el = same(&eligible, "eligible", g)?;
-    let (p, c) = (indices(&parent, g.len(), "parent")?, indices(&child, g.len(), "child")?);
-    if p.len() != g.len() {
-        return Err(TinfitError::new_err("parent: expected one value per sample"));
-    }
+    let (p, c) = (per_sample(&parent, g, "parent")?, indices(&child, g.len(), "child")?);
     let out = detached(py, "landforms::lines::polylines", || Ok(lines::polylines(&p, &c, hs, 1.0, el, g, Shape { min_length, segment_tol })))?;
     polylines_out(py, out)
 }
