@@ -41,8 +41,9 @@ use crate::raster::{bbox, Height, Raster, Sides};
 /// Measured on 2 cores (`benchmarks/fit.py` cells, interleaved, medians of 5–21): 128 instead of
 /// 256 cuts jacksboro (344×403) into 9 blocks rather than 2, which balances the two cores and
 /// keeps a block's mesh, queue and heights within a core's L2 cache: 0.94× the time on one
-/// thread and 0.92× on two for the greedy TIN, 0.92–0.93× for `remove`. On fBm 1025² and 2049² the
-/// two sizes are within noise (±5 %), and the TINs have a few vertices fewer.
+/// thread and 0.92× on two for the greedy TIN, 0.92–0.93× for `remove`. On fBm 1025² and 2049²
+/// it is 0.96–1.07× (the greedy TIN on two cores the worst: 1.07× and 1.05×), and the TINs have
+/// a few vertices fewer.
 pub const BLOCK: usize = 128;
 
 /// The block side for `relocate`: its seam pass, which relocates only the vertices near the
