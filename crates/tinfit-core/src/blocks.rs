@@ -29,7 +29,7 @@ use std::collections::HashMap;
 
 use crate::border::{band_vertices, BAND};
 use crate::error::{Error, Result};
-use crate::greedy::{output_vertices, Refiner};
+use crate::greedy::{check_features, output_vertices, Refiner};
 use crate::insert::Inserter;
 use crate::mesh::{next, triangle, Mesh, GHOST};
 use crate::optimize::{Moves, Optimize};
@@ -144,7 +144,7 @@ pub fn refine_blocks<Z: Height>(raster: &Raster<Z>, params: &Params, zmax: f64, 
     // The seeds' vertices in the stitched mesh, and the segments no block could hold.
     let seed_vertex = features.vertices(&r.ins)?;
     for &k in &features.crossing {
-        let [a, b] = params.segments[k];
+        let [a, b] = features.segments[k];
         r.ins.insert_segment(seed_vertex[a as usize], seed_vertex[b as usize])?;
     }
     // Every triangle the swaps left alone lies in one block and passed its test there (the
@@ -209,17 +209,9 @@ struct Features<'p> {
 impl<'p> Features<'p> {
     /// Checks the seeds and segments as one loop would, and finds the crossing segments.
     fn new<Z: Height>(raster: &Raster<Z>, plan: &Plan, params: &'p Params) -> Result<Self> {
-        for &[x, y] in &params.seeds {
-            if x as usize >= raster.width || y as usize >= raster.height {
-                return Err(Error::Parameter(format!("seed vertex ({x}, {y}) lies outside the {}×{} raster", raster.height, raster.width)));
-            }
-        }
-        let n = params.seeds.len();
+        check_features(&params.seeds, &params.segments, raster.width, raster.height)?;
         let mut crossing = Vec::new();
         for (k, &[i, j]) in params.segments.iter().enumerate() {
-            if i as usize >= n || j as usize >= n {
-                return Err(Error::Parameter(format!("segment ({i}, {j}): expected indices below {n} (the seeds)")));
-            }
             let ([ax, ay], [bx, by]) = (params.seeds[i as usize], params.seeds[j as usize]);
             let shared = |cuts: &[usize], a: u32, b: u32| {
                 let (lo, hi) = (a.min(b) as usize, a.max(b) as usize);
@@ -360,7 +352,7 @@ fn fit_block<Z: Height>(
     let greedy_seconds = started.elapsed().as_secs_f64();
     let moves = r.optimize(params, achieved, &fixed, None)?;
     let optimize_seconds = started.elapsed().as_secs_f64() - greedy_seconds;
-    let ins = r.ins;
+    let mut ins = r.ins;
     // Only the vertices still in the mesh (removals leave their points in the kernel), the
     // block's corners first, in order.
     let mut index = vec![u32::MAX; ins.kernel.len()];
@@ -372,7 +364,9 @@ fn fit_block<Z: Height>(
             points.push([x + x0 as i64, y + y0 as i64]);
         }
     }
-    let fixed = if ins.fixed.is_empty() { Vec::new() } else { (0..ins.mesh.verts.len() as u32).map(|e| ins.is_fixed(e)).collect() };
+    // (The flags may stop short of the last half-edges, which are then unconstrained: the stitch
+    // reads them as `is_fixed` does.)
+    let fixed = std::mem::take(&mut ins.fixed);
     let Mesh { mut verts, twins, .. } = ins.mesh;
     verts.iter_mut().filter(|v| **v != GHOST).for_each(|v| *v = index[*v as usize]);
     Ok(Block { points, verts, twins, fixed, moves, greedy_vertices, greedy_seconds, optimize_seconds })

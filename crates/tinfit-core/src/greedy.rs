@@ -204,21 +204,15 @@ impl<'r, Z: Height> Refiner<'r, Z> {
     /// Inserts the seed vertices, then the segments between them as constrained edges; returns
     /// the seeds' vertices.
     pub(crate) fn seed(&mut self, seeds: &[[u32; 2]], segments: &[[u32; 2]]) -> Result<Vec<u32>> {
-        let (w, h) = (self.raster.width as i64, self.raster.height as i64);
+        check_features(seeds, segments, self.raster.width, self.raster.height)?;
         let mut seed_vertex = Vec::with_capacity(seeds.len());
         for &[x, y] in seeds {
-            if x as i64 >= w || y as i64 >= h {
-                return Err(Error::Parameter(format!("seed vertex ({x}, {y}) lies outside the {h}×{w} raster")));
-            }
             let near = self.ins.last;
             seed_vertex.push(self.insert_vertex(x as i64, y as i64, near)?);
         }
         // Segments go in after every seed (see `constrain`: TRIFIND wants a Delaunay mesh).
         for &[i, j] in segments {
-            let (Some(&a), Some(&b)) = (seed_vertex.get(i as usize), seed_vertex.get(j as usize)) else {
-                return Err(Error::Parameter(format!("segment ({i}, {j}): expected indices below {} (the seeds)", seed_vertex.len())));
-            };
-            self.ins.insert_segment(a, b)?;
+            self.ins.insert_segment(seed_vertex[i as usize], seed_vertex[j as usize])?;
         }
         Ok(seed_vertex)
     }
@@ -359,6 +353,19 @@ impl<'r, Z: Height> Refiner<'r, Z> {
         fit.report.seconds = Phases { greedy: greedy_seconds, optimize: optimize_seconds, measure };
         Ok(fit)
     }
+}
+
+/// The one-line errors for seeds outside a `width × height` raster and for segments whose ends
+/// are not seeds (one loop and the blocks check the same way).
+pub(crate) fn check_features(seeds: &[[u32; 2]], segments: &[[u32; 2]], width: usize, height: usize) -> Result<()> {
+    if let Some(&[x, y]) = seeds.iter().find(|&&[x, y]| x as usize >= width || y as usize >= height) {
+        return Err(Error::Parameter(format!("seed vertex ({x}, {y}) lies outside the {height}×{width} raster")));
+    }
+    let n = seeds.len();
+    if let Some(&[i, j]) = segments.iter().find(|&&[i, j]| i as usize >= n || j as usize >= n) {
+        return Err(Error::Parameter(format!("segment ({i}, {j}): expected indices below {n} (the seeds)")));
+    }
+    Ok(())
 }
 
 /// The vertices the output of the mesh as it stands would have: [`finish`] drops the triangles

@@ -10,6 +10,7 @@ use numpy::{PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use rayon::prelude::*;
+use std::borrow::Cow;
 use std::io::Write;
 
 /// Rows per job: big enough to pay for a job, small enough to spread over the cores.
@@ -42,28 +43,32 @@ fn push_repr(text: &mut Vec<u8>, v: f64) {
     // (Writing into a Vec cannot fail.)
     let _ = write!(text, "{v:?}");
     let Some(e) = text[start..].iter().position(|&c| c == b'e') else { return };
-    let digits: Vec<u8> = text[start + e + 1..].to_vec();
-    let (sign, digits) = match digits.split_first() {
-        Some((b'-', rest)) => (b'-', rest.to_vec()),
-        _ => (b'+', digits),
-    };
-    text.truncate(start + e + 1);
-    text.push(sign);
-    if digits.len() < 2 {
-        text.push(b'0');
+    // Respelt in place, at the end of the text: a sign if there is none, a leading 0 for one digit.
+    let mut digits = start + e + 1;
+    if text[digits] == b'-' {
+        digits += 1;
+    } else {
+        text.insert(digits, b'+');
+        digits += 1;
     }
-    text.extend_from_slice(&digits);
+    if text.len() - digits < 2 {
+        text.insert(digits, b'0');
+    }
 }
 
 /// `tag v0 v1 …\n` for every row of `values` (an (N, K) float64 array).
 #[pyfunction]
 pub fn obj_float_rows<'py>(py: Python<'py>, tag: &str, values: PyReadonlyArray2<'py, f64>) -> PyResult<Bound<'py, PyBytes>> {
     let width = values.shape()[1];
-    let flat: Vec<f64> = values.as_array().iter().copied().collect();
-    let tag = tag.as_bytes().to_vec();
-    let text = py.detach(move || {
+    // The rows in place when they are C-contiguous (a copy only of a strided view).
+    let flat: Cow<[f64]> = match values.as_slice() {
+        Ok(rows) => Cow::Borrowed(rows),
+        Err(_) => Cow::Owned(values.as_array().iter().copied().collect()),
+    };
+    let tag = tag.as_bytes();
+    let text = py.detach(|| {
         format_rows(&flat, width, |text, r| {
-            text.extend_from_slice(&tag);
+            text.extend_from_slice(tag);
             for &v in r {
                 text.push(b' ');
                 push_repr(text, v);
@@ -82,14 +87,17 @@ pub fn obj_face_rows<'py>(py: Python<'py>, triangles: PyReadonlyArray2<'py, u32>
     if triangles.shape()[1] != 3 {
         return Err(pyo3::exceptions::PyValueError::new_err("triangles: expected an (M, 3) array"));
     }
-    let pieces: Vec<Vec<u8>> = corner.split('#').map(|p| p.as_bytes().to_vec()).collect();
-    let flat: Vec<u32> = triangles.as_array().iter().copied().collect();
-    let text = py.detach(move || {
+    let pieces: Vec<&[u8]> = corner.split('#').map(str::as_bytes).collect();
+    let flat: Cow<[u32]> = match triangles.as_slice() {
+        Ok(rows) => Cow::Borrowed(rows),
+        Err(_) => Cow::Owned(triangles.as_array().iter().copied().collect()),
+    };
+    let text = py.detach(|| {
         format_rows(&flat, 3, |text, t| {
             text.push(b'f');
             for &v in t {
                 text.push(b' ');
-                text.extend_from_slice(&pieces[0]);
+                text.extend_from_slice(pieces[0]);
                 for piece in &pieces[1..] {
                     let _ = write!(text, "{}", v as u64 + 1);
                     text.extend_from_slice(piece);
