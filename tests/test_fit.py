@@ -210,6 +210,58 @@ def test_thread_count_does_not_change_the_tin():
     np.testing.assert_array_equal(a.triangles, b.triangles)
 
 
+def available_scan_kernels():
+    from tinfit import _core
+
+    active = _core.scan_kernel()
+    found = []
+    for name in ("scalar", "avx2"):
+        try:
+            found.append(_core.scan_kernel(name))
+        except tinfit.TinfitError:
+            pass
+    _core.scan_kernel(active)
+    return found
+
+
+@pytest.mark.parametrize("case", ["jacksboro", "fbm", "nan-holes", "noise-tall", "noise-wide", "float64"])
+def test_every_scan_kernel_gives_the_same_tin_within_tol(case):
+    from tinfit import _core
+
+    z, tol = {
+        "jacksboro": lambda: (sample_dem("jacksboro_fault_dem.npz"), 2.0),
+        "float64": lambda: (hf.fbm(257, seed=6).astype(np.float64) * 1.37, 3.0),
+    }.get(case, lambda: (FIXTURES[case](), 1.0))()
+    kernels = available_scan_kernels()
+    assert "scalar" in kernels
+    before = _core.scan_kernel()
+    fits = {}
+    try:
+        for kernel in kernels:
+            _core.scan_kernel(kernel)
+            for optimize in ("none", "remove"):
+                for threads in (1, 2, 4):
+                    tin = tinfit.fit(z, tol=tol, optimize=optimize, threads=threads)
+                    fits[kernel, optimize, threads] = (tin.vertices.tobytes(), tin.triangles.tobytes())
+                    if threads == 1:
+                        assert max_error(tin, z, np.isfinite(z)) <= tol, (kernel, optimize)
+    finally:
+        _core.scan_kernel(before)
+    for (kernel, optimize, threads), fit in fits.items():
+        assert fit == fits["scalar", optimize, 1], (kernel, optimize, threads)
+
+
+def test_a_scan_kernel_is_named_or_refused():
+    from tinfit import _core
+
+    before = _core.scan_kernel()
+    assert before in available_scan_kernels()
+    with pytest.raises(tinfit.TinfitError, match="expected auto, scalar or avx2"):
+        _core.scan_kernel("sse9")
+    assert _core.scan_kernel() == before
+    assert _core.scan_kernel("auto") == available_scan_kernels()[-1]
+
+
 def test_progress_draws_a_count_that_never_decreases_and_clears():
     # (It replaced a bar that drew the key of the triangle just split, which moves backwards.)
     import io

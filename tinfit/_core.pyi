@@ -43,6 +43,10 @@ def obj_float_rows(tag: str, values: npt.NDArray[np.float64]) -> bytes:
 def obj_face_rows(triangles: npt.NDArray[np.uint32], corner: str) -> bytes:
     """``f …`` lines of (M, 3) 0-based triangles, each corner ``corner`` with ``#`` → its 1-based index."""
 
+def scan_kernel(kernel: str | None = None) -> str:
+    """The scan kernel of every fit in the process ("scalar" or "avx2"); sets it when given
+    ("auto": the fastest this CPU has). TINs are identical whichever runs."""
+
 def delaunay(
     points: npt.NDArray[np.float64],  # (N, 2)
     *,

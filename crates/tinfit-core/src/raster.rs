@@ -5,25 +5,11 @@
 //! which samples it covers; only the interpolated height is floating point.
 
 use crate::error::{Error, Result};
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::Avx2;
+use crate::lanes::{self, Kernel, Lanes, Scalar, LANES};
 
-/// A height sample type: the values are compared in `f64`, where both convert exactly.
-pub trait Height: Copy + Send + Sync {
-    fn to_f64(self) -> f64;
-}
-
-impl Height for f32 {
-    #[inline(always)]
-    fn to_f64(self) -> f64 {
-        self as f64
-    }
-}
-
-impl Height for f64 {
-    #[inline(always)]
-    fn to_f64(self) -> f64 {
-        self
-    }
-}
+pub use crate::height::Height;
 
 /// A heightfield: `width × height` samples, row-major, with an optional validity mask (nodata
 /// samples are 0). Nodata samples must hold a finite stand-in height (the caller fills them
@@ -390,8 +376,26 @@ impl Worst {
     }
 }
 
-/// [`scan`] over the rows `rows.0 ..= rows.1` only.
+/// [`scan`] over the rows `rows.0 ..= rows.1` only, with the [`lanes::active`] kernel.
 pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (i64, i64)) -> Worst {
+    match lanes::active() {
+        // SAFETY: `active` picks AVX2 only on a CPU that has it.
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2 => unsafe { scan_rows_avx2(r, p, test, rows) },
+        _ => scan_rows_with::<Z, Scalar>(r, p, test, rows),
+    }
+}
+
+/// [`scan_rows`] compiled for AVX2, with its kernel.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn scan_rows_avx2<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (i64, i64)) -> Worst {
+    scan_rows_with::<Z, Avx2>(r, p, test, rows)
+}
+
+/// [`scan_rows`] with the kernel `L`.
+#[inline(always)]
+fn scan_rows_with<Z: Height, L: Lanes>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (i64, i64)) -> Worst {
     // By Pick's theorem a lattice triangle of doubled area 1 covers its three corners and no
     // other sample: nothing to test (common once the TIN nears full resolution).
     if doubled_area(p) == 1 {
@@ -449,7 +453,7 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
         return worst;
     }
     let mask = r.valid;
-    candidates_in_rows(r, p, zc, rows, &mut bar, |i, x, y, e| {
+    candidates_in_rows::<Z, L>(r, p, zc, rows, &mut bar, |i, x, y, e| {
         let ok = mask.is_none_or(|m| m[i] != 0) && i != test.exclude && (e > fails_outright || fails(i, x, y, e));
         if ok {
             worst = Worst { error: e, sample: i };
@@ -459,26 +463,13 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
     worst
 }
 
-/// Lanes of the scan's first look: a chunk of this many samples whose errors are all at or
-/// below the bar is passed over in one compare (vectorised; measured against 2 and 8).
-const LANES: usize = 4;
-
-#[inline(always)]
-fn any_above(e: &[f64; LANES], bar: f64) -> bool {
-    let mut any = false;
-    for &v in e {
-        any |= v > bar;
-    }
-    any
-}
-
 /// The scan's walk of a triangle by rows, in row-major order: calls `accept(sample index, x,
 /// y, error)` for each covered sample whose error e = |z − v| exceeds `*bar`, and raises the
 /// bar to e when it accepts. Heights are stepped along a row (see [`for_each_sample_in_rows`]);
 /// samples are first compared with the bar [`LANES`] at a time, and only a chunk with an error
 /// above it is walked sample by sample, so the decisions are those of a plain sequential walk.
 #[inline(always)]
-fn candidates_in_rows<Z: Height>(
+fn candidates_in_rows<Z: Height, L: Lanes>(
     r: &Raster<Z>,
     p: [[i64; 2]; 3],
     zc: [f64; 3],
@@ -502,6 +493,7 @@ fn candidates_in_rows<Z: Height>(
             }
         }
     };
+    let mut e = [0.0; LANES];
     for y in y0..y1 + 1 {
         let row = y as usize * r.width;
         if narrow {
@@ -510,17 +502,11 @@ fn candidates_in_rows<Z: Height>(
             let mut w = t.at(xmin, y);
             let heights = &r.z[row + xmin as usize..=row + xmax as usize];
             for (k, chunk) in heights.chunks(LANES).enumerate() {
-                let mut e = [f64::NAN; LANES];
-                for (lane, z) in chunk.iter().enumerate() {
-                    let inside = (w[0] >= 0.0) & (w[1] >= 0.0) & (w[2] >= 0.0);
-                    e[lane] = (z.to_f64() - if inside { t.height(w, zc) } else { f64::NAN }).abs();
-                    w[0] += step[0];
-                    w[1] += step[1];
-                    w[2] += step[2];
-                }
-                if any_above(&e, *bar) {
+                if L::narrow(chunk, w, step, zc, t.inv_d, *bar, &mut e) {
                     look(&e, chunk.len(), xmin + (k * LANES) as i64, y, row, bar);
                 }
+                // (Exact: the weights are integers.)
+                w = [0, 1, 2].map(|i| w[i] + LANES as f64 * step[i]);
             }
             continue;
         }
@@ -528,23 +514,10 @@ fn candidates_in_rows<Z: Height>(
         let Some((lo, hi)) = t.row_span(y) else { continue };
         let heights = &r.z[row + lo as usize..=row + hi as usize];
         let v0 = t.height(t.at(lo, y), zc);
-        let error = |k: usize, z: &Z| (z.to_f64() - (v0 + k as f64 * dv)).abs();
-        let mut chunks = heights.chunks_exact(LANES);
-        let mut k0 = 0usize;
-        for chunk in &mut chunks {
-            let e: [f64; LANES] = std::array::from_fn(|lane| error(k0 + lane, &chunk[lane]));
-            if any_above(&e, *bar) {
-                look(&e, LANES, lo + k0 as i64, y, row, bar);
+        for (k, chunk) in heights.chunks(LANES).enumerate() {
+            if L::wide(chunk, v0, dv, k * LANES, *bar, &mut e) {
+                look(&e, chunk.len(), lo + (k * LANES) as i64, y, row, bar);
             }
-            k0 += LANES;
-        }
-        let rest = chunks.remainder();
-        let mut e = [f64::NAN; LANES];
-        for (lane, z) in rest.iter().enumerate() {
-            e[lane] = error(k0 + lane, z);
-        }
-        if any_above(&e, *bar) {
-            look(&e, rest.len(), lo + k0 as i64, y, row, bar);
         }
     }
 }
@@ -670,6 +643,14 @@ mod tests {
             tall += 1;
             let test = Test::new([0.5, 1.0, 1.5][case % 3], 4.0, case % 5 == 0);
             let found = scan(&r, p, test);
+            // Every kernel this CPU has finds exactly what the portable one does.
+            let whole = (i64::MIN, i64::MAX);
+            assert_eq!(found, scan_rows_with::<f32, Scalar>(&r, p, test, whole), "case {case}: {p:?}");
+            #[cfg(target_arch = "x86_64")]
+            if Kernel::Avx2.available() {
+                // SAFETY: the CPU has AVX2.
+                assert_eq!(found, unsafe { scan_rows_avx2(&r, p, test, whole) }, "case {case}: {p:?}");
+            }
             let zc = corner_heights(&r, p);
             let mut failing = Vec::new();
             for y in y0..=y1 {
@@ -728,6 +709,45 @@ mod tests {
     #[test]
     fn row_walk_agrees_with_brute_force_and_bands() {
         scan_agrees_with_brute_force_and_bands(37, 41, false);
+    }
+
+    /// The kernels agree on `f64` heights too (fractional: ties are rare, rounding is not), on
+    /// triangles narrow and wide, whole and in bands.
+    #[test]
+    fn kernels_agree_on_f64_heights() {
+        let (w, h) = (61, 47);
+        let mut seed = 3u64;
+        let mut next = |n: u64| {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 33) % n
+        };
+        let z: Vec<f64> = (0..w * h).map(|i| ((i % w) as f64 * 0.31).sin() * 7.0 + (i / w) as f64 * 0.013 + next(1000) as f64 * 1e-3).collect();
+        let r = Raster::new(&z, None, w, h).unwrap();
+        let mut compared = 0;
+        for case in 0..4000 {
+            let mut p = [[0i64; 2]; 3];
+            for q in &mut p {
+                *q = [next(w as u64) as i64, next(h as u64) as i64];
+            }
+            match doubled_area(p) {
+                0 => continue,
+                a if a < 0 => p.swap(1, 2),
+                _ => {}
+            }
+            let test = Test::new([0.05, 0.5, 2.0][case % 3], 10.0, case % 4 == 0);
+            let (y0, y1, _) = extent(p);
+            for rows in [(i64::MIN, i64::MAX), (y0 + 1, y1 - 1), (y0, y0 + 2)] {
+                let scalar = scan_rows_with::<f64, Scalar>(&r, p, test, rows);
+                #[cfg(target_arch = "x86_64")]
+                if Kernel::Avx2.available() {
+                    // SAFETY: the CPU has AVX2.
+                    assert_eq!(scalar, unsafe { scan_rows_avx2(&r, p, test, rows) }, "case {case}: {p:?} rows {rows:?}");
+                    compared += 1;
+                }
+                assert_eq!(scalar, scan_rows(&r, p, test, rows));
+            }
+        }
+        assert!(compared == 0 || compared > 6000, "{compared}");
     }
 
     #[test]

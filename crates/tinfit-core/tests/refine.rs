@@ -33,3 +33,38 @@ fn reported_max_error_never_exceeds_the_tolerance_it_met() {
         assert!(fit.report.max_error <= tol, "reported {} for tol {tol}", fit.report.max_error);
     }
 }
+
+#[test]
+fn every_scan_kernel_gives_the_same_tin() {
+    use tinfit_core::lanes::{use_kernel, Kernel};
+    use tinfit_core::optimize::Optimize;
+    // (Other tests may run meanwhile under whichever kernel this sets: their TINs are the same.)
+    let kernels: Vec<Kernel> = Kernel::ALL.into_iter().filter(|k| k.available()).collect();
+    for (w, h, tol, integer) in [(700, 500, 0.5, false), (403, 344, 2.0, true), (300, 200, 0.05, false)] {
+        let mut z = terrain(w, h, 11 + w as u64);
+        if integer {
+            // Integer heights: exact ties, decided by the scan's order.
+            z.iter_mut().for_each(|v| *v = (*v * 4.0).round());
+        }
+        let z64: Vec<f64> = z.iter().map(|&v| v as f64 * 0.37).collect();
+        let (r32, r64) = (Raster::new(&z, None, w, h).unwrap(), Raster::new(&z64, None, w, h).unwrap());
+        for optimize in [Optimize::None, Optimize::Remove] {
+            let params = Params { optimize, threads: Some(2), ..Params::new(tol) };
+            let fits: Vec<_> = kernels
+                .iter()
+                .map(|k| {
+                    use_kernel(k.name()).unwrap();
+                    (refine(&r32, &params).unwrap(), refine(&r64, &params).unwrap())
+                })
+                .collect();
+            for ((a32, a64), k) in fits.iter().zip(&kernels).skip(1) {
+                let (s32, s64) = &fits[0];
+                let what = format!("{w}×{h} {optimize:?}: {} against scalar", k.name());
+                assert!(a32.points == s32.points && a32.triangles == s32.triangles, "f32 {what}");
+                assert!(a64.points == s64.points && a64.triangles == s64.triangles, "f64 {what}");
+            }
+        }
+    }
+    use_kernel("auto").unwrap();
+    assert!(use_kernel("sse9").is_err());
+}

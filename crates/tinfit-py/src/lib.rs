@@ -339,6 +339,18 @@ fn build_profile() -> &'static str {
     }
 }
 
+/// The scan kernel every fit of the process uses: sets it when `kernel` is given (`"auto"`,
+/// `"scalar"`, `"avx2"`) and returns the one in use. The TINs are the same whichever it is:
+/// tests and benchmarks compare them.
+#[pyfunction]
+#[pyo3(signature = (kernel=None))]
+fn scan_kernel(kernel: Option<&str>) -> PyResult<&'static str> {
+    match kernel {
+        Some(name) => tinfit_core::lanes::use_kernel(name).map(|k| k.name()).map_err(to_py),
+        None => Ok(tinfit_core::lanes::active().name()),
+    }
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("TinfitError", m.py().get_type::<TinfitError>())?;
@@ -352,6 +364,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fit_blocks, m)?)?;
     m.add_function(wrap_pyfunction!(obj_float_rows, m)?)?;
     m.add_function(wrap_pyfunction!(obj_face_rows, m)?)?;
+    m.add_function(wrap_pyfunction!(scan_kernel, m)?)?;
     m.add_class::<FitProgress>()?;
     landforms::register(m)?;
     m.add("BORDER_BAND", tinfit_core::border::BAND)?;
