@@ -94,6 +94,8 @@ struct Block {
     twins: Vec<u32>,
     /// Per half-edge of `verts`: whether it is constrained (empty without segments).
     fixed: Vec<bool>,
+    /// How many of the triangles are real (not ghosts).
+    real: usize,
     moves: Moves,
     greedy_vertices: usize,
     greedy_seconds: f64,
@@ -150,7 +152,12 @@ pub fn refine_blocks<Z: Height>(raster: &Raster<Z>, params: &Params, zmax: f64, 
     // Every triangle the swaps left alone lies in one block and passed its test there (the
     // same test: the raster's own height bound), except on the seams, whose samples the
     // blocks skipped: rescan the triangles with a corner on a seam, and those swapped.
-    let rescan = seam_triangles(&r.ins, plan);
+    let mut on_seam = Vec::new();
+    mark_on_seams(&mut on_seam, &r.ins, plan);
+    // (Forcing the crossing segments in swapped more.)
+    r.ins.touched.sort_unstable();
+    r.ins.touched.dedup();
+    let rescan = seam_triangles(&r.ins, &on_seam, &r.ins.touched);
     r.ins.touched.clear();
     r.rescan_some(&rescan);
     let before_fixup = r.ins.kernel.len();
@@ -179,7 +186,8 @@ pub fn refine_blocks<Z: Height>(raster: &Raster<Z>, params: &Params, zmax: f64, 
     let seam_moves = if params.optimize == Optimize::None {
         // The greedy TIN's only extra vertices are the seams': those it no longer needs go
         // (removals of seam vertices alone; every other vertex stays).
-        let on_seam = on_seams(&r.ins, plan);
+        // (The fix-up's vertices, if any, are new.)
+        mark_on_seams(&mut on_seam, &r.ins, plan);
         let mut kept: Vec<u32> = (0..on_seam.len() as u32).filter(|&v| !on_seam[v as usize]).collect();
         kept.extend_from_slice(&seed_vertex);
         r.optimize_at(Optimize::Remove, params, achieved, &kept, Some(&on_seam))?
@@ -369,7 +377,8 @@ fn fit_block<Z: Height>(
     let fixed = std::mem::take(&mut ins.fixed);
     let Mesh { mut verts, twins, .. } = ins.mesh;
     verts.iter_mut().filter(|v| **v != GHOST).for_each(|v| *v = index[*v as usize]);
-    Ok(Block { points, verts, twins, fixed, moves, greedy_vertices, greedy_seconds, optimize_seconds })
+    let real = verts.chunks_exact(3).filter(|c| !c.contains(&GHOST)).count();
+    Ok(Block { points, verts, twins, fixed, real, moves, greedy_vertices, greedy_seconds, optimize_seconds })
 }
 
 /// Stitches the blocks' triangulations into one of the whole rectangle: the vertices on block
@@ -412,16 +421,17 @@ fn stitch<Z: Height>(raster: &Raster<Z>, blocks: &[Block], parallel: bool) -> Re
         .collect();
     // Each block's real triangles, renumbered in order, land in their own slice of the arrays:
     // filled on all threads (the same arrays either way).
-    let real: Vec<usize> = blocks.iter().map(|b| (0..b.verts.len() / 3).filter(|&t| !b.verts[3 * t..3 * t + 3].contains(&GHOST)).count()).collect();
+    let real: Vec<usize> = blocks.iter().map(|b| b.real).collect();
     let total: usize = real.iter().sum();
     let constrained = blocks.iter().any(|b| !b.fixed.is_empty());
     // Room for the ghosts that close the rectangle's boundary (at most one per boundary
     // sample), so that adding them never moves the arrays.
+    // Zeroed, not filled: the allocator hands out fresh zero pages without writing them, and
+    // `fill` writes every slot once (on all threads).
     let room = 3 * (total + 2 * (w1 + h1) as usize);
-    let mut verts: Vec<u32> = Vec::with_capacity(room);
-    verts.resize(3 * total, 0);
-    let mut twins: Vec<u32> = Vec::with_capacity(room);
-    twins.resize(3 * total, u32::MAX);
+    let (mut verts, mut twins) = (vec![0u32; room], vec![0u32; room]);
+    verts.truncate(3 * total);
+    twins.truncate(3 * total);
     let mut fixed: Vec<bool> = vec![false; if constrained { 3 * total } else { 0 }];
     let mut jobs = Vec::with_capacity(blocks.len());
     let (mut vs, mut ts, mut fs, mut base) = (&mut verts[..], &mut twins[..], &mut fixed[..], 0u32);
@@ -455,10 +465,13 @@ fn stitch<Z: Height>(raster: &Raster<Z>, blocks: &[Block], parallel: bool) -> Re
                     fixed[out] = b.fixed.get(e).copied().unwrap_or(false);
                 }
                 let twin = b.twins[e];
-                match index[triangle(twin) as usize] {
-                    u32::MAX => open.push(3 * (base + g) + c as u32),
-                    tt => twins[out] = 3 * (base + tt) + twin % 3,
-                }
+                twins[out] = match index[triangle(twin) as usize] {
+                    u32::MAX => {
+                        open.push(3 * (base + g) + c as u32);
+                        u32::MAX // (until paired, or closed by a ghost)
+                    }
+                    tt => 3 * (base + tt) + twin % 3,
+                };
             }
         }
         open
@@ -549,36 +562,42 @@ fn lawson(ins: &mut Inserter<IntKernel>, mut stack: Vec<u32>) -> Result<()> {
         ins.swaps += 1;
         stack.extend_from_slice(&[a, next(a), b, next(b)]);
     }
-    ins.touched.sort_unstable();
-    ins.touched.dedup();
     Ok(())
 }
 
-/// The real triangles with a corner on a seam line, and those the swaps touched (once each,
-/// in order; the swaps' list is left empty).
-fn seam_triangles(ins: &Inserter<IntKernel>, plan: &Plan) -> Vec<u32> {
-    let on = on_seams(ins, plan);
-    let mut ts: Vec<u32> = (0..ins.mesh.len() as u32)
-        .filter(|&t| {
-            let c = ins.mesh.corners(t);
-            !c.contains(&GHOST) && c.iter().any(|&v| on[v as usize])
-        })
-        .chain(ins.touched.iter().copied())
-        .collect();
-    ts.sort_unstable();
-    ts.dedup();
+/// The real triangles with a corner on a seam line (`on_seam`: per vertex), and those the swaps
+/// touched (sorted), once each, in order.
+fn seam_triangles(ins: &Inserter<IntKernel>, on_seam: &[bool], touched: &[u32]) -> Vec<u32> {
+    // (A ghost corner is past the end of `on_seam`: not on a seam.)
+    let on = |v: u32| on_seam.get(v as usize).copied().unwrap_or(false);
+    let mut ts = Vec::new();
+    let mut swapped = touched.iter().copied().peekable();
+    for (t, c) in ins.mesh.verts.chunks_exact(3).enumerate() {
+        let t = t as u32;
+        let mut take = (on(c[0]) | on(c[1]) | on(c[2])) && !c.contains(&GHOST);
+        while let Some(s) = swapped.next_if(|&s| s <= t) {
+            take |= s == t;
+        }
+        if take {
+            ts.push(t);
+        }
+    }
+    ts.extend(swapped);
     ts
 }
 
-/// Per vertex: whether it lies on a seam line.
-fn on_seams(ins: &Inserter<IntKernel>, plan: &Plan) -> Vec<bool> {
-    let (xs, ys) = (&plan.xs[1..plan.xs.len() - 1], &plan.ys[1..plan.ys.len() - 1]);
-    (0..ins.kernel.len() as u32)
-        .map(|v| {
-            let [x, y] = ins.kernel.get(v);
-            xs.contains(&(x as usize)) || ys.contains(&(y as usize))
-        })
-        .collect()
+/// Marks the vertices from `on_seam.len()` on: whether each lies on a seam line.
+fn mark_on_seams(on_seam: &mut Vec<bool>, ins: &Inserter<IntKernel>, plan: &Plan) {
+    let line = |cuts: &[usize]| {
+        let mut on = vec![false; cuts[cuts.len() - 1] + 1];
+        cuts[1..cuts.len() - 1].iter().for_each(|&c| on[c] = true);
+        on
+    };
+    let (column, row) = (line(&plan.xs), line(&plan.ys));
+    for v in on_seam.len() as u32..ins.kernel.len() as u32 {
+        let [x, y] = ins.kernel.get(v);
+        on_seam.push(column[x as usize] | row[y as usize]);
+    }
 }
 
 /// Per vertex: whether it is a corner of a triangle that touches or crosses a seam line.
