@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import tinfit
-import tinfit.fitting.fit as fit_module
 from data_synth import heightfields as hf
 from error_oracle import errors, max_error, triangles_are_ccw
 
@@ -120,18 +119,18 @@ def test_world_coordinates_and_z_scale():
     assert d.vertices[:, 1].max() == 32.0  # without georeference, y0 = H − 1
 
 
-def test_outputs_built_in_blocks_match_one_block(monkeypatch):
-    # Big fits build their vertices in blocks of rows; small blocks here make this small fit
-    # take that path: same arrays, and still CCW, georeferenced and within tol.
+def test_vertices_are_the_transform_of_the_grid_bit_for_bit():
+    # The core hands back (column, row, height) and the transform is applied in place: the same
+    # bits as Transform.x / .y of the global sample index, and the raster's heights × z_scale.
     z = hf.fbm(65, seed=9)
-    kw = dict(tol=2.0, transform=(500.0, 900.0, 10.0, 5.0), z_scale=3.0)
-    whole = tinfit.fit(z, **kw)
-    monkeypatch.setattr(fit_module, "BLOCK_ROWS", 7)
-    blocks = tinfit.fit(z, **kw)
-    assert len(blocks.vertices) > 7 * 3
-    np.testing.assert_array_equal(blocks.vertices, whole.vertices)
-    np.testing.assert_array_equal(blocks.triangles, whole.triangles)
-    assert triangles_are_ccw(blocks) and max_error(blocks, z) <= 2.0
+    for kw in (dict(transform=(500.3, 900.7, 10.1, 5.3), z_scale=3.0), dict(transform=(0.1, 0.2, 0.3, 0.7), halo=(2, 3, 1, 4), fixed_border=True), {}):
+        tin = tinfit.fit(z, tol=2.0, **kw)
+        g, tf = tin.grid.astype(np.int64), tin.transform
+        np.testing.assert_array_equal(tin.vertices[:, 0], tf.x(g[:, 0]))
+        np.testing.assert_array_equal(tin.vertices[:, 1], tf.y(g[:, 1]))
+        top, _, left, _ = kw.get("halo", (0, 0, 0, 0))
+        np.testing.assert_array_equal(tin.vertices[:, 2], z[g[:, 1] + top, g[:, 0] + left].astype(np.float64) * kw.get("z_scale", 1.0))
+        assert triangles_are_ccw(tin)
 
 
 def test_sample_interpolates_the_tin():

@@ -73,8 +73,9 @@ def refine_grid(
     threads: int | None = None,
     optimize: str = "none",  # "none", "remove" or "relocate"
 ) -> dict[str, Any]:
-    """Greedy TIN refinement: points (N, 2) uint32 (column, row), triangles (M, 3) uint32 CCW
-    with Y northwards, constrained (C, 2) uint32, and the report dict."""
+    """Greedy TIN refinement: points (N, 2) uint32 (column, row), vertices (N, 3) float64
+    (column, row, height), triangles (M, 3) uint32 CCW with Y northwards, constrained (C, 2)
+    uint32, and the report dict."""
 
 def sample_tin(
     xy: npt.NDArray[np.float64],  # (N, 2)

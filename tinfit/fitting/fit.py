@@ -32,9 +32,6 @@ from tinfit.validate import choice, finite, positive, positive_int
 # place that says it; the CLI, TOML presets and tiles pass a level only when the user gives one.
 DEFAULT_OPTIMIZE = "remove"
 
-# Vertices built at a time: bounded temporaries, not ones the size of the mesh (which would
-# set the peak memory of a big fit).
-BLOCK_ROWS = 1 << 20
 
 
 def fit(
@@ -141,13 +138,10 @@ def fit(
     seconds = time.perf_counter() - t0
 
     grid = out.pop("points")  # (N, 2) uint32 (column, row)
-    vertices = np.empty((len(grid), 3))
-    for start in range(0, len(grid), BLOCK_ROWS):
-        g, v = grid[start : start + BLOCK_ROWS], vertices[start : start + BLOCK_ROWS]
-        v[:, 0] = tf.x(g[:, 0])  # from the global sample index: tiles agree bit for bit
-        v[:, 1] = tf.y(g[:, 1])
-        v[:, 2] = z[g[:, 1], g[:, 0]]
-    vertices[:, 2] *= z_scale
+    vertices = out.pop("vertices")  # (N, 3) float64 (column, row, height)
+    tf.to_world_in_place(vertices)  # from the global sample index: tiles agree bit for bit
+    if z_scale != 1.0:
+        vertices[:, 2] *= z_scale
     triangles = out.pop("triangles")  # CCW with Y northwards (the binding swapped two corners)
     r = out["report"]
     report = Report(

@@ -77,6 +77,17 @@ class Transform:
         """The transform of a window starting at (row0, col0) of this one's samples."""
         return replace(self, row0=self.row0 + int(row0), col0=self.col0 + int(col0))
 
+    def to_world_in_place(self, grid: np.ndarray) -> None:
+        """``to_world`` in place on the first two columns of an (N, K) float64 array of (column,
+        row, …): the same operations, so the same bits, without temporaries."""
+        x, y = grid[:, 0], grid[:, 1]
+        x += self.col0
+        x *= self.dx
+        x += self.x0
+        y += self.row0
+        y *= self.dy
+        np.subtract(self.y0, y, out=y)
+
     def x(self, col: ArrayLike) -> np.ndarray:
         """World X of the window's column(s) ``col`` (integers)."""
         return self.x0 + (self.col0 + np.asarray(col, dtype=np.int64)).astype(np.float64) * self.dx

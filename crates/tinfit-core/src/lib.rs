@@ -6,7 +6,8 @@
 //! predicates → mesh (and `Triangulation`, both engines' result) → insert (locate, split, legalize)
 //!   → tribuild, divide_conquer → api
 //!                  ↘ check (invariants)        ↘ constrain (segments kept as edges)
-//! raster (heightfield, triangle scan), queue, insert → remove (vertex removal, Delaunay refill)
+//! height → lanes (the scan's first look: scalar and AVX2 kernels) → raster (heightfield,
+//!   triangle scan), queue, insert → remove (vertex removal, Delaunay refill)
 //!   → optimize (fewer vertices after the greedy fit)
 //! params (what a fit is asked and answers) → measure (the final figures)
 //!   → greedy (the greedy loop on `insert`, then `optimize`) → blocks (blocks fitted apart on

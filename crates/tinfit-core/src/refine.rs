@@ -16,7 +16,9 @@ pub use crate::params::{Fit, Params, Phases, Progress, Report, Stage, Stop};
 /// Fits a TIN to `raster` within `params.tol`.
 pub fn refine<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
     match params.threads {
-        Some(n) if n > 1 => {
+        // (A pool of its own only for a thread count the current pool does not have: starting
+        // threads per fit costs their start and their allocator's fresh memory.)
+        Some(n) if n > 1 && n != rayon::current_num_threads() => {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(n)
                 .build()

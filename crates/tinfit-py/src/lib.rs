@@ -111,7 +111,7 @@ fn run_refine<Z: Height + numpy::Element>(
     z: PyReadonlyArray2<'_, Z>,
     valid: Option<PyReadonlyArray2<'_, u8>>,
     mut params: Params,
-) -> PyResult<tinfit_core::refine::Fit> {
+) -> PyResult<(tinfit_core::refine::Fit, Vec<[f64; 3]>)> {
     let (h, w) = z.as_array().dim();
     let zs = z.as_slice().map_err(|_| TinfitError::new_err("heights: expected a C-contiguous array"))?;
     let vs = match &valid {
@@ -161,7 +161,13 @@ fn run_refine<Z: Height + numpy::Element>(
     match (interrupt, result) {
         (Some(err), _) => Err(err),
         (None, Err(Error::Cancelled)) => Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("fit cancelled")),
-        (None, other) => other.map_err(to_py),
+        (None, other) => {
+            let fit = other.map_err(to_py)?;
+            // Each vertex as (column, row, height) in float64: the caller maps the first two to
+            // world coordinates in place, and the heights need no gather in numpy.
+            let grid = fit.points.iter().map(|&[x, y]| [x as f64, y as f64, zs[y as usize * w + x as usize].to_f64()]).collect();
+            Ok((fit, grid))
+        }
     }
 }
 
@@ -197,7 +203,7 @@ fn refine_grid<'py>(
     let (seeds, segments) = (pairs(seeds, "seeds")?, pairs(segments, "segments")?);
     let params =
         Params { tol, max_vertices, max_triangles, lock_border, seeds, segments, strict, progress: progress.map(|p| p.inner.clone()), threads, optimize };
-    let fit = if let Ok(z) = heights.extract::<PyReadonlyArray2<'py, f32>>() {
+    let (fit, vertices) = if let Ok(z) = heights.extract::<PyReadonlyArray2<'py, f32>>() {
         run_refine(py, z, valid, params)?
     } else if let Ok(z) = heights.extract::<PyReadonlyArray2<'py, f64>>() {
         run_refine(py, z, valid, params)?
@@ -206,6 +212,7 @@ fn refine_grid<'py>(
     };
     let d = PyDict::new(py);
     d.set_item("points", rows(py, fit.points)?)?;
+    d.set_item("vertices", rows(py, vertices)?)?;
     // The core's triangles are CCW in (column, row); rows grow southwards, so with Y northwards
     // (DESIGN §2) two corners swap: done here in place, not by a copy in numpy.
     let mut triangles = fit.triangles;
