@@ -54,9 +54,8 @@ pub(crate) fn finish<Z: Height>(
         .filter(|&(e, &on)| on && (e as u32) < ins.mesh.twin(e as u32))
         .map(|(e, _)| [ins.mesh.vert(e as u32), ins.mesh.vert(next(e as u32))])
         .collect();
-    // Only the corners are needed from here: free the twins, and compact the kept triangles
-    // into the front of the corner array itself (write position ≤ read position).
-    let Mesh { verts: mut corners, twins, .. } = ins.mesh;
+    // Only the corners are needed from here: free the twins.
+    let Mesh { verts: corners, twins, .. } = ins.mesh;
     drop(twins);
     // Fixed chunks of triangles, summed in chunk order: the same figures for any thread count.
     let mut keep = vec![false; corners.len() / 3];
@@ -114,29 +113,21 @@ pub(crate) fn finish<Z: Height>(
         max_error = max_error.min(tol);
     }
     let sum_sq: f64 = parts.iter().map(|p| p.1).sum();
-    let mut kept = 0usize;
-    for (t, &k) in keep.iter().enumerate() {
-        if k {
-            corners.copy_within(3 * t..3 * t + 3, 3 * kept);
-            kept += 1;
-        }
-    }
-    drop(keep);
-    corners.truncate(3 * kept);
-    let mut triangles: Vec<[u32; 3]> = corners.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-    drop(corners);
+    // The kept triangles, their vertices renumbered in order of first use, in one pass.
+    let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(keep.iter().filter(|&&k| k).count());
     let mut index = vec![u32::MAX; kernel.len()];
-    let mut points = Vec::new();
-    for t in triangles.iter_mut() {
-        for v in t.iter_mut() {
-            if index[*v as usize] == u32::MAX {
-                index[*v as usize] = points.len() as u32;
-                let [x, y] = kernel.get(*v);
+    let mut points = Vec::with_capacity(kernel.len());
+    for (c, _) in corners.chunks_exact(3).zip(&keep).filter(|&(_, &k)| k) {
+        triangles.push([c[0], c[1], c[2]].map(|v| {
+            if index[v as usize] == u32::MAX {
+                index[v as usize] = points.len() as u32;
+                let [x, y] = kernel.get(v);
                 points.push([x as u32, y as u32]);
             }
-            *v = index[*v as usize];
-        }
+            index[v as usize]
+        }));
     }
+    drop((keep, corners));
     // (An edge whose triangles were all dropped over nodata has no vertices left to join.)
     let constrained = fixed_pairs.iter().map(|&[a, b]| [index[a as usize], index[b as usize]]).filter(|&[a, b]| a != u32::MAX && b != u32::MAX).collect();
     let report = Report {
