@@ -150,36 +150,94 @@ impl Edges {
         (self.a.map(|v| v as f64), self.b.map(|v| v as f64))
     }
 
-    /// The exact interval of x on row y where all three weights are ≥ 0 (`None`: empty).
+    /// The exact intervals of x where all three weights are ≥ 0, row by row from row `y`.
     #[inline(always)]
-    fn row_span(&self, y: i64) -> Option<(i64, i64)> {
-        span(self.a, self.b, self.c, self.bbox[0], self.bbox[1], y)
+    fn row_spans(&self, y: i64) -> Spans {
+        Spans::new(self.a, self.b, self.c, self.bbox[0], self.bbox[1], y)
     }
 
-    /// The exact interval of y on column x where all three weights are ≥ 0 (`None`: empty).
+    /// The exact intervals of y where all three weights are ≥ 0, column by column from `x`.
     #[inline(always)]
-    fn column_span(&self, x: i64) -> Option<(i64, i64)> {
-        span(self.b, self.a, self.c, self.bbox[2], self.bbox[3], x)
+    fn column_spans(&self, x: i64) -> Spans {
+        Spans::new(self.b, self.a, self.c, self.bbox[2], self.bbox[3], x)
     }
 }
 
-/// The exact interval of u in [lo, hi] where every u_i·u + v_i·v + c_i ≥ 0, at fixed v.
-#[inline(always)]
-fn span(u: [i64; 3], v: [i64; 3], c: [i64; 3], lo: i64, hi: i64, at: i64) -> Option<(i64, i64)> {
-    let (mut lo, mut hi) = (lo, hi);
-    for i in 0..3 {
-        let k = v[i] * at + c[i];
-        match u[i].signum() {
-            1 => lo = lo.max(div_ceil(-k, u[i])),
-            -1 => hi = hi.min(div_floor(k, -u[i])),
-            _ => {
-                if k < 0 {
-                    return None;
+/// The exact interval of u in [lo, hi] where every u_i·u + v_i·v + c_i ≥ 0, on consecutive
+/// lines v = at, at + 1, …: one division per edge for the first line, then each line steps
+/// the quotients exactly (a division per edge and line cost as much as a short row's samples).
+///
+/// Per edge with u_i ≠ 0 it keeps q = ⌊k/|u_i|⌋ and the remainder r ∈ [0, |u_i|) of
+/// k = v_i·v + c_i, which a step of v adds v_i to: the bound is u ≥ −q (u_i > 0) or u ≤ q
+/// (u_i < 0). An edge with u_i = 0 keeps k itself: the line is empty while k < 0.
+#[derive(Clone, Copy)]
+struct Spans {
+    q: [i64; 3],
+    r: [i64; 3],
+    /// |u_i| (0 for an edge parallel to the lines), and the step of (q, r) per line.
+    m: [i64; 3],
+    dq: [i64; 3],
+    dr: [i64; 3],
+    sign: [i64; 3],
+    lo: i64,
+    hi: i64,
+}
+
+impl Spans {
+    #[inline(always)]
+    fn new(u: [i64; 3], v: [i64; 3], c: [i64; 3], lo: i64, hi: i64, at: i64) -> Spans {
+        let mut s = Spans { q: [0; 3], r: [0; 3], m: [0; 3], dq: [0; 3], dr: [0; 3], sign: [0; 3], lo, hi };
+        for i in 0..3 {
+            let k = v[i] * at + c[i];
+            s.sign[i] = u[i].signum();
+            if u[i] == 0 {
+                (s.q[i], s.dq[i]) = (k, v[i]);
+                continue;
+            }
+            let m = u[i].abs();
+            s.m[i] = m;
+            (s.q[i], s.r[i]) = (div_floor(k, m), k.rem_euclid(m));
+            (s.dq[i], s.dr[i]) = (div_floor(v[i], m), v[i].rem_euclid(m));
+        }
+        s
+    }
+
+    /// The current line's interval (`None`: empty), and on to the next line.
+    #[inline(always)]
+    fn next_line(&mut self) -> Option<(i64, i64)> {
+        let span = self.get();
+        self.step();
+        span
+    }
+
+    #[inline(always)]
+    fn get(&self) -> Option<(i64, i64)> {
+        let (mut lo, mut hi) = (self.lo, self.hi);
+        for i in 0..3 {
+            match self.sign[i] {
+                1 => lo = lo.max(-self.q[i]),
+                -1 => hi = hi.min(self.q[i]),
+                _ => {
+                    if self.q[i] < 0 {
+                        return None;
+                    }
                 }
             }
         }
+        (lo <= hi).then_some((lo, hi))
     }
-    (lo <= hi).then_some((lo, hi))
+
+    /// On to the next line.
+    #[inline(always)]
+    fn step(&mut self) {
+        for i in 0..3 {
+            self.q[i] += self.dq[i];
+            self.r[i] += self.dr[i];
+            let carry = (self.m[i] != 0) & (self.r[i] >= self.m[i]);
+            self.q[i] += carry as i64;
+            self.r[i] -= if carry { self.m[i] } else { 0 };
+        }
+    }
 }
 
 /// [`for_each_sample`] restricted to the rows `rows.0 ..= rows.1`, with the corner heights `zc`
@@ -201,6 +259,8 @@ fn for_each_sample_in_rows<Z: Height>(
     let (y0, y1) = (ymin.max(rows.0), ymax.min(rows.1));
     let (step, _) = t.steps();
     let narrow = xmax - xmin < NARROW;
+    // (Narrow rows test their whole bounding-box row: no spans, no divisions.)
+    let mut spans = (!narrow).then(|| t.row_spans(y0));
     for y in y0..y1 + 1 {
         let row = y as usize * r.width;
         if narrow {
@@ -219,7 +279,7 @@ fn for_each_sample_in_rows<Z: Height>(
             continue;
         }
         // A wide one: on this row each w_i(x) = a_i·x + k_i ≥ 0 is an exact interval of x.
-        let Some((lo, hi)) = t.row_span(y) else { continue };
+        let Some((lo, hi)) = spans.as_mut().and_then(Spans::next_line) else { continue };
         let mut w = t.at(lo, y);
         let heights = &r.z[row + lo as usize..=row + hi as usize];
         for (x, z) in (lo..hi + 1).zip(heights) {
@@ -250,8 +310,9 @@ fn for_each_sample_in_columns<Z: Height, const STEPPED: bool>(
     let [xmin, xmax, _, _] = t.bbox;
     let (_, step) = t.steps();
     let dv = t.height(step, zc);
+    let mut spans = t.column_spans(xmin);
     for x in xmin..xmax + 1 {
-        let Some((lo, hi)) = t.column_span(x) else { continue };
+        let Some((lo, hi)) = spans.next_line() else { continue };
         let (y0, y1) = (lo.max(rows.0), hi.min(rows.1));
         if y0 > y1 {
             continue;
@@ -294,11 +355,6 @@ fn div_floor(n: i64, d: i64) -> i64 {
     } else {
         q
     }
-}
-
-#[inline(always)]
-fn div_ceil(n: i64, d: i64) -> i64 {
-    -div_floor(-n, d)
 }
 
 /// What a scan tests each sample against: the tolerance, and the largest height magnitude in
@@ -494,6 +550,7 @@ fn candidates_in_rows<Z: Height, L: Lanes>(
         }
     };
     let mut e = [0.0; LANES];
+    let mut spans = (!narrow).then(|| t.row_spans(y0));
     for y in y0..y1 + 1 {
         let row = y as usize * r.width;
         if narrow {
@@ -511,7 +568,7 @@ fn candidates_in_rows<Z: Height, L: Lanes>(
             continue;
         }
         // A wide one: the exact span, heights stepped from its first sample.
-        let Some((lo, hi)) = t.row_span(y) else { continue };
+        let Some((lo, hi)) = spans.as_mut().and_then(Spans::next_line) else { continue };
         let heights = &r.z[row + lo as usize..=row + hi as usize];
         let v0 = t.height(t.at(lo, y), zc);
         for (k, chunk) in heights.chunks(LANES).enumerate() {
