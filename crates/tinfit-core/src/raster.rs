@@ -165,7 +165,8 @@ impl Edges {
 
 /// The exact interval of u in [lo, hi] where every u_i·u + v_i·v + c_i ≥ 0, on consecutive
 /// lines v = at, at + 1, …: one division per edge for the first line, then each line steps
-/// the quotients exactly (a division per edge and line cost as much as a short row's samples).
+/// the quotients exactly (the divisions per edge and line showed in the scan's profile; fBm
+/// 1025² at 1 % fits in 0.985× the time without them).
 ///
 /// Per edge with u_i ≠ 0 it keeps q = ⌊k/|u_i|⌋ and the remainder r ∈ [0, |u_i|) of
 /// k = v_i·v + c_i, which a step of v adds v_i to: the bound is u ≥ −q (u_i > 0) or u ≤ q
