@@ -120,16 +120,23 @@ def test_world_coordinates_and_z_scale():
 
 
 def test_vertices_are_the_transform_of_the_grid_bit_for_bit():
-    # The core hands back (column, row, height) and the transform is applied in place: the same
-    # bits as Transform.x / .y of the global sample index, and the raster's heights × z_scale.
+    # The core hands back (column, row, height) and the transform is applied in place. Expected,
+    # written out here from DESIGN §2: X = x0 + (col0 + c)·dx, Y = y0 − (row0 + r)·dy in float64
+    # (a halo moves the window's first sample, no georeference puts y0 at H − 1), Z = height ×
+    # z_scale of the raster's own sample.
     z = hf.fbm(65, seed=9)
-    for kw in (dict(transform=(500.3, 900.7, 10.1, 5.3), z_scale=3.0), dict(transform=(0.1, 0.2, 0.3, 0.7), halo=(2, 3, 1, 4), fixed_border=True), {}):
+    cases = [
+        (dict(transform=(500.3, 900.7, 10.1, 5.3), z_scale=3.0), (500.3, 900.7, 10.1, 5.3), (0, 0)),
+        (dict(transform=(0.1, 0.2, 0.3, 0.7), halo=(2, 3, 1, 4), fixed_border=True), (0.1, 0.2, 0.3, 0.7), (2, 1)),
+        ({}, (0.0, 64.0, 1.0, 1.0), (0, 0)),
+    ]
+    for kw, (x0, y0, dx, dy), (top, left) in cases:
         tin = tinfit.fit(z, tol=2.0, **kw)
-        g, tf = tin.grid.astype(np.int64), tin.transform
-        np.testing.assert_array_equal(tin.vertices[:, 0], tf.x(g[:, 0]))
-        np.testing.assert_array_equal(tin.vertices[:, 1], tf.y(g[:, 1]))
-        top, _, left, _ = kw.get("halo", (0, 0, 0, 0))
-        np.testing.assert_array_equal(tin.vertices[:, 2], z[g[:, 1] + top, g[:, 0] + left].astype(np.float64) * kw.get("z_scale", 1.0))
+        c, r = tin.grid[:, 0].astype(np.float64), tin.grid[:, 1].astype(np.float64)
+        np.testing.assert_array_equal(tin.vertices[:, 0], x0 + (left + c) * dx)
+        np.testing.assert_array_equal(tin.vertices[:, 1], y0 - (top + r) * dy)
+        rows, cols = tin.grid[:, 1].astype(np.int64) + top, tin.grid[:, 0].astype(np.int64) + left
+        np.testing.assert_array_equal(tin.vertices[:, 2], z[rows, cols].astype(np.float64) * kw.get("z_scale", 1.0))
         assert triangles_are_ccw(tin)
 
 
@@ -258,7 +265,10 @@ def test_a_scan_kernel_is_named_or_refused():
     with pytest.raises(tinfit.TinfitError, match="expected auto, scalar or avx2"):
         _core.scan_kernel("sse9")
     assert _core.scan_kernel() == before
-    assert _core.scan_kernel("auto") == available_scan_kernels()[-1]
+    try:
+        assert _core.scan_kernel("auto") == available_scan_kernels()[-1]
+    finally:
+        _core.scan_kernel(before)
 
 
 def test_progress_draws_a_count_that_never_decreases_and_clears():

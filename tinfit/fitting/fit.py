@@ -33,7 +33,6 @@ from tinfit.validate import choice, finite, positive, positive_int
 DEFAULT_OPTIMIZE = "remove"
 
 
-
 def fit(
     heights: HeightsLike,
     *,

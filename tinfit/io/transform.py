@@ -69,9 +69,10 @@ class Transform:
     def to_world(self, col: ArrayLike, row: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """World (X, Y) of the window's grid points (column, row), as float64; for whole samples
         the same bits as ``x`` and ``y``."""
-        c = np.asarray(col, dtype=np.float64)
-        r = np.asarray(row, dtype=np.float64)
-        return self.x0 + (self.col0 + c) * self.dx, self.y0 - (self.row0 + r) * self.dy
+        c, r = np.broadcast_arrays(np.asarray(col, dtype=np.float64), np.asarray(row, dtype=np.float64))
+        grid = np.stack([c.ravel(), r.ravel()], axis=1)
+        self.to_world_in_place(grid)
+        return grid[:, 0].reshape(c.shape), grid[:, 1].reshape(r.shape)
 
     def window(self, row0: int, col0: int) -> Transform:
         """The transform of a window starting at (row0, col0) of this one's samples."""
@@ -79,7 +80,7 @@ class Transform:
 
     def to_world_in_place(self, grid: np.ndarray) -> None:
         """``to_world`` in place on the first two columns of an (N, K) float64 array of (column,
-        row, …): the same operations, so the same bits, without temporaries."""
+        row, …), without temporaries: X = x0 + (col0 + c)·dx, Y = y0 − (row0 + r)·dy."""
         x, y = grid[:, 0], grid[:, 1]
         x += self.col0
         x *= self.dx

@@ -2,16 +2,16 @@
 //! depends on the raster and the options alone, never on the thread count.
 //!
 //! The raster is cut into a fixed grid of blocks of about [`BLOCK`] samples a side (a function
-//! of its size and the optimize level only). Neighbouring blocks share a seam (a row or column of samples), and each
-//! seam's vertices are decided first from the samples around it alone, by the tile borders'
-//! band rule ([`crate::border::band_vertices`]): every seam sample is then within tol of the
-//! polyline through them, and both neighbours see the same polyline. The blocks are then fitted
-//! independently, on all threads — greedy refinement with their seams locked, then the
-//! optimizer — and stitched into one triangulation of the whole rectangle along their seams.
-//! Lawson's swaps make the stitched mesh Delaunay again (a seam edge need not be locally
-//! Delaunay), every triangle is rescanned, and the greedy loop inserts whatever the swaps left
-//! above tol (a handful of samples). Last, the optimizer revisits the vertices near the seams:
-//! a seam vertex that the stitched mesh no longer needs goes.
+//! of its size and the optimize level only). Neighbouring blocks share a seam (a row or column
+//! of samples), and each seam's vertices are decided first from the samples around it alone, by
+//! the tile borders' band rule ([`crate::border::band_vertices`]): every seam sample is then
+//! within tol of the polyline through them, and both neighbours see the same polyline. The
+//! blocks are then fitted independently, on all threads — greedy refinement with their seams
+//! locked, then the optimizer — and stitched into one triangulation of the whole rectangle
+//! along their seams. Lawson's swaps make the stitched mesh Delaunay again (a seam edge need
+//! not be locally Delaunay), every triangle is rescanned, and the greedy loop inserts whatever
+//! the swaps left above tol (a handful of samples). Last, the optimizer revisits the vertices
+//! near the seams: a seam vertex that the stitched mesh no longer needs goes.
 //!
 //! Seeds (Section 4.4's feature vertices) go into every block that holds them (a seed on a seam
 //! into both neighbours, where it joins the seam's vertices), segments into the block that

@@ -69,6 +69,11 @@ pub fn within(z: f64, w: [f64; 3], zc: [f64; 3], d: f64, tol: f64) -> bool {
             return off.abs() <= bound;
         }
     }
+    within_by_expansions(z, w, zc, d, tol)
+}
+
+/// [`within`] by the expansions alone, whatever the inputs.
+fn within_by_expansions(z: f64, w: [f64; 3], zc: [f64; 3], d: f64, tol: f64) -> bool {
     // z·d − Σ wᵢzᵢ − tol·d ≤ 0   and   Σ wᵢzᵢ − z·d − tol·d ≤ 0
     let over = [(z, d), (-w[0], zc[0]), (-w[1], zc[1]), (-w[2], zc[2]), (-tol, d)];
     let under = [(-z, d), (w[0], zc[0]), (w[1], zc[1]), (w[2], zc[2]), (-tol, d)];
@@ -112,11 +117,6 @@ mod tests {
     /// dyadic heights, ties at tol among them) and falls back where it does not.
     #[test]
     fn plain_path_agrees_with_the_expansions() {
-        let by_expansions = |z: f64, w: [f64; 3], zc: [f64; 3], d: f64, tol: f64| {
-            let over = [(z, d), (-w[0], zc[0]), (-w[1], zc[1]), (-w[2], zc[2]), (-tol, d)];
-            let under = [(-z, d), (w[0], zc[0]), (w[1], zc[1]), (w[2], zc[2]), (-tol, d)];
-            sign_of_dot(&over) <= 0 && sign_of_dot(&under) <= 0
-        };
         let mut s = 11u64;
         let mut next = |n: u64| {
             s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -134,8 +134,8 @@ mod tests {
             // Near v ± tol: ties where the heights allow them.
             let z = ((v + if case % 2 == 0 { tol } else { -tol }) / scale).round() * scale + [0.0, scale, -scale][(case / 7) % 3];
             plain += plain_offset(z, w, zc, d).is_some() as usize;
-            let expected = by_expansions(z, w, zc, d, tol);
-            ties += (expected && !by_expansions(z, w, zc, d, tol.next_down())) as usize;
+            let expected = within_by_expansions(z, w, zc, d, tol);
+            ties += (expected && !within_by_expansions(z, w, zc, d, tol.next_down())) as usize;
             assert_eq!(within(z, w, zc, d, tol), expected, "case {case}: z {z} w {w:?} zc {zc:?} tol {tol}");
         }
         assert!(plain > 100_000 && ties > 50, "plain {plain}, ties {ties}");

@@ -133,60 +133,61 @@ mod avx2 {
     }
 }
 
-/// A scan kernel.
+/// A way to compute the scan's first look (a `predicates::Kernel` is something else: the
+/// geometric predicates).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kernel {
+pub enum ScanKernel {
     Scalar,
     Avx2,
 }
 
-impl Kernel {
-    pub const ALL: [Kernel; 2] = [Kernel::Scalar, Kernel::Avx2];
+impl ScanKernel {
+    /// In declaration order ([`ACTIVE`] stores 1 + the index).
+    pub const ALL: [ScanKernel; 2] = [ScanKernel::Scalar, ScanKernel::Avx2];
 
     pub fn name(self) -> &'static str {
         match self {
-            Kernel::Scalar => "scalar",
-            Kernel::Avx2 => "avx2",
+            ScanKernel::Scalar => "scalar",
+            ScanKernel::Avx2 => "avx2",
         }
     }
 
     /// Whether this CPU can run it.
     pub fn available(self) -> bool {
         match self {
-            Kernel::Scalar => true,
+            ScanKernel::Scalar => true,
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            ScanKernel::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
             #[cfg(not(target_arch = "x86_64"))]
-            Kernel::Avx2 => false,
+            ScanKernel::Avx2 => false,
         }
     }
 }
 
-/// The kernel in use: 0 until first asked, then 1 + its index in [`Kernel::ALL`].
+/// The kernel in use: 0 until first asked, then 1 + its index in [`ScanKernel::ALL`].
 static ACTIVE: AtomicU8 = AtomicU8::new(0);
 
 /// The kernel the scans use: the fastest this CPU has, unless [`use_kernel`] chose one.
 #[inline]
-pub fn active() -> Kernel {
+pub fn active() -> ScanKernel {
     match ACTIVE.load(Relaxed) {
-        1 => Kernel::Scalar,
-        2 => Kernel::Avx2,
-        _ => {
-            let best = if Kernel::Avx2.available() { Kernel::Avx2 } else { Kernel::Scalar };
+        0 => {
+            let best = if ScanKernel::Avx2.available() { ScanKernel::Avx2 } else { ScanKernel::Scalar };
             ACTIVE.store(1 + best as u8, Relaxed);
             best
         }
+        k => ScanKernel::ALL[k as usize - 1],
     }
 }
 
 /// Makes every scan of the process use `kernel` (by name, `"auto"`: the fastest available);
 /// returns the kernel now in use. For tests and benchmarks: the TINs are the same either way.
-pub fn use_kernel(name: &str) -> Result<Kernel> {
+pub fn use_kernel(name: &str) -> Result<ScanKernel> {
     if name == "auto" {
         ACTIVE.store(0, Relaxed);
         return Ok(active());
     }
-    let Some(kernel) = Kernel::ALL.into_iter().find(|k| k.name() == name) else {
+    let Some(kernel) = ScanKernel::ALL.into_iter().find(|k| k.name() == name) else {
         return Err(Error::Parameter(format!("scan kernel: expected auto, scalar or avx2, got {name:?}")));
     };
     if !kernel.available() {

@@ -7,7 +7,7 @@
 use crate::error::{Error, Result};
 #[cfg(target_arch = "x86_64")]
 use crate::lanes::Avx2;
-use crate::lanes::{self, Kernel, Lanes, Scalar, LANES};
+use crate::lanes::{self, Lanes, Scalar, ScanKernel, LANES};
 
 pub use crate::height::Height;
 
@@ -171,7 +171,6 @@ impl Edges {
 /// Per edge with u_i ≠ 0 it keeps q = ⌊k/|u_i|⌋ and the remainder r ∈ [0, |u_i|) of
 /// k = v_i·v + c_i, which a step of v adds v_i to: the bound is u ≥ −q (u_i > 0) or u ≤ q
 /// (u_i < 0). An edge with u_i = 0 keeps k itself: the line is empty while k < 0.
-#[derive(Clone, Copy)]
 struct Spans {
     q: [i64; 3],
     r: [i64; 3],
@@ -206,38 +205,20 @@ impl Spans {
     /// The current line's interval (`None`: empty), and on to the next line.
     #[inline(always)]
     fn next_line(&mut self) -> Option<(i64, i64)> {
-        let span = self.get();
-        self.step();
-        span
-    }
-
-    #[inline(always)]
-    fn get(&self) -> Option<(i64, i64)> {
-        let (mut lo, mut hi) = (self.lo, self.hi);
+        let (mut lo, mut hi, mut empty) = (self.lo, self.hi, false);
         for i in 0..3 {
             match self.sign[i] {
                 1 => lo = lo.max(-self.q[i]),
                 -1 => hi = hi.min(self.q[i]),
-                _ => {
-                    if self.q[i] < 0 {
-                        return None;
-                    }
-                }
+                _ => empty |= self.q[i] < 0,
             }
-        }
-        (lo <= hi).then_some((lo, hi))
-    }
-
-    /// On to the next line.
-    #[inline(always)]
-    fn step(&mut self) {
-        for i in 0..3 {
             self.q[i] += self.dq[i];
             self.r[i] += self.dr[i];
             let carry = (self.m[i] != 0) & (self.r[i] >= self.m[i]);
             self.q[i] += carry as i64;
             self.r[i] -= if carry { self.m[i] } else { 0 };
         }
+        (!empty && lo <= hi).then_some((lo, hi))
     }
 }
 
@@ -438,7 +419,7 @@ pub fn scan_rows<Z: Height>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Test, rows: (
     match lanes::active() {
         // SAFETY: `active` picks AVX2 only on a CPU that has it.
         #[cfg(target_arch = "x86_64")]
-        Kernel::Avx2 => unsafe { scan_rows_avx2(r, p, test, rows) },
+        ScanKernel::Avx2 => unsafe { scan_rows_avx2(r, p, test, rows) },
         _ => scan_rows_with::<Z, Scalar>(r, p, test, rows),
     }
 }
@@ -705,7 +686,7 @@ mod tests {
             let whole = (i64::MIN, i64::MAX);
             assert_eq!(found, scan_rows_with::<f32, Scalar>(&r, p, test, whole), "case {case}: {p:?}");
             #[cfg(target_arch = "x86_64")]
-            if Kernel::Avx2.available() {
+            if ScanKernel::Avx2.available() {
                 // SAFETY: the CPU has AVX2.
                 assert_eq!(found, unsafe { scan_rows_avx2(&r, p, test, whole) }, "case {case}: {p:?}");
             }
@@ -797,7 +778,7 @@ mod tests {
             for rows in [(i64::MIN, i64::MAX), (y0 + 1, y1 - 1), (y0, y0 + 2)] {
                 let scalar = scan_rows_with::<f64, Scalar>(&r, p, test, rows);
                 #[cfg(target_arch = "x86_64")]
-                if Kernel::Avx2.available() {
+                if ScanKernel::Avx2.available() {
                     // SAFETY: the CPU has AVX2.
                     assert_eq!(scalar, unsafe { scan_rows_avx2(&r, p, test, rows) }, "case {case}: {p:?} rows {rows:?}");
                     compared += 1;

@@ -36,10 +36,10 @@ fn reported_max_error_never_exceeds_the_tolerance_it_met() {
 
 #[test]
 fn every_scan_kernel_gives_the_same_tin() {
-    use tinfit_core::lanes::{use_kernel, Kernel};
+    use tinfit_core::lanes::{use_kernel, ScanKernel};
     use tinfit_core::optimize::Optimize;
     // (Other tests may run meanwhile under whichever kernel this sets: their TINs are the same.)
-    let kernels: Vec<Kernel> = Kernel::ALL.into_iter().filter(|k| k.available()).collect();
+    let kernels: Vec<ScanKernel> = ScanKernel::ALL.into_iter().filter(|k| k.available()).collect();
     for (w, h, tol, integer) in [(700, 500, 0.5, false), (403, 344, 2.0, true), (300, 200, 0.05, false)] {
         let mut z = terrain(w, h, 11 + w as u64);
         if integer {
