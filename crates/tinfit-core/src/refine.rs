@@ -25,7 +25,12 @@ pub fn refine<Z: Height>(raster: &Raster<Z>, params: &Params) -> Result<Fit> {
                 .map_err(|e| Error::Internal { function: "refine", detail: format!("cannot start {n} threads: {e}") })?;
             pool.install(|| refine_here(raster, params))
         }
-        _ => refine_here(raster, params),
+        Some(1) => refine_here(raster, params),
+        // On one of the pool's threads, not the caller's. From outside the pool, the serial
+        // phases run on the caller while both idle workers spin on the other core, and each
+        // parallel phase (blocks, scans, the final measurement) waited for the scheduler to move
+        // one of them back (3–4 ms seen, twice per jacksboro fit; 0.93× its 2-core time).
+        _ => rayon::scope(|_| refine_here(raster, params)),
     }
 }
 
