@@ -276,6 +276,54 @@ impl<'p> Features<'p> {
     }
 }
 
+/// The stitched mesh's vertices: the rectangle's corners first, then each block's in order, a
+/// vertex on a block's boundary merged with the same position in an earlier block. Returns
+/// them, each block's vertex numbers in them, and how many block vertices were merged.
+fn merge_vertices(blocks: &[Block], w1: i64, h1: i64) -> (IntKernel, Vec<Vec<u32>>, usize) {
+    let points: usize = blocks.iter().map(|b| b.points.len()).sum();
+    let mut kernel = IntKernel::with_capacity(points);
+    // Vertices on a block's boundary may be another block's too: found by position. The
+    // rectangle's corners come first (the optimizer keeps vertices 0..4).
+    let mut shared: HashMap<[i64; 2], u32> = HashMap::new();
+    for p in [[0, 0], [w1, 0], [w1, h1], [0, h1]] {
+        shared.insert(p, kernel.push(p[0], p[1]));
+    }
+    let mut duplicates = 0usize;
+    let vertex: Vec<Vec<u32>> = blocks
+        .iter()
+        .map(|b| {
+            let (bx0, by0) = (b.points[0][0], b.points[0][1]);
+            let (bx1, by1) = (b.points[2][0], b.points[2][1]);
+            b.points
+                .iter()
+                .map(|&p| {
+                    if p[0] == bx0 || p[0] == bx1 || p[1] == by0 || p[1] == by1 {
+                        match shared.entry(p) {
+                            std::collections::hash_map::Entry::Occupied(e) => {
+                                duplicates += 1;
+                                *e.get()
+                            }
+                            std::collections::hash_map::Entry::Vacant(e) => *e.insert(kernel.push(p[0], p[1])),
+                        }
+                    } else {
+                        kernel.push(p[0], p[1])
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    (kernel, vertex, duplicates)
+}
+
+/// `a` and `b`, on two of rayon's threads when `parallel`.
+fn both<A: Send, B: Send>(parallel: bool, a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
+    if parallel {
+        rayon::join(a, b)
+    } else {
+        (a(), b())
+    }
+}
+
 /// `f` over `items`, on rayon's threads when `parallel` (results in order either way); the
 /// first error in order wins.
 fn map<T: Sync, U: Send>(parallel: bool, items: &[T], f: impl Fn(&T) -> Result<U> + Sync) -> Result<Vec<U>> {
@@ -387,49 +435,18 @@ fn fit_block<Z: Height>(
 /// each seam edge, and how many block vertices were merged into another.
 fn stitch<Z: Height>(raster: &Raster<Z>, blocks: &[Block], parallel: bool) -> Result<(Inserter<IntKernel>, usize, Vec<u32>, usize)> {
     let (w1, h1) = (raster.width as i64 - 1, raster.height as i64 - 1);
-    let points: usize = blocks.iter().map(|b| b.points.len()).sum();
-    let mut kernel = IntKernel::with_capacity(points);
-    // Vertices on a block's boundary may be another block's too: found by position. The
-    // rectangle's corners come first (the optimizer keeps vertices 0..4).
-    let mut shared: HashMap<[i64; 2], u32> = HashMap::new();
-    for p in [[0, 0], [w1, 0], [w1, h1], [0, h1]] {
-        shared.insert(p, kernel.push(p[0], p[1]));
-    }
-    let mut duplicates = 0usize;
-    let vertex: Vec<Vec<u32>> = blocks
-        .iter()
-        .map(|b| {
-            let (bx0, by0) = (b.points[0][0], b.points[0][1]);
-            let (bx1, by1) = (b.points[2][0], b.points[2][1]);
-            b.points
-                .iter()
-                .map(|&p| {
-                    if p[0] == bx0 || p[0] == bx1 || p[1] == by0 || p[1] == by1 {
-                        match shared.entry(p) {
-                            std::collections::hash_map::Entry::Occupied(e) => {
-                                duplicates += 1;
-                                *e.get()
-                            }
-                            std::collections::hash_map::Entry::Vacant(e) => *e.insert(kernel.push(p[0], p[1])),
-                        }
-                    } else {
-                        kernel.push(p[0], p[1])
-                    }
-                })
-                .collect()
-        })
-        .collect();
     // Each block's real triangles, renumbered in order, land in their own slice of the arrays:
     // filled on all threads (the same arrays either way).
     let real: Vec<usize> = blocks.iter().map(|b| b.real).collect();
     let total: usize = real.iter().sum();
     let constrained = blocks.iter().any(|b| !b.fixed.is_empty());
     // Room for the ghosts that close the rectangle's boundary (at most one per boundary
-    // sample), so that adding them never moves the arrays.
-    // Zeroed, not filled: the allocator hands out fresh zero pages without writing them, and
-    // `fill` writes every slot once (on all threads).
+    // sample), so that adding them never moves the arrays. Zeroed, not filled (`fill` writes
+    // every slot once), and on their own threads while the vertices are merged: the allocator
+    // may have to zero them and the kernel to fault their pages in (2 ms on jacksboro).
     let room = 3 * (total + 2 * (w1 + h1) as usize);
-    let (mut verts, mut twins) = (vec![0u32; room], vec![0u32; room]);
+    let ((kernel, vertex, duplicates), (mut verts, mut twins)) =
+        both(parallel, || merge_vertices(blocks, w1, h1), || both(parallel, || vec![0u32; room], || vec![0u32; room]));
     verts.truncate(3 * total);
     twins.truncate(3 * total);
     let mut fixed: Vec<bool> = vec![false; if constrained { 3 * total } else { 0 }];

@@ -100,11 +100,22 @@ pub(crate) fn finish<Z: Height>(
         }
         (max_error, sum_sq)
     };
-    let parts: Vec<(f64, f64)> = if parallel {
-        use rayon::prelude::*;
-        keep.par_chunks_mut(FINISH_CHUNK).enumerate().map(measure).collect()
+    let measure_all = |keep: &mut [bool]| -> Vec<(f64, f64)> {
+        if parallel {
+            use rayon::prelude::*;
+            keep.par_chunks_mut(FINISH_CHUNK).enumerate().map(measure).collect()
+        } else {
+            keep.chunks_mut(FINISH_CHUNK).enumerate().map(measure).collect()
+        }
+    };
+    let (parts, (triangles, index, points)) = if raster.valid.is_none() && parallel {
+        // Without nodata every real triangle is kept (its corners are valid samples): the
+        // renumbering need not wait for the measurement, and runs beside it.
+        let real: Vec<bool> = corners.chunks_exact(3).map(|c| !c.contains(&GHOST)).collect();
+        rayon::join(|| measure_all(&mut keep), || renumber(&corners, &real, &kernel))
     } else {
-        keep.chunks_mut(FINISH_CHUNK).enumerate().map(measure).collect()
+        let parts = measure_all(&mut keep);
+        (parts, renumber(&corners, &keep, &kernel))
     };
     let mut max_error = parts.iter().fold(0.0f64, |m, p| m.max(p.0));
     if exact_at_tol {
@@ -113,20 +124,6 @@ pub(crate) fn finish<Z: Height>(
         max_error = max_error.min(tol);
     }
     let sum_sq: f64 = parts.iter().map(|p| p.1).sum();
-    // The kept triangles, their vertices renumbered in order of first use, in one pass.
-    let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(keep.iter().filter(|&&k| k).count());
-    let mut index = vec![u32::MAX; kernel.len()];
-    let mut points = Vec::with_capacity(kernel.len());
-    for (c, _) in corners.chunks_exact(3).zip(&keep).filter(|&(_, &k)| k) {
-        triangles.push([c[0], c[1], c[2]].map(|v| {
-            if index[v as usize] == u32::MAX {
-                index[v as usize] = points.len() as u32;
-                let [x, y] = kernel.get(v);
-                points.push([x as u32, y as u32]);
-            }
-            index[v as usize]
-        }));
-    }
     drop((keep, corners));
     // (An edge whose triangles were all dropped over nodata has no vertices left to join.)
     let constrained = fixed_pairs.iter().map(|&[a, b]| [index[a as usize], index[b as usize]]).filter(|&[a, b]| a != u32::MAX && b != u32::MAX).collect();
@@ -144,4 +141,24 @@ pub(crate) fn finish<Z: Height>(
         seconds: Phases::default(),
     };
     Fit { points, triangles, constrained, report }
+}
+
+/// The kept triangles (`keep`, per triangle of `corners`), their vertices renumbered in order
+/// of first use, in one pass: the triangles, each old vertex's new number (`u32::MAX`: unused)
+/// and the points.
+fn renumber(corners: &[u32], keep: &[bool], kernel: &IntKernel) -> (Vec<[u32; 3]>, Vec<u32>, Vec<[u32; 2]>) {
+    let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(keep.iter().filter(|&&k| k).count());
+    let mut index = vec![u32::MAX; kernel.len()];
+    let mut points = Vec::with_capacity(kernel.len());
+    for (c, _) in corners.chunks_exact(3).zip(keep).filter(|&(_, &k)| k) {
+        triangles.push([c[0], c[1], c[2]].map(|v| {
+            if index[v as usize] == u32::MAX {
+                index[v as usize] = points.len() as u32;
+                let [x, y] = kernel.get(v);
+                points.push([x as u32, y as u32]);
+            }
+            index[v as usize]
+        }));
+    }
+    (triangles, index, points)
 }
