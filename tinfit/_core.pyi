@@ -72,9 +72,12 @@ def refine_grid(
     progress: FitProgress | None = None,
     threads: int | None = None,
     optimize: str = "none",  # "none", "remove" or "relocate"
+    transform: tuple[float, float, float, float, float, float] | None = None,  # (x0, y0, dx, dy, col0, row0)
+    z_scale: float = 1.0,
 ) -> dict[str, Any]:
-    """Greedy TIN refinement: points (N, 2) uint32 (column, row), vertices (N, 3) float64
-    (column, row, height), triangles (M, 3) uint32 CCW with Y northwards, constrained (C, 2)
+    """Greedy TIN refinement: points (N, 2) uint32 (column, row), vertices (N, 3) float64 (world
+    X, Y by ``transform`` with Transform.to_world_in_place's operations, or column and row without
+    one; height × z_scale), triangles (M, 3) uint32 CCW with Y northwards, constrained (C, 2)
     uint32, and the report dict."""
 
 def sample_tin(

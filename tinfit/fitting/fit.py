@@ -133,14 +133,14 @@ def fit(
     t0 = time.perf_counter()
     if threads is not None:
         positive_int("threads", threads)
-    out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds, threads, segments=segments, lock_border=fixed_border, optimize=optimize)
+    # The core writes the vertices in world coordinates from the global sample index (tiles
+    # agree bit for bit), with Transform.to_world_in_place's operations.
+    world = dict(transform=(tf.x0, tf.y0, tf.dx, tf.dy, float(tf.col0), float(tf.row0)), z_scale=z_scale)
+    out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds, threads, segments=segments, lock_border=fixed_border, optimize=optimize, world=world)
     seconds = time.perf_counter() - t0
 
     grid = out.pop("points")  # (N, 2) uint32 (column, row)
-    vertices = out.pop("vertices")  # (N, 3) float64 (column, row, height)
-    tf.to_world_in_place(vertices)  # from the global sample index: tiles agree bit for bit
-    if z_scale != 1.0:
-        vertices[:, 2] *= z_scale
+    vertices = out.pop("vertices")  # (N, 3) float64 (X, Y, Z)
     triangles = out.pop("triangles")  # CCW with Y northwards (the binding swapped two corners)
     r = out["report"]
     report = Report(
@@ -172,8 +172,8 @@ def optimize_level(level: object) -> str:
     return choice("optimize", level, OPTIMIZE_LEVELS)
 
 
-def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None, threads=None, segments=None, lock_border=False, optimize="none"):
-    kw = dict(tol=tol, valid=mask, max_vertices=max_vertices, max_triangles=max_triangles, strict=strict, threads=threads, optimize=optimize)
+def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None, threads=None, segments=None, lock_border=False, optimize="none", world=None):
+    kw = dict(tol=tol, valid=mask, max_vertices=max_vertices, max_triangles=max_triangles, strict=strict, threads=threads, optimize=optimize, **(world or {}))
     if seeds is not None and len(seeds):
         kw.update(seeds=seeds)
     if segments is not None and len(segments):

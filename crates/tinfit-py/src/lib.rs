@@ -101,6 +101,29 @@ impl FitProgress {
     }
 }
 
+/// Where the output vertices go: (column, row, height) as they are, or the world coordinates
+/// of DESIGN §2 with the operations of Python's `Transform.to_world_in_place`, in its order
+/// (X = (col0 + c)·dx + x0, Y = y0 − (row0 + r)·dy, Z = z·z_scale), so that the bits are the
+/// same (tests/test_fit.py checks them against the formulas).
+struct World {
+    /// (x0, y0, dx, dy, col0, row0), or `None` for grid coordinates.
+    transform: Option<(f64, f64, f64, f64, f64, f64)>,
+    z_scale: f64,
+}
+
+impl World {
+    #[inline(always)]
+    fn vertex(&self, c: u32, r: u32, z: f64) -> [f64; 3] {
+        let (c, r) = (c as f64, r as f64);
+        let (x, y) = match self.transform {
+            Some((x0, y0, dx, dy, col0, row0)) => ((c + col0) * dx + x0, y0 - (r + row0) * dy),
+            None => (c, r),
+        };
+        // (× 1 is exact, but numpy skipped it too.)
+        [x, y, if self.z_scale == 1.0 { z } else { z * self.z_scale }]
+    }
+}
+
 /// How often the caller's thread looks for a pending signal (Ctrl-C) while the core runs.
 const SIGNAL_POLL: std::time::Duration = std::time::Duration::from_millis(50);
 /// Stack of the thread the core runs on (the main thread's usual size).
@@ -111,6 +134,7 @@ fn run_refine<Z: Height + numpy::Element>(
     z: PyReadonlyArray2<'_, Z>,
     valid: Option<PyReadonlyArray2<'_, u8>>,
     mut params: Params,
+    world: &World,
 ) -> PyResult<(tinfit_core::refine::Fit, Vec<[f64; 3]>)> {
     let (h, w) = z.as_array().dim();
     let zs = z.as_slice().map_err(|_| TinfitError::new_err("heights: expected a C-contiguous array"))?;
@@ -163,19 +187,19 @@ fn run_refine<Z: Height + numpy::Element>(
         (None, Err(Error::Cancelled)) => Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("fit cancelled")),
         (None, other) => {
             let fit = other.map_err(to_py)?;
-            // Each vertex as (column, row, height) in float64: the caller maps the first two to
-            // world coordinates in place, and the heights need no gather in numpy.
-            let grid = fit.points.iter().map(|&[x, y]| [x as f64, y as f64, zs[y as usize * w + x as usize].to_f64()]).collect();
-            Ok((fit, grid))
+            let vertices = fit.points.iter().map(|&[x, y]| world.vertex(x, y, zs[y as usize * w + x as usize].to_f64())).collect();
+            Ok((fit, vertices))
         }
     }
 }
 
 /// Greedy TIN refinement of a C-contiguous (H, W) float32 or float64 heightfield whose nodata
 /// samples are 0 in `valid` and already filled with finite stand-in heights. Triangles come
-/// back CCW with Y northwards (clockwise in (column, row)).
+/// back CCW with Y northwards (clockwise in (column, row)). The vertices come back in world
+/// coordinates when `transform` = (x0, y0, dx, dy, col0, row0) is given (see [`World`]), as
+/// (column, row, height × z_scale) otherwise.
 #[pyfunction]
-#[pyo3(signature = (heights, *, tol, valid=None, max_vertices=None, max_triangles=None, lock_border=false, seeds=None, segments=None, strict=false, progress=None, threads=None, optimize="none"))]
+#[pyo3(signature = (heights, *, tol, valid=None, max_vertices=None, max_triangles=None, lock_border=false, seeds=None, segments=None, strict=false, progress=None, threads=None, optimize="none", transform=None, z_scale=1.0))]
 #[allow(clippy::too_many_arguments)]
 fn refine_grid<'py>(
     py: Python<'py>,
@@ -191,8 +215,11 @@ fn refine_grid<'py>(
     progress: Option<&FitProgress>,
     threads: Option<usize>,
     optimize: &str,
+    transform: Option<(f64, f64, f64, f64, f64, f64)>,
+    z_scale: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let optimize = Optimize::parse(optimize).map_err(to_py)?;
+    let world = World { transform, z_scale };
     let pairs = |a: Option<PyReadonlyArray2<'py, u32>>, name: &str| -> PyResult<Vec<[u32; 2]>> {
         match a {
             Some(a) if a.as_array().ncols() != 2 => Err(TinfitError::new_err(format!("{name}: expected an (N, 2) array"))),
@@ -204,9 +231,9 @@ fn refine_grid<'py>(
     let params =
         Params { tol, max_vertices, max_triangles, lock_border, seeds, segments, strict, progress: progress.map(|p| p.inner.clone()), threads, optimize };
     let (fit, vertices) = if let Ok(z) = heights.extract::<PyReadonlyArray2<'py, f32>>() {
-        run_refine(py, z, valid, params)?
+        run_refine(py, z, valid, params, &world)?
     } else if let Ok(z) = heights.extract::<PyReadonlyArray2<'py, f64>>() {
-        run_refine(py, z, valid, params)?
+        run_refine(py, z, valid, params, &world)?
     } else {
         return Err(TinfitError::new_err("heights: expected a 2-D float32 or float64 array"));
     };
