@@ -120,7 +120,7 @@ def test_world_coordinates_and_z_scale():
 
 
 def test_vertices_are_the_transform_of_the_grid_bit_for_bit():
-    # The core hands back (column, row, height) and the transform is applied in place. Expected,
+    # The core writes the world coordinates (with Transform.to_world_in_place's operations). Expected,
     # written out here from DESIGN §2: X = x0 + (col0 + c)·dx, Y = y0 − (row0 + r)·dy in float64
     # (a halo moves the window's first sample, no georeference puts y0 at H − 1), Z = height ×
     # z_scale of the raster's own sample.

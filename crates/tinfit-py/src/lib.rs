@@ -119,14 +119,14 @@ impl World {
             Some((x0, y0, dx, dy, col0, row0)) => ((c + col0) * dx + x0, y0 - (r + row0) * dy),
             None => (c, r),
         };
-        // (× 1 is exact, but numpy skipped it too.)
-        [x, y, if self.z_scale == 1.0 { z } else { z * self.z_scale }]
+        [x, y, z * self.z_scale]
     }
 }
 
 /// How often the caller's thread looks for a pending signal (Ctrl-C) while the core runs.
 const SIGNAL_POLL: std::time::Duration = std::time::Duration::from_millis(50);
-/// Stack of the thread the core runs on (the main thread's usual size).
+/// Stack of the thread the core runs on (the main thread's usual size; a fit on all cores then
+/// moves onto rayon's threads, see `tinfit_core::refine::refine`).
 const CORE_STACK: usize = 8 << 20;
 
 fn run_refine<Z: Height + numpy::Element>(
