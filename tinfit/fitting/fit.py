@@ -135,8 +135,8 @@ def fit(
         positive_int("threads", threads)
     # The core writes the vertices in world coordinates from the global sample index (tiles
     # agree bit for bit), with Transform.to_world_in_place's operations.
-    world = dict(transform=(tf.x0, tf.y0, tf.dx, tf.dy, float(tf.col0), float(tf.row0)), z_scale=z_scale)
-    out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds, threads, segments=segments, lock_border=fixed_border, optimize=optimize, world=world)
+    world = (tf.x0, tf.y0, tf.dx, tf.dy, float(tf.col0), float(tf.row0))
+    out = _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds, threads, segments, fixed_border, optimize, world, z_scale)
     seconds = time.perf_counter() - t0
 
     grid = out.pop("points")  # (N, 2) uint32 (column, row)
@@ -172,13 +172,13 @@ def optimize_level(level: object) -> str:
     return choice("optimize", level, OPTIMIZE_LEVELS)
 
 
-def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds=None, threads=None, segments=None, lock_border=False, optimize="none", world=None):
-    kw = dict(tol=tol, valid=mask, max_vertices=max_vertices, max_triangles=max_triangles, strict=strict, threads=threads, optimize=optimize, **(world or {}))
+def _run(z, mask, tol, max_vertices, max_triangles, strict, progress, seeds, threads, segments, lock_border, optimize, transform, z_scale):
+    kw = dict(tol=tol, valid=mask, max_vertices=max_vertices, max_triangles=max_triangles, strict=strict, threads=threads, optimize=optimize)
+    kw.update(transform=transform, z_scale=z_scale, lock_border=lock_border)
     if seeds is not None and len(seeds):
         kw.update(seeds=seeds)
     if segments is not None and len(segments):
         kw.update(segments=segments)
-    kw.update(lock_border=lock_border)
     if not progress:
         return _core.refine_grid(z, **kw)
     shown = progress if isinstance(progress, Progress) else Progress()

@@ -111,11 +111,11 @@ pub(crate) fn finish<Z: Height>(
     let (parts, (triangles, index, points)) = if raster.valid.is_none() && parallel {
         // Without nodata every real triangle is kept (its corners are valid samples): the
         // renumbering need not wait for the measurement, and runs beside it.
-        let real: Vec<bool> = corners.chunks_exact(3).map(|c| !c.contains(&GHOST)).collect();
-        rayon::join(|| measure_all(&mut keep), || renumber(&corners, &real, &kernel))
+        let real = |c: &[u32]| !c.contains(&GHOST);
+        rayon::join(|| measure_all(&mut keep), || renumber(&corners, |_, c| real(c), &kernel))
     } else {
         let parts = measure_all(&mut keep);
-        (parts, renumber(&corners, &keep, &kernel))
+        (parts, renumber(&corners, |t, _| keep[t], &kernel))
     };
     let mut max_error = parts.iter().fold(0.0f64, |m, p| m.max(p.0));
     if exact_at_tol {
@@ -143,14 +143,15 @@ pub(crate) fn finish<Z: Height>(
     Fit { points, triangles, constrained, report }
 }
 
-/// The kept triangles (`keep`, per triangle of `corners`), their vertices renumbered in order
-/// of first use, in one pass: the triangles, each old vertex's new number (`u32::MAX`: unused)
-/// and the points.
-fn renumber(corners: &[u32], keep: &[bool], kernel: &IntKernel) -> (Vec<[u32; 3]>, Vec<u32>, Vec<[u32; 2]>) {
-    let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(keep.iter().filter(|&&k| k).count());
+/// The kept triangles (`kept(t, corners of t)`), their vertices renumbered in order of first
+/// use, in one pass: the triangles, each old vertex's new number (`u32::MAX`: unused) and the
+/// points.
+fn renumber(corners: &[u32], kept: impl Fn(usize, &[u32]) -> bool, kernel: &IntKernel) -> (Vec<[u32; 3]>, Vec<u32>, Vec<[u32; 2]>) {
+    let kept_triangles = || corners.chunks_exact(3).enumerate().filter(|&(t, c)| kept(t, c)).map(|(_, c)| c);
+    let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(kept_triangles().count());
     let mut index = vec![u32::MAX; kernel.len()];
     let mut points = Vec::with_capacity(kernel.len());
-    for (c, _) in corners.chunks_exact(3).zip(keep).filter(|&(_, &k)| k) {
+    for c in kept_triangles() {
         triangles.push([c[0], c[1], c[2]].map(|v| {
             if index[v as usize] == u32::MAX {
                 index[v as usize] = points.len() as u32;
