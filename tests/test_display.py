@@ -474,6 +474,17 @@ def test_stats_of_a_two_triangle_square(tmp_path):
     assert "4 vertices, 2 triangles" in cli("stats", tmp_path / "sq.stl").stdout
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 11, 1000, 1001])
+def test_median_of_the_smallest_angles_is_numpys_median(n):
+    from tinfit.display.stats import _median
+
+    rng = np.random.default_rng(n)
+    for scale in (1.0, 1e-300, 1e300):
+        x = rng.random(n) * scale
+        x[: n // 3] = x[-1]  # ties
+        assert _median(x) == np.median(x)
+
+
 def test_miles_density_integrates_to_one_and_describes_poisson_delaunay():
     from scipy.integrate import quad
 

@@ -228,6 +228,7 @@ def test_hand_written_tiff_reads_as_written(tmp_path):
         ([(34735, 3, (1, 1, 0, 2, 1024, 0, 1, 1))], (), r"damaged GeoKeyDirectoryTag \(version 1, 8 values for 2 keys\)"),
         ([(34735, 4, (1, 1, 0, 0))], (), r"GeoKeyDirectoryTag \(34735\) has type LONG, expected SHORT"),
         ([(34735, 3, (1, 1, 0, 1, 1025, 0, 1, 9))], (), r"GTRasterTypeGeoKey 9 is neither"),
+        ([(34735, 3, (1, 1, 0, 1, 1025, 34736, 1, 0))], (), r"GTRasterTypeGeoKey is not a code stored in the GeoKeyDirectoryTag"),
         ([(42113, 2, "nodata!")], (), r"GDAL_NODATA 'nodata!' is not a number"),
         ([(273, 4, (8, 16))], (), r"StripOffsets \(273\) has 2 values, the 12×9 image needs 1"),
         ([(279, 4, (40,))], (), r"uncompressed strip 0 holds 40 bytes, the header claims 432"),
@@ -441,25 +442,23 @@ def test_geotiff_transformation_matrix_checks(tmp_path):
     assert "not finite" in _read_error(tmp_path, "n.tif", with_matrix(m7=float("nan")))
 
 
-def test_tifffile_geokeys_agree_with_the_raw_directory():
-    """GeoKeys come through tifffile's GeoTIFF parsing: on every corpus GeoTIFF they are the
-    inline shorts of the raw GeoKeyDirectoryTag (the hand parsing they replaced)."""
+def test_geokeys_agree_with_tifffile():
+    """tinfit reads its GeoKeys from the raw GeoKeyDirectoryTag; on every corpus GeoTIFF they are
+    what tifffile's GeoTIFF parsing gives for the same keys."""
     import tifffile
 
-    from tinfit.io.raster import _geotiff, _tiff_layout
+    from tinfit.io.raster import _GEOKEYS, _geotiff, _tiff_layout
 
-    names = {1024: "GTModelTypeGeoKey", 1025: "GTRasterTypeGeoKey", 2048: "GeographicTypeGeoKey", 3072: "ProjectedCSTypeGeoKey"}
     checked = 0
     for name in sorted(os.listdir(CORPUS)):
         path = os.path.join(CORPUS, name)
         if name.endswith(".tif"):
             with tifffile.TiffFile(path) as tif:
-                tags = tif.pages.first.tags
-                raw = tags["GeoKeyDirectoryTag"].value if "GeoKeyDirectoryTag" in tags else ()
-            inline = {names[raw[k]]: raw[k + 3] for k in range(4, len(raw), 4) if raw[k + 1] == 0}
+                geo = tif.pages.first.geotiff_tags or {}
+            expected = {k: int(v) for k, v in geo.items() if k in _GEOKEYS.values()}
             _, _, keys = _geotiff(path, _tiff_layout(path))
-            assert {k: int(v) for k, v in keys.items()} == inline
-            checked += bool(raw)
+            assert keys == expected
+            checked += bool(geo)
     assert checked >= 5
 
 

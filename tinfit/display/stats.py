@@ -77,7 +77,7 @@ def mesh_stats(vertices: np.ndarray, triangles: np.ndarray, bin_deg: float = HIS
         "min_angle_deg": float(minima.min()) if len(minima) else None,
         "max_angle_deg": float(deg.max()) if deg.size else None,
         "mean_min_angle_deg": float(minima.mean()) if len(minima) else None,
-        "median_min_angle_deg": float(np.median(minima)) if len(minima) else None,
+        "median_min_angle_deg": _median(minima) if len(minima) else None,
         "share_min_angle_below_20_deg": float((minima < 20).mean()) if len(minima) else None,
         "angle_histogram": {
             "bin_edges_deg": edges.tolist(),
@@ -86,6 +86,14 @@ def mesh_stats(vertices: np.ndarray, triangles: np.ndarray, bin_deg: float = HIS
         },
     }
     return out
+
+
+def _median(x: np.ndarray) -> float:
+    """np.median's value (the mean of the middle two when the count is even), without the
+    25 ms import of numpy.ma that np.median makes to check for masked arrays."""
+    lo, hi = (len(x) - 1) // 2, len(x) // 2
+    middle = np.partition(x, [lo, hi])
+    return float((middle[lo] + middle[hi]) / 2)
 
 
 def format_stats(stats: dict, name: str) -> str:

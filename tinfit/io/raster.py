@@ -7,7 +7,7 @@ suffix:
 - OpenEXR (half or float; channel Z, Y, R, … or ``channel=``) and PNG (8/16-bit), and TIFF
   pixels, through OpenImageIO — windows are read as scanline ranges or aligned tiles; an EXR's
   georeference, nodata and EPSG code from tinfit's header attributes (``tinfit.io.exr``);
-- TIFF/GeoTIFF: GeoKeys through tifffile; the model tags (pixel scale, tiepoint,
+- TIFF/GeoTIFF: the GeoKeys tinfit reads, the model tags (pixel scale, tiepoint,
   transformation) and GDAL_NODATA from the checked IFD (``_geotiff`` says why);
 - SRTM ``.hgt`` (big-endian int16, size from the file length, −32768 = nodata), memory-mapped;
 - ESRI ASCII grid ``.asc`` (header with NODATA_value), rows of a window parsed alone;
@@ -665,7 +665,7 @@ def _oiio_pixels(oiio, path, window, channel, size, codec):
         inp.close()
 
 
-# --- TIFF: the first IFD checked by hand, then tifffile for GeoTIFF and OpenImageIO for pixels -------
+# --- TIFF: the first IFD checked by hand (GeoKeys, model tags, nodata), OpenImageIO for pixels ------
 
 # TIFF field types: name, struct code, bytes per value.
 _TIFF_TYPES = {
@@ -860,19 +860,23 @@ def _tiff_check_image(path, values, size) -> _TiffLayout:
     return layout
 
 
-def _geotiff(path, layout: _TiffLayout):
-    """(Transform or None, nodata or None, GeoKeys {name: value}) of a checked TIFF. The
-    GeoKeys come from tifffile's GeoTIFF parsing (keys inline or in GeoDoubleParams and
-    GeoAsciiParams), each checked where used. The model tags and GDAL_NODATA do not, on
-    purpose: they come from the checked IFD.
+# The GeoKeys tinfit reads. Each holds a code: a SHORT stored in the GeoKeyDirectoryTag itself
+# (its TIFFTagLocation 0; GeoTIFF 1.1, 7.1.4).
+_GEOKEYS = {1024: "GTModelTypeGeoKey", 1025: "GTRasterTypeGeoKey", 2048: "GeographicTypeGeoKey", 2054: "GeogAngularUnitsGeoKey", 3072: "ProjectedCSTypeGeoKey"}
 
-    - tifffile's ``geotiff_tags`` (and ``geotiff_metadata``) is None unless a
-      GeoKeyDirectoryTag is present, so a pixel scale and a tiepoint alone — a georeference
-      GDAL reads, and every GEO fixture of tests/test_io.py — would be lost. Tried
-      (tifffile 2026.3): 14 tests of test_io.py and test_coordinates.py fail so; where the
-      directory is present, its ModelPixelScale/ModelTiepoint/ModelTransformation equal the IFD's
-      on all 443 reads of those tests. It does not interpret them either (raster type, the
-      first tiepoint, north-up), which stays here whichever source the numbers come from.
+
+def _geotiff(path, layout: _TiffLayout):
+    """(Transform or None, nodata or None, GeoKeys {name: code}) of a checked TIFF, all from the
+    checked IFD.
+
+    - The GeoKeys are those of ``_GEOKEYS``, read from the directory's entries; one stored
+      elsewhere (in GeoDoubleParams or GeoAsciiParams) maps to None, which ``_geokey_code``
+      refuses. tifffile parses the same keys (``test_geokeys_agree_with_tifffile`` compares them
+      on every corpus file), but its parse imports its EPSG tables: 35 ms, a tenth of a quick-start
+      command, on every read of a GeoTIFF.
+    - The model tags come from the IFD because tifffile's ``geotiff_tags`` is None unless a
+      GeoKeyDirectoryTag is present, so a pixel scale and a tiepoint alone — a georeference GDAL
+      reads, and every GEO fixture of tests/test_io.py — would be lost.
     - tifffile's ``TiffPage.nodata`` is 0 when GDAL_NODATA is absent (indistinguishable from a
       sentinel of 0) and is reset to 0 when the value does not fit the samples' dtype."""
     v = layout.values
@@ -881,18 +885,10 @@ def _geotiff(path, layout: _TiffLayout):
         d = v[34735]
         if len(d) < 4 or d[0] != 1 or len(d) < 4 + 4 * d[3]:
             raise TinfitError(f"{path}: TIFF: damaged GeoKeyDirectoryTag (version {d[0]}, {len(d)} values for {d[3] if len(d) > 3 else '?'} keys)")
-        try:
-            import tifffile
-        except ImportError:
-            raise TinfitError("reading GeoTIFF tags needs tifffile: pip install tifffile") from None
-        try:
-            with tifffile.TiffFile(path) as tif:
-                geo = tif.pages.first.geotiff_tags or {}
-        except MemoryError:
-            raise
-        except Exception as exc:  # noqa: BLE001 — tifffile's parser on a damaged file: any type
-            raise TinfitError(f"{path}: cannot read its GeoTIFF keys ({type(exc).__name__}: {_one_line(exc)})") from None
-        keys = {name: value for name, value in geo.items() if isinstance(name, int) or name.endswith("GeoKey")}
+        for k in range(4, 4 + 4 * d[3], 4):
+            key, location, count, value = d[k : k + 4]
+            if key in _GEOKEYS:
+                keys[_GEOKEYS[key]] = value if location == 0 and count == 1 else None
     if 33922 in v and len(v[33922]) % 6:
         raise TinfitError(f"{path}: TIFF tag ModelTiepointTag (33922) has {len(v[33922])} values, expected a multiple of 6")
     scale, tie, matrix = v.get(33550), v.get(33922), v.get(34264)
@@ -936,10 +932,9 @@ def _geokey_code(path, keys, name):
     """A GeoKey that holds a code (a SHORT stored in the directory), as an int, or None."""
     if name not in keys:
         return None
-    value = keys[name]
-    if isinstance(value, bool) or not isinstance(value, int):  # enums are ints
-        raise TinfitError(f"{path}: GeoTIFF: {name} {value!r} is not a code")
-    return int(value)
+    if keys[name] is None:
+        raise TinfitError(f"{path}: GeoTIFF: {name} is not a code stored in the GeoKeyDirectoryTag")
+    return int(keys[name])
 
 
 def geotiff_tags(path):
