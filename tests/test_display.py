@@ -278,6 +278,58 @@ def glb_json(path):
     return json.loads(data[20 : 20 + json_length])
 
 
+def glb_arrays(path):
+    """The primitive's arrays of a GLB (decoded here, by its accessors), its node translation,
+    scene extras and embedded image bytes."""
+    data = open(path, "rb").read()
+    tree = glb_json(path)
+    binary = data[28 + struct.unpack_from("<I", data, 12)[0] :]
+
+    def accessor(i):
+        a = tree["accessors"][i]
+        view = tree["bufferViews"][a["bufferView"]]
+        assert view["byteOffset"] % 4 == 0 and a.get("byteOffset", 0) == 0
+        dtype = {5126: "<f4", 5125: "<u4"}[a["componentType"]]
+        width = {"SCALAR": 1, "VEC2": 2, "VEC3": 3}[a["type"]]
+        values = np.frombuffer(binary, dtype, a["count"] * width, view["byteOffset"]).reshape(a["count"], width)
+        assert view["byteLength"] == values.nbytes
+        np.testing.assert_array_equal(a["min"], values.min(axis=0))
+        np.testing.assert_array_equal(a["max"], values.max(axis=0))
+        return values
+
+    (primitive,) = tree["meshes"][0]["primitives"]
+    out = {name: accessor(i) for name, i in primitive["attributes"].items()}
+    out["indices"] = accessor(primitive["indices"]).reshape(-1, 3)
+    image = tree.get("images", [{}])[0].get("bufferView")
+    png = None if image is None else binary[tree["bufferViews"][image]["byteOffset"] :][: tree["bufferViews"][image]["byteLength"]]
+    return out, tree["nodes"][0]["translation"], tree["scenes"][0]["extras"], png
+
+
+def test_glb_stores_the_tin_bit_for_bit_relative_to_its_origin(tmp_path):
+    from tinfit.display.texture import encode, hillshade, pad_halo
+
+    z = hf.fbm(65, seed=11)
+    tin = tinfit.fit(z, tol=3.0, transform=(500000.0, 4100000.0, 30.0, 30.0), z_scale=2.0).with_normals().with_uv()
+    texture = encode(hillshade(pad_halo(z), dx=30, dy=30))
+    for origin in (None, (499000.0, 4101000.0, 0.0)):
+        export(tin, tmp_path / "m.glb", texture=texture, local_origin=origin)
+        arrays, translation, extras, png = glb_arrays(tmp_path / "m.glb")
+        o = (tin.vertices.min(axis=0) + tin.vertices.max(axis=0)) / 2 if origin is None else np.array(origin)
+        assert extras == {"tinfit_origin": list(o), "tinfit_tol": 3.0}
+        assert translation == [o[0], o[2], -o[1]]  # glTF is +Y up: (X, Y, Z) -> (X, Z, -Y)
+        rel = (tin.vertices - o).astype(np.float32)
+        np.testing.assert_array_equal(arrays["POSITION"], np.column_stack([rel[:, 0], rel[:, 2], -rel[:, 1]]))
+        n = tin.normals.astype(np.float32)
+        np.testing.assert_array_equal(arrays["NORMAL"], np.column_stack([n[:, 0], n[:, 2], -n[:, 1]]))
+        np.testing.assert_array_equal(arrays["TEXCOORD_0"], np.column_stack([tin.uv[:, 0], 1 - tin.uv[:, 1]]).astype(np.float32))
+        np.testing.assert_array_equal(arrays["indices"], tin.triangles)
+        assert png == texture.png  # embedded as it is
+    # Writing a GLB needs no mesh library.
+    code = "import sys, numpy as np, tinfit; tinfit.write(tinfit.fit(np.zeros((9, 9)), tol=1), sys.argv[1]); print(sorted(m for m in ('trimesh', 'scipy') if m in sys.modules))"
+    r = subprocess.run([sys.executable, "-c", code, str(tmp_path / "fresh.glb")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r.stdout + r.stderr
+
+
 def test_textured_glb_clamps_its_texture_to_the_edge_and_marks_its_buffer_views(dem65, tmp_path):
     # Without a sampler viewers REPEAT: bilinear filtering at a tile's edge then mixes in the
     # opposite edge's texels, a seam line along every tile border.

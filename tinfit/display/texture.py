@@ -39,7 +39,7 @@ class Texture:
     height: int
 
     def image(self):
-        """The image as a loaded ``PIL.Image`` (what trimesh's materials take)."""
+        """The image as a loaded ``PIL.Image`` (to crop it for a tile)."""
         Image = _pillow()
         img = Image.open(io.BytesIO(self.png))
         img.load()
