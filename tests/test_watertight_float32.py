@@ -80,8 +80,14 @@ def decode_glb(data: bytes):
     assert kind == b"BIN\x00"
     blob = data[28 + n_json : 28 + n_json + n_bin]
     (node,) = doc["nodes"]
-    placement = np.array(node["matrix"], dtype=np.float64).reshape(4, 4).T  # column-major
-    np.testing.assert_array_equal(placement[:3, :3], np.eye(3))  # a pure translation
+    # A node places its mesh by a translation (TRS) or by a matrix: either must be a pure shift.
+    assert not {"rotation", "scale"} & node.keys()
+    if "matrix" in node:
+        placement = np.array(node["matrix"], dtype=np.float64).reshape(4, 4).T  # column-major
+        np.testing.assert_array_equal(placement[:3, :3], np.eye(3))
+    else:
+        placement = np.eye(4)
+        placement[:3, 3] = node["translation"]
     accessor = doc["accessors"][doc["meshes"][node["mesh"]]["primitives"][0]["attributes"]["POSITION"]]
     assert (accessor["componentType"], accessor["type"]) == (5126, "VEC3")
     view = doc["bufferViews"][accessor["bufferView"]]
