@@ -491,14 +491,75 @@ fn scan_rows_with<Z: Height, L: Lanes>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Te
         return worst;
     }
     let mask = r.valid;
-    candidates_in_rows::<Z, L>(r, p, zc, rows, &mut bar, |i, x, y, e| {
-        let ok = mask.is_none_or(|m| m[i] != 0) && i != test.exclude && (e > fails_outright || fails(i, x, y, e));
-        if ok {
-            worst = Worst { error: e, sample: i };
+    let accept = |i: usize, x: i64, y: i64, e: f64| mask.is_none_or(|m| m[i] != 0) && i != test.exclude && (e > fails_outright || fails(i, x, y, e));
+    let [xmin, xmax, ymin, ymax] = bbox(p);
+    let found = if xmax - xmin < LANES as i64 && ymax - ymin < TINY_ROWS as i64 && rows.0 <= ymin && ymax <= rows.1 {
+        tiny_candidates::<Z, L>(r, p, zc, &mut bar, accept)
+    } else {
+        let mut found = None;
+        candidates_in_rows::<Z, L>(r, p, zc, rows, &mut bar, |i, x, y, e| {
+            let ok = accept(i, x, y, e);
+            if ok {
+                found = Some(i);
+            }
+            ok
+        });
+        found
+    };
+    match found {
+        Some(i) => Worst { error: bar, sample: i },
+        None => Worst::NONE,
+    }
+}
+
+/// Rows of the bounding box that [`tiny_candidates`] takes.
+const TINY_ROWS: usize = 4;
+
+/// [`candidates_in_rows`] for a triangle whose bounding box is at most [`LANES`] wide and
+/// [`TINY_ROWS`] high (most scans once the TIN nears full resolution): every row of the box at
+/// once, the heights and errors of the narrow rows' kernel, and one branch for the common
+/// case, nothing above the bar. The same samples, errors and order as the row walk, without
+/// its per-row setup and exits. Returns the sample accepted last. Measured on jacksboro at 2 m
+/// (in one process, fits interleaved): 0.955× the one-thread fit time, the same TIN.
+#[inline(always)]
+fn tiny_candidates<Z: Height, L: Lanes>(
+    r: &Raster<Z>,
+    p: [[i64; 2]; 3],
+    zc: [f64; 3],
+    bar: &mut f64,
+    mut accept: impl FnMut(usize, i64, i64, f64) -> bool,
+) -> Option<usize> {
+    let t = Edges::of(p)?;
+    let [xmin, xmax, ymin, ymax] = t.bbox;
+    let (step, down) = t.steps();
+    let n = (xmax - xmin + 1) as usize;
+    let mut e = [[0.0; LANES]; TINY_ROWS];
+    let mut w = t.at(xmin, ymin);
+    let mut any = false;
+    for (k, e) in e.iter_mut().enumerate() {
+        // A row past the box reads the box's last row again: its weights put every lane
+        // outside the triangle (NaN errors), so nothing there is ever above the bar.
+        let row = (ymin + k as i64).min(ymax) as usize * r.width + xmin as usize;
+        any |= L::narrow(&r.z[row..row + n], w, step, zc, t.inv_d, *bar, e);
+        // (Exact: the weights are integers.)
+        w = [0, 1, 2].map(|i| w[i] + down[i]);
+    }
+    if !any {
+        return None;
+    }
+    let mut found = None;
+    for (k, e) in e.iter().enumerate().take((ymax - ymin + 1) as usize) {
+        let y = ymin + k as i64;
+        let row = y as usize * r.width;
+        for (lane, &err) in e.iter().enumerate().take(n) {
+            let x = xmin + lane as i64;
+            if err > *bar && accept(row + x as usize, x, y, err) {
+                *bar = err;
+                found = Some(row + x as usize);
+            }
         }
-        ok
-    });
-    worst
+    }
+    found
 }
 
 /// The scan's walk of a triangle by rows, in row-major order: calls `accept(sample index, x,
@@ -651,7 +712,9 @@ mod tests {
     /// Against a brute force over the bounding box (exact orientation for coverage,
     /// `sample_fails` for the test), the scan finds a failing sample iff one exists, one of the
     /// worst; and bands of rows merge to exactly the whole scan. `tall`: only tall triangles.
-    fn scan_agrees_with_brute_force_and_bands(w: usize, h: usize, tall_only: bool) {
+    /// `spread`: corners within a box this many samples wide and high, placed anywhere in the
+    /// raster (its last rows and columns included); `None`: anywhere.
+    fn scan_agrees_with_brute_force_and_bands(w: usize, h: usize, tall_only: bool, spread: Option<u64>) {
         let mut seed = 7u64;
         let mut next = |n: u64| {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -665,8 +728,10 @@ mod tests {
             let valid = (case % 2 == 1).then_some(&mask[..]);
             let r = Raster::new(&z, valid, w, h).unwrap();
             let mut p = [[0i64; 2]; 3];
+            let (sx, sy) = spread.map_or((w as u64, h as u64), |s| (s, s));
+            let base = [next(w as u64 - sx + 1) as i64, next(h as u64 - sy + 1) as i64];
             for q in &mut p {
-                *q = [next(w as u64) as i64, next(h as u64) as i64];
+                *q = [base[0] + next(sx) as i64, base[1] + next(sy) as i64];
             }
             let orient = |a: [i64; 2], b: [i64; 2], c: [i64; 2]| (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
             match orient(p[0], p[1], p[2]) {
@@ -740,14 +805,22 @@ mod tests {
     /// Tall triangles take the column walk.
     #[test]
     fn column_walk_of_tall_triangles_agrees_with_brute_force_and_bands() {
-        scan_agrees_with_brute_force_and_bands(9, 240, true);
+        scan_agrees_with_brute_force_and_bands(9, 240, true, None);
     }
 
     /// Others take the row walk, whose first look compares `LANES` samples at a time with the
     /// bar (narrow rows with NaN outside, wide rows by exact spans, chunk remainders).
     #[test]
     fn row_walk_agrees_with_brute_force_and_bands() {
-        scan_agrees_with_brute_force_and_bands(37, 41, false);
+        scan_agrees_with_brute_force_and_bands(37, 41, false, None);
+    }
+
+    /// Triangles within 4 × 4 samples take the tiny walk (all rows at once; a row past the box
+    /// reads its last row again, also at the raster's last row); in bands, the row walk.
+    #[test]
+    fn tiny_walk_agrees_with_brute_force_and_bands() {
+        scan_agrees_with_brute_force_and_bands(37, 41, false, Some(LANES as u64));
+        scan_agrees_with_brute_force_and_bands(5, 4, false, Some(4));
     }
 
     /// The kernels agree on `f64` heights too (fractional: ties are rare, rounding is not), on
@@ -765,8 +838,12 @@ mod tests {
         let mut compared = 0;
         for case in 0..4000 {
             let mut p = [[0i64; 2]; 3];
+            // Every other triangle within 4 × 4 samples (the tiny walk).
+            let spread = (case % 2 == 0).then_some(LANES as u64);
+            let (sx, sy) = spread.map_or((w as u64, h as u64), |s| (s, s));
+            let base = [next(w as u64 - sx + 1) as i64, next(h as u64 - sy + 1) as i64];
             for q in &mut p {
-                *q = [next(w as u64) as i64, next(h as u64) as i64];
+                *q = [base[0] + next(sx) as i64, base[1] + next(sy) as i64];
             }
             match doubled_area(p) {
                 0 => continue,
