@@ -25,7 +25,13 @@ from tinfit import _core
 
 def test_the_block_grid_depends_on_the_size_alone():
     assert _core.fit_blocks(1025, 1025) == 64
-    assert _core.fit_blocks(344, 403) == 9  # jacksboro
+    # An odd grid takes one column or row more or fewer, whichever keeps blocks nearest 128²:
+    # two cores then fit as many blocks each.
+    assert _core.fit_blocks(344, 403) == 12  # jacksboro: 3 × 3 → 4 × 3 (blocks 100.5 × 114.3)
+    assert _core.fit_blocks(385, 385) == 12  # 3 × 3 → 4 columns (the first of two equal choices)
+    assert _core.fit_blocks(385, 129) == 4  # 1 × 3 → 1 × 4 (96 wide, not 192 or 64)
+    assert _core.fit_blocks(129, 385) == 4
+    assert _core.fit_blocks(257, 257) == 4  # even already
     assert _core.fit_blocks(150, 150) == 1
     assert _core.fit_blocks(300, 300) == 4
     assert _core.fit_blocks(2000, 2) == 16

@@ -61,13 +61,32 @@ pub struct Plan {
 
 impl Plan {
     /// The grid of blocks of about `side` samples a side of a `width × height` raster (one
-    /// block when it is too small for two).
+    /// block when it is too small for two), in an even number of blocks when there are more
+    /// than one.
+    ///
+    /// Why even: the blocks cost about the same, and an odd count leaves one of two cores idle
+    /// while the other fits the last block (jacksboro's 3 × 3: one core fits five blocks of
+    /// about 8.5 ms, the other four). Of the counts one column or row away, the one whose blocks
+    /// stay nearest `side` (ratio) is taken: jacksboro 4 × 3. Measured in one process, fits
+    /// interleaved, medians of 21 (jacksboro at 2 m): 0.95× the 2-core time of 3 × 3 for the
+    /// greedy TIN and 0.94× for `remove`; one thread 1.00× and 1.02×; vertices +0.17 % and
+    /// −0.06 %.
     pub fn for_size(width: usize, height: usize, side: usize) -> Plan {
-        let cuts = |n: usize| -> Vec<usize> {
-            let k = (((n - 1) as f64 / side as f64).round() as usize).max(1);
-            (0..=k).map(|i| i * (n - 1) / k).collect()
-        };
-        Plan { xs: cuts(width), ys: cuts(height) }
+        let count = |n: usize| (((n - 1) as f64 / side as f64).round() as usize).max(1);
+        let (mut kx, mut ky) = (count(width), count(height));
+        if kx * ky > 1 && (kx * ky) % 2 == 1 {
+            // How far blocks of `n − 1` / `k` steps are from `side`, as a ratio; `None` when a
+            // block would be narrower than two samples.
+            let off = |n: usize, k: usize| (k >= 1 && k < n).then(|| ((n - 1) as f64 / k as f64 / side as f64).ln().abs());
+            let choices =
+                [(kx + 1, ky, off(width, kx + 1)), (kx - 1, ky, off(width, kx - 1)), (kx, ky + 1, off(height, ky + 1)), (kx, ky - 1, off(height, ky - 1))];
+            // (Of equal ones the first: `min_by` keeps it.)
+            if let Some((x, y, _)) = choices.iter().filter_map(|&(x, y, o)| o.map(|o| (x, y, o))).min_by(|a, b| a.2.total_cmp(&b.2)) {
+                (kx, ky) = (x, y);
+            }
+        }
+        let cuts = |n: usize, k: usize| -> Vec<usize> { (0..=k).map(|i| i * (n - 1) / k).collect() };
+        Plan { xs: cuts(width, kx), ys: cuts(height, ky) }
     }
 
     pub fn blocks(&self) -> usize {
