@@ -526,6 +526,37 @@ def test_stats_of_a_two_triangle_square(tmp_path):
     assert "4 vertices, 2 triangles" in cli("stats", tmp_path / "sq.stl").stdout
 
 
+@pytest.mark.parametrize("index_type", [np.uint32, np.int64, np.float64])
+def test_angles_agree_with_a_corner_by_corner_reference(index_type):
+    from tinfit.display.stats import _angles_and_doubled_area, mesh_stats
+
+    rng = np.random.default_rng(5)
+    # World coordinates far from the origin (UTM-like), some triangles slivers or flat.
+    v = np.column_stack([5e5 + rng.integers(0, 50, 300) * 10.0, 4e6 + rng.integers(0, 50, 300) * 10.0, rng.random(300)])
+    t = rng.integers(0, 300, (400, 3))
+    t = t[(t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 0] != t[:, 2])]
+    t[:5, 2] = t[:5, 1]  # (two corners the same: zero area)
+    angles, doubled = _angles_and_doubled_area(v, t.astype(index_type))
+    o = v[0, :2]
+    for (a, b, c), got, area in zip(t, angles, doubled):
+        p = [(v[i, 0] - o[0], v[i, 1] - o[1]) for i in (a, b, c)]
+        if len(set(p)) < 3:
+            continue  # (an angle at a repeated corner is undefined: such triangles are not measured)
+        want = []
+        for k in range(3):
+            (x0, y0), (x1, y1), (x2, y2) = p[k], p[(k + 1) % 3], p[(k + 2) % 3]
+            ux, uy, wx, wy = x1 - x0, y1 - y0, x2 - x0, y2 - y0
+            want.append(math.atan2(abs(ux * wy - uy * wx), ux * wx + uy * wy))
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
+        (x0, y0), (x1, y1), (x2, y2) = p
+        assert np.sign(area) == np.sign((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
+    s = mesh_stats(v, t.astype(index_type))
+    assert s["degenerate_triangles"] == int((doubled == 0).sum()) >= 5
+    good = doubled != 0
+    assert s["min_angle_deg"] == np.degrees(angles[good]).min()
+    assert s["median_min_angle_deg"] == np.median(np.degrees(angles[good]).min(axis=1))
+
+
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 11, 1000, 1001])
 def test_median_of_the_smallest_angles_is_numpys_median(n):
     from tinfit.display.stats import _median

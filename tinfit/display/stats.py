@@ -31,19 +31,35 @@ def triangle_angles(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
 
 
 def _angles_and_doubled_area(vertices, triangles) -> tuple[np.ndarray, np.ndarray]:
-    """The (M, 3) angles and the (M,) doubled signed areas, from one gather of the corners.
+    """The (M, 3) angles and the (M,) doubled signed areas, corner by corner.
 
-    The corners are taken relative to vertex 0, so large world coordinates lose no digits."""
+    The corners are taken relative to vertex 0, so large world coordinates lose no digits.
+    Each coordinate of each corner is gathered into its own (M,) array: a gather of (M, 3, 2)
+    and rolled copies of it made about ten times the mesh's size in temporaries, whose first
+    touch (page faults) cost more than the arithmetic (1.5 M triangles: 0.24–1.8 s against
+    0.10–0.15 s, the same bits)."""
     v = np.asarray(vertices, dtype=np.float64)[:, :2]
     v = v - v[0] if len(v) else v
-    p = v[np.asarray(triangles, dtype=np.int64).reshape(-1, 3)]  # (M, 3, 2)
-    # Edge k runs from corner k to corner k+1; corner k's angle lies between edge k and the
-    # reverse of edge k+2 (p[k+2] − p[k] = −(p[k] − p[k+2]) exactly in floating point).
-    ahead = np.roll(p, -1, axis=1) - p
-    back = -np.roll(ahead, 1, axis=1)
-    cross = ahead[..., 0] * back[..., 1] - ahead[..., 1] * back[..., 0]
-    dot = ahead[..., 0] * back[..., 0] + ahead[..., 1] * back[..., 1]
-    return np.arctan2(np.abs(cross), dot), cross[:, 0]
+    t = np.asarray(triangles).reshape(-1, 3)
+    if t.dtype.kind not in "iu":  # (an integer array of any width indexes as it is: no copy)
+        t = t.astype(np.int64)
+
+    def edges(coordinate: np.ndarray) -> list[np.ndarray]:
+        # Edge k runs from corner k to corner k+1; corner k's angle lies between edge k and
+        # the reverse of edge k+2 (p[k+2] − p[k] = −(p[k] − p[k+2]) exactly in floating point).
+        p = [coordinate[t[:, k]] for k in range(3)]
+        return [p[(k + 1) % 3] - p[k] for k in range(3)]
+
+    ex, ey = edges(np.ascontiguousarray(v[:, 0])), edges(np.ascontiguousarray(v[:, 1]))
+    angles = np.empty((len(t), 3))
+    crosses = []
+    for k in range(3):
+        bx, by = -ex[k - 1], -ey[k - 1]
+        cross = ex[k] * by - ey[k] * bx
+        np.arctan2(np.abs(cross), ex[k] * bx + ey[k] * by, out=angles[:, k])
+        crosses.append(cross)
+    # (Corner 0's cross product, edge 0 × the reverse of edge 2: twice the signed area.)
+    return angles, crosses[0]
 
 
 def miles_density(alpha) -> np.ndarray:
@@ -69,7 +85,8 @@ def mesh_stats(vertices: np.ndarray, triangles: np.ndarray, bin_deg: float = HIS
     edges = np.arange(0.0, 180.0 + bin_deg / 2, bin_deg)
     counts, _ = np.histogram(deg.ravel(), bins=edges)
     total = max(int(deg.size), 1)
-    minima = deg.min(axis=1) if len(deg) else np.zeros(0)
+    # (Column by column: numpy's reduction along a row of three is many times slower.)
+    minima = np.minimum(np.minimum(deg[:, 0], deg[:, 1]), deg[:, 2])
     out = {
         "vertices": int(len(vertices)),
         "triangles": int(len(t)),
