@@ -680,6 +680,22 @@ def test_stl_round_trips_through_its_local_origin(tmp_path):
     np.testing.assert_array_equal(m.vertices.reshape(-1, 3, 3), corners)
 
 
+def test_stl_normals_are_the_unit_normals_of_the_stored_corners(tmp_path):
+    # A sliver, a flat (collinear) facet and the fixture's TIN, far from the origin.
+    v = np.array([[5e5, 4e6, 10.0], [5e5 + 30, 4e6, 12.5], [5e5 + 30, 4e6 + 0.001, 11.0], [5e5 + 60, 4e6, 15.0]])
+    sliver = tinfit.Tin(v, np.array([[0, 1, 2], [0, 1, 3]], dtype=np.uint32), None, None, None)
+    for k, tin in enumerate([sliver, TIN]):
+        export(tin, tmp_path / f"n{k}.stl")
+        data = (tmp_path / f"n{k}.stl").read_bytes()
+        facets = np.frombuffer(data[84:], dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]))
+        c = facets["v"].astype(np.float64)
+        cross = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
+        length = np.linalg.norm(cross, axis=1, keepdims=True)
+        want = np.divide(cross, length, out=np.zeros_like(cross), where=length > 0).astype(np.float32)
+        np.testing.assert_array_equal(facets["n"], want)
+        assert (length > 0).all() if k else (length[1] == 0 and length[0] > 0)
+
+
 def test_glb_round_trips_with_its_node_translation(tmp_path):
     import trimesh
 

@@ -14,11 +14,16 @@ def write_stl(tin, f, local_origin=None) -> None:
     o, rel = relative(tin.vertices, local_origin)
     facets = np.zeros(len(tin.triangles), dtype=FACET)
     facets["corners"] = rel[tin.triangles]
-    corners = facets["corners"]  # the normal of what readers will see, in float64
-    first = corners[:, 0].astype(np.float64)
-    cross = np.cross(corners[:, 1] - first, corners[:, 2] - first)
-    length = np.linalg.norm(cross, axis=1, keepdims=True)
-    facets["normal"] = np.divide(cross, length, out=np.zeros_like(cross), where=length > 0)
+    # The normal of what readers will see, in float64, component by component: the values of
+    # np.cross and np.linalg.norm, without their (M, 3) temporaries.
+    corners = facets["corners"]
+    x, y, z = (corners[:, :, i].astype(np.float64) for i in range(3))
+    ux, uy, uz = x[:, 1] - x[:, 0], y[:, 1] - y[:, 0], z[:, 1] - z[:, 0]  # corner 0 → 1
+    wx, wy, wz = x[:, 2] - x[:, 0], y[:, 2] - y[:, 0], z[:, 2] - z[:, 0]  # corner 0 → 2
+    cross = (uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx)
+    length = np.sqrt(cross[0] * cross[0] + cross[1] * cross[1] + cross[2] * cross[2])
+    for i, c in enumerate(cross):
+        facets["normal"][:, i] = np.divide(c, length, out=np.zeros_like(c), where=length > 0)
     f.write(origin_text(o).encode("ascii")[:80].ljust(80, b" "))
     f.write(np.uint32(len(facets)).astype("<u4").tobytes())
     f.write(facets)  # through the buffer protocol: no copy
