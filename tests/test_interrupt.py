@@ -82,6 +82,14 @@ def long_dem(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def longer_dem(tmp_path_factory):
+    """fBm 2049²: four tiles of 1025² at tol 0.5, each about 5 s of work on one core."""
+    p = tmp_path_factory.mktemp("longer") / "longer.npy"
+    np.save(p, hf.fbm(2049, seed=3))
+    return p
+
+
+@pytest.fixture(scope="module")
 def mid_dem(tmp_path_factory):
     p = tmp_path_factory.mktemp("mid") / "mid.npy"
     np.save(p, hf.fbm(257, seed=5))
@@ -190,11 +198,12 @@ def test_tiles_killed_at_random_moments_resume_to_the_same_bytes(mid_dem, tmp_pa
     assert snapshot(out) == reference  # every tile and the manifest, byte for byte; no temporary file
 
 
-def test_workers_die_with_their_killed_parent_and_a_second_run_is_refused(long_dem, tmp_path):
+def test_workers_die_with_their_killed_parent_and_a_second_run_is_refused(longer_dem, tmp_path):
     out = tmp_path / "tiles"
-    # Four tiles of 513² samples, each several seconds of work: a worker that only noticed its
-    # parent's death at the end of its task would outlive it by seconds.
-    p = start("tiles", long_dem, "--tol", 0.5, "--tile-size", 512, "--workers", 2, "--optimize", "remove", "-o", out)
+    # Four tiles of 1025² samples, each several seconds of work: a worker that only noticed its
+    # parent's death at the end of its task would outlive it by seconds. (Four tiles of 513² of
+    # fBm 1025² took 1.9 s in all once the scan got faster: the run could end before the checks.)
+    p = start("tiles", longer_dem, "--tol", 0.5, "--tile-size", 1024, "--workers", 2, "--optimize", "remove", "-o", out)
     deadline = time.monotonic() + 30
     while len(children(p.pid)) < 3 and time.monotonic() < deadline:  # two workers and the resource tracker
         time.sleep(0.05)
@@ -202,7 +211,7 @@ def test_workers_die_with_their_killed_parent_and_a_second_run_is_refused(long_d
     workers = children(p.pid)
     assert len(workers) >= 3 and p.poll() is None
     # A second run into the same directory, with other options, while the first holds it.
-    r = run("tiles", long_dem, "--tol", 3, "--tile-size", 256, "--workers", 1, "-o", out)
+    r = run("tiles", longer_dem, "--tol", 3, "--tile-size", 256, "--workers", 1, "-o", out)
     assert r.returncode == 2 and "another tinfit run is writing into this directory" in r.stderr, r.stderr
     assert r.stderr.count("\n") == 1
     assert p.poll() is None, "the first run ended before the second tried: make it longer"
