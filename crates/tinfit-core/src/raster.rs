@@ -491,21 +491,21 @@ fn scan_rows_with<Z: Height, L: Lanes>(r: &Raster<Z>, p: [[i64; 2]; 3], test: Te
         return worst;
     }
     let mask = r.valid;
-    let accept = |i: usize, x: i64, y: i64, e: f64| mask.is_none_or(|m| m[i] != 0) && i != test.exclude && (e > fails_outright || fails(i, x, y, e));
-    let [xmin, xmax, ymin, ymax] = bbox(p);
-    let found = if xmax - xmin < LANES as i64 && ymax - ymin < TINY_ROWS as i64 && rows.0 <= ymin && ymax <= rows.1 {
-        tiny_candidates::<Z, L>(r, p, zc, &mut bar, accept)
-    } else {
-        let mut found = None;
-        candidates_in_rows::<Z, L>(r, p, zc, rows, &mut bar, |i, x, y, e| {
-            let ok = accept(i, x, y, e);
-            if ok {
-                found = Some(i);
-            }
-            ok
-        });
-        found
+    let mut found = None;
+    let mut accept = |i: usize, x: i64, y: i64, e: f64| {
+        let ok = mask.is_none_or(|m| m[i] != 0) && i != test.exclude && (e > fails_outright || fails(i, x, y, e));
+        if ok {
+            found = Some(i);
+        }
+        ok
     };
+    let [xmin, xmax, ymin, ymax] = bbox(p);
+    if xmax - xmin < LANES as i64 && ymax - ymin < TINY_ROWS as i64 && rows.0 <= ymin && ymax <= rows.1 {
+        tiny_candidates::<Z, L>(r, p, zc, &mut bar, &mut accept);
+    } else {
+        candidates_in_rows::<Z, L>(r, p, zc, rows, &mut bar, &mut accept);
+    }
+    // (The bar is the error of the sample accepted last.)
     match found {
         Some(i) => Worst { error: bar, sample: i },
         None => Worst::NONE,
@@ -519,17 +519,11 @@ const TINY_ROWS: usize = 4;
 /// [`TINY_ROWS`] high (most scans once the TIN nears full resolution): every row of the box at
 /// once, the heights and errors of the narrow rows' kernel, and one branch for the common
 /// case, nothing above the bar. The same samples, errors and order as the row walk, without
-/// its per-row setup and exits. Returns the sample accepted last. Measured on jacksboro at 2 m
-/// (in one process, fits interleaved): 0.955× the one-thread fit time, the same TIN.
+/// its per-row setup and exits. Measured on jacksboro at 2 m (in one process, fits
+/// interleaved): 0.955× the one-thread fit time, the same TIN.
 #[inline(always)]
-fn tiny_candidates<Z: Height, L: Lanes>(
-    r: &Raster<Z>,
-    p: [[i64; 2]; 3],
-    zc: [f64; 3],
-    bar: &mut f64,
-    mut accept: impl FnMut(usize, i64, i64, f64) -> bool,
-) -> Option<usize> {
-    let t = Edges::of(p)?;
+fn tiny_candidates<Z: Height, L: Lanes>(r: &Raster<Z>, p: [[i64; 2]; 3], zc: [f64; 3], bar: &mut f64, accept: &mut impl FnMut(usize, i64, i64, f64) -> bool) {
+    let Some(t) = Edges::of(p) else { return };
     let [xmin, xmax, ymin, ymax] = t.bbox;
     let (step, down) = t.steps();
     let n = (xmax - xmin + 1) as usize;
@@ -544,22 +538,26 @@ fn tiny_candidates<Z: Height, L: Lanes>(
         // (Exact: the weights are integers.)
         w = [0, 1, 2].map(|i| w[i] + down[i]);
     }
-    if !any {
-        return None;
-    }
-    let mut found = None;
-    for (k, e) in e.iter().enumerate().take((ymax - ymin + 1) as usize) {
-        let y = ymin + k as i64;
-        let row = y as usize * r.width;
-        for (lane, &err) in e.iter().enumerate().take(n) {
-            let x = xmin + lane as i64;
-            if err > *bar && accept(row + x as usize, x, y, err) {
-                *bar = err;
-                found = Some(row + x as usize);
-            }
+    if any {
+        for (k, e) in e.iter().enumerate().take((ymax - ymin + 1) as usize) {
+            let y = ymin + k as i64;
+            look(e, n, xmin, y, y as usize * r.width, bar, accept);
         }
     }
-    found
+}
+
+/// A chunk of a row with an error above the bar, sample by sample in order: `accept` is asked
+/// for each sample above the (raised) bar, and the bar rises to the error it accepts. (The
+/// compare that selects the chunk is written at each call, so the common case, nothing above,
+/// costs no call.)
+#[inline(always)]
+fn look(e: &[f64; LANES], n: usize, x0: i64, y: i64, row: usize, bar: &mut f64, accept: &mut impl FnMut(usize, i64, i64, f64) -> bool) {
+    for (lane, &err) in e.iter().enumerate().take(n) {
+        let x = x0 + lane as i64;
+        if err > *bar && accept(row + x as usize, x, y, err) {
+            *bar = err;
+        }
+    }
 }
 
 /// The scan's walk of a triangle by rows, in row-major order: calls `accept(sample index, x,
@@ -574,7 +572,7 @@ fn candidates_in_rows<Z: Height, L: Lanes>(
     zc: [f64; 3],
     rows: (i64, i64),
     bar: &mut f64,
-    mut accept: impl FnMut(usize, i64, i64, f64) -> bool,
+    accept: &mut impl FnMut(usize, i64, i64, f64) -> bool,
 ) {
     let Some(t) = Edges::of(p) else { return };
     let [xmin, xmax, ymin, ymax] = t.bbox;
@@ -582,16 +580,6 @@ fn candidates_in_rows<Z: Height, L: Lanes>(
     let (step, _) = t.steps();
     let dv = t.height(step, zc);
     let narrow = xmax - xmin < NARROW;
-    // A chunk with an error above the bar, sample by sample (the compare that selects it is
-    // written at each call, so the common case, nothing above, costs no call).
-    let mut look = |e: &[f64; LANES], n: usize, x0: i64, y: i64, row: usize, bar: &mut f64| {
-        for (lane, &err) in e.iter().enumerate().take(n) {
-            let x = x0 + lane as i64;
-            if err > *bar && accept(row + x as usize, x, y, err) {
-                *bar = err;
-            }
-        }
-    };
     let mut e = [0.0; LANES];
     let mut spans = (!narrow).then(|| t.row_spans(y0));
     for y in y0..y1 + 1 {
@@ -603,7 +591,7 @@ fn candidates_in_rows<Z: Height, L: Lanes>(
             let heights = &r.z[row + xmin as usize..=row + xmax as usize];
             for (k, chunk) in heights.chunks(LANES).enumerate() {
                 if L::narrow(chunk, w, step, zc, t.inv_d, *bar, &mut e) {
-                    look(&e, chunk.len(), xmin + (k * LANES) as i64, y, row, bar);
+                    look(&e, chunk.len(), xmin + (k * LANES) as i64, y, row, bar, accept);
                 }
                 // (Exact: the weights are integers.)
                 w = [0, 1, 2].map(|i| w[i] + LANES as f64 * step[i]);
@@ -616,7 +604,7 @@ fn candidates_in_rows<Z: Height, L: Lanes>(
         let v0 = t.height(t.at(lo, y), zc);
         for (k, chunk) in heights.chunks(LANES).enumerate() {
             if L::wide(chunk, v0, dv, k * LANES, *bar, &mut e) {
-                look(&e, chunk.len(), lo + (k * LANES) as i64, y, row, bar);
+                look(&e, chunk.len(), lo + (k * LANES) as i64, y, row, bar, accept);
             }
         }
     }
