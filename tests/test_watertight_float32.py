@@ -80,14 +80,7 @@ def decode_glb(data: bytes):
     assert kind == b"BIN\x00"
     blob = data[28 + n_json : 28 + n_json + n_bin]
     (node,) = doc["nodes"]
-    # A node places its mesh by a translation (TRS) or by a matrix: either must be a pure shift.
-    assert not {"rotation", "scale"} & node.keys()
-    if "matrix" in node:
-        placement = np.array(node["matrix"], dtype=np.float64).reshape(4, 4).T  # column-major
-        np.testing.assert_array_equal(placement[:3, :3], np.eye(3))
-    else:
-        placement = np.eye(4)
-        placement[:3, 3] = node["translation"]
+    assert not {"matrix", "rotation", "scale"} & node.keys()  # tinfit places the mesh by a pure shift
     accessor = doc["accessors"][doc["meshes"][node["mesh"]]["primitives"][0]["attributes"]["POSITION"]]
     assert (accessor["componentType"], accessor["type"]) == (5126, "VEC3")
     view = doc["bufferViews"][accessor["bufferView"]]
@@ -95,7 +88,7 @@ def decode_glb(data: bytes):
     start = view.get("byteOffset", 0) + accessor.get("byteOffset", 0)
     stored = np.frombuffer(blob, dtype="<f4", count=3 * accessor["count"], offset=start).reshape(-1, 3)
     # glTF is +Y up: (X, Y, Z) of the terrain is (x, −z, y) in the file, its origin too.
-    t = placement[:3, 3]
+    t = np.array(node["translation"], dtype=np.float64)
     origin = np.array([t[0], -t[2], t[1]])
     np.testing.assert_array_equal(origin, doc["scenes"][0]["extras"]["tinfit_origin"])  # the metadata agrees
     return origin, np.column_stack([stored[:, 0], -stored[:, 2], stored[:, 1]])

@@ -52,14 +52,13 @@ def _angles_and_doubled_area(vertices, triangles) -> tuple[np.ndarray, np.ndarra
 
     ex, ey = edges(np.ascontiguousarray(v[:, 0])), edges(np.ascontiguousarray(v[:, 1]))
     angles = np.empty((len(t), 3))
-    crosses = []
     for k in range(3):
         bx, by = -ex[k - 1], -ey[k - 1]
         cross = ex[k] * by - ey[k] * bx
         np.arctan2(np.abs(cross), ex[k] * bx + ey[k] * by, out=angles[:, k])
-        crosses.append(cross)
-    # (Corner 0's cross product, edge 0 × the reverse of edge 2: twice the signed area.)
-    return angles, crosses[0]
+        if k == 0:
+            doubled_area = cross  # edge 0 × the reverse of edge 2: twice the signed area
+    return angles, doubled_area
 
 
 def miles_density(alpha) -> np.ndarray:
